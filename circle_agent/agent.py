@@ -1,0 +1,123 @@
+"""The DQN agent from torchrl parts: Q network, loss, target updater, optimiser.
+
+Factories in the style of TorchRL's ``sota-implementations/dqn/utils_*.py``:
+each takes its config group and the environment's specs, and returns a
+torchrl/torch object; the training loop only wires them together.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torch import nn
+from torchrl.data import Categorical, Composite
+from torchrl.modules import MLP, QValueActor
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+from torchrl.objectives.utils import TargetNetUpdater
+
+from circle_agent.envs.transforms import OBSERVATION_KEYS, POLICY_OBSERVATION_KEY
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+OBSERVATION_SIZES = {"position": 2, "heading": 2}
+
+
+def observation_size(env_cfg: DictConfig) -> int:
+    """Length of the policy ``observation`` vector for ``env_cfg.obs``."""
+    return sum(OBSERVATION_SIZES[key] for key in OBSERVATION_KEYS[env_cfg.obs.name])
+
+
+def action_spec(env_cfg: DictConfig) -> Categorical:
+    """The discrete action spec that ``make_env`` exposes (one index per omega)."""
+    return Categorical(env_cfg.n_actions, shape=(), dtype=torch.int64)
+
+
+def make_q_network(cfg: DictConfig) -> QValueActor:
+    """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax.
+
+    Built from the config alone (no environment), so a checkpoint can be
+    turned back into a policy without starting MuJoCo.
+    """
+    mlp = MLP(
+        in_features=observation_size(cfg.env),
+        out_features=cfg.env.n_actions,
+        num_cells=list(cfg.network.num_cells),
+        activation_class=ACTIVATIONS[cfg.network.activation.name],
+    )
+    return QValueActor(
+        module=mlp,
+        in_keys=[POLICY_OBSERVATION_KEY],
+        spec=Composite(action=action_spec(cfg.env)),
+    )
+
+
+def make_loss(cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
+    """torchrl ``DQNLoss`` (optionally double DQN) with a TD(0) value estimator."""
+    loss = DQNLoss(
+        value_network=q_network,
+        loss_function=cfg.loss.loss_function.name,
+        delay_value=True,
+        double_dqn=cfg.loss.double_dqn,
+        # A categorical spec: with the default one-hot handling the loss would
+        # silently compute (q * action).sum(-1) on an index.
+        action_space=action_spec(cfg.env),
+    )
+    loss.make_value_estimator(gamma=cfg.loss.gamma)
+    return loss
+
+
+def make_target_updater(cfg: DictConfig, loss: DQNLoss) -> TargetNetUpdater:
+    """``SoftUpdate`` (Polyak, ``tau`` per update) or ``HardUpdate`` (copy every N updates).
+
+    torchrl's ``HardUpdate`` copies when its counter reaches the interval and
+    then restarts from 0, i.e. every ``interval + 1`` steps; it is given
+    ``N - 1`` so that the copy happens every ``loss.hard_update_interval`` updates.
+    """
+    if cfg.loss.target_update.name == "soft":
+        return SoftUpdate(loss, tau=cfg.loss.tau)
+    return HardUpdate(loss, value_network_update_interval=cfg.loss.hard_update_interval - 1)
+
+
+def make_optimizer(cfg: DictConfig, loss: DQNLoss) -> torch.optim.Adam:
+    """Adam over the loss's trainable parameters (the online Q network)."""
+    return torch.optim.Adam(loss.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
+
+
+@dataclass
+class Agent:
+    """Everything the update step needs, built together from one config."""
+
+    q_network: QValueActor
+    loss: DQNLoss
+    target_updater: TargetNetUpdater
+    optimizer: torch.optim.Optimizer
+    max_grad_norm: float | None = None
+
+    def update(self, batch: TensorDictBase) -> torch.Tensor:
+        """One gradient step on a sampled ``batch``; returns the (detached) loss.
+
+        The loss writes each sample's TD error into ``batch["td_error"]``, which
+        a prioritized buffer reads back as the new priorities.
+        """
+        loss = self.loss(batch)["loss"]
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.max_grad_norm is not None:
+            nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        self.target_updater.step()
+        return loss.detach()
+
+
+def make_agent(cfg: DictConfig) -> Agent:
+    q_network = make_q_network(cfg)
+    loss = make_loss(cfg, q_network)
+    return Agent(
+        q_network=q_network,
+        loss=loss,
+        target_updater=make_target_updater(cfg, loss),
+        optimizer=make_optimizer(cfg, loss),
+        max_grad_norm=cfg.optim.max_grad_norm,
+    )

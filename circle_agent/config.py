@@ -1,0 +1,423 @@
+"""Typed configuration: dataclass schemas for every Hydra group, and validation.
+
+Each config group in ``conf/`` has a schema here, registered in Hydra's
+``ConfigStore`` under ``schema/<group>/<name>``; each YAML option starts with
+``defaults: [/schema/<group>@_here_: <name>]``. Hydra then rejects unknown
+keys, wrong types and unknown options at start-up, naming the key.
+:func:`validate` adds the checks a type cannot express (ranges, orderings)
+and raises :class:`ConfigError` with a one-line message naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+"""The project's ``conf/`` directory (the package is installed editable)."""
+
+
+class ConfigError(ValueError):
+    """A configuration value that makes no sense; the message names the field."""
+
+
+# ---------------------------------------------------------------- choices
+
+
+class Observation(Enum):
+    """What the Q network sees: ``xy`` as in the report, or position and heading."""
+
+    xy = "xy"
+    xy_heading = "xy_heading"
+
+
+class Activation(Enum):
+    relu = "relu"
+    tanh = "tanh"
+    elu = "elu"
+
+
+class LossFunction(Enum):
+    l2 = "l2"
+    smooth_l1 = "smooth_l1"
+    l1 = "l1"
+
+
+class TargetUpdate(Enum):
+    soft = "soft"
+    hard = "hard"
+
+
+class StopWhen(Enum):
+    never = "never"
+    circling = "circling"
+
+
+# ---------------------------------------------------------------- groups
+
+
+@dataclass
+class EnvConfig:
+    """Base of the ``env`` group."""
+
+    name: str = MISSING
+
+
+@dataclass
+class TurtleBotEnvConfig(EnvConfig):
+    """The dm_control TurtleBot circle task (``envs/turtlebot.py``)."""
+
+    name: str = "turtlebot"
+    linear_speed: float = 0.3
+    omega_min: float = -1.0
+    omega_max: float = 1.0
+    n_actions: int = 21
+    radius: float = 3.0
+    arena_half_width: float = 10.0
+    control_timestep: float = 0.1
+    physics_timestep: float = 0.01
+    max_steps: int = 500
+    random_heading: bool = False
+    obs: Observation = Observation.xy_heading
+
+
+@dataclass
+class RewardConfig:
+    """Base of the ``reward`` group."""
+
+    kind: str = MISSING
+
+
+@dataclass
+class InverseRewardConfig(RewardConfig):
+    """``min(1 / |R - r|, cap)``, zero below ``floor`` (report Fig. 3)."""
+
+    kind: str = "inverse"
+    cap: float = 10.0
+    floor: float = 0.0
+
+
+@dataclass
+class NetworkConfig:
+    """The Q network: an MLP from the observation to one value per action."""
+
+    num_cells: list[int] = field(default_factory=lambda: [100, 100])
+    activation: Activation = Activation.relu
+
+
+@dataclass
+class LossConfig:
+    """DQN loss, its value estimator and the target network update."""
+
+    double_dqn: bool = True
+    loss_function: LossFunction = LossFunction.l2
+    gamma: float = 0.99
+    target_update: TargetUpdate = TargetUpdate.soft
+    tau: float = 0.005
+    hard_update_interval: int = 1000
+
+
+@dataclass
+class ExplorationConfig:
+    """Base of the ``exploration`` group."""
+
+    kind: str = MISSING
+
+
+@dataclass
+class EGreedyFramesConfig(ExplorationConfig):
+    """torchrl ``EGreedyModule``: epsilon linear in collected frames."""
+
+    kind: str = "egreedy_frames"
+    eps_init: float = 1.0
+    eps_end: float = 0.05
+    annealing_frames: int = 50_000
+
+
+@dataclass
+class CollectorConfig:
+    """``collector=sync``: torchrl ``Collector`` over one environment."""
+
+    kind: str = "sync"
+    frames_per_batch: int = 32
+    total_frames: int = 200_000
+    init_random_frames: int = 1_000
+    num_workers: int = 1
+
+
+@dataclass
+class ReplayBufferConfig:
+    """``replay_buffer=uniform``: ``TensorDictReplayBuffer`` on ``LazyTensorStorage``."""
+
+    kind: str = "uniform"
+    size: int = 100_000
+    batch_size: int = 256
+
+
+@dataclass
+class PrioritizedReplayBufferConfig(ReplayBufferConfig):
+    """``replay_buffer=prioritized``: ``TensorDictPrioritizedReplayBuffer``."""
+
+    kind: str = "prioritized"
+    alpha: float = 0.6
+    beta: float = 0.4
+
+
+@dataclass
+class OptimConfig:
+    """Adam and the number of gradient updates per collected batch."""
+
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    max_grad_norm: float | None = 10.0
+    updates_per_batch: int = 8
+
+
+@dataclass
+class LoggerConfig:
+    """Base of the ``logger`` group (``none`` logs nothing)."""
+
+    kind: str = MISSING
+
+
+@dataclass
+class WandbLoggerConfig(LoggerConfig):
+    """torchrl ``WandbLogger``, always offline; the run folder is in the run dir."""
+
+    kind: str = "wandb"
+    project: str = "circle_agent"
+    group: str | None = None
+
+
+@dataclass
+class EvalConfig:
+    """Greedy evaluation rollouts and what counts as ``circling``."""
+
+    interval: int = 10_000
+    steps: int = 2_000
+    window_start: int = 500
+    circling_max_radius_error: float = 0.25
+    circling_min_laps: float = 1.0
+
+
+@dataclass
+class TrainConfig:
+    """Loop-level settings that belong to no component."""
+
+    stop_when: StopWhen = StopWhen.never
+    num_threads: int = 1
+    progress_bar: bool = True
+
+
+@dataclass
+class Config:
+    """The root config that ``conf/config.yaml`` composes."""
+
+    seed: int = 0
+    env: EnvConfig = MISSING
+    reward: RewardConfig = MISSING
+    network: NetworkConfig = MISSING
+    loss: LossConfig = MISSING
+    exploration: ExplorationConfig = MISSING
+    collector: CollectorConfig = MISSING
+    replay_buffer: ReplayBufferConfig = MISSING
+    optim: OptimConfig = MISSING
+    logger: LoggerConfig = MISSING
+    eval: EvalConfig = MISSING
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+
+SCHEMAS: dict[str, dict[str, type]] = {
+    "env": {"turtlebot": TurtleBotEnvConfig},
+    "reward": {"inverse": InverseRewardConfig},
+    "network": {"mlp": NetworkConfig},
+    "loss": {"dqn": LossConfig},
+    "exploration": {"egreedy_frames": EGreedyFramesConfig},
+    "collector": {"collector": CollectorConfig},
+    "replay_buffer": {
+        "uniform": ReplayBufferConfig,
+        "prioritized": PrioritizedReplayBufferConfig,
+    },
+    "optim": {"adam": OptimConfig},
+    "logger": {"wandb": WandbLoggerConfig, "csv": LoggerConfig, "none": LoggerConfig},
+    "eval": {"eval": EvalConfig},
+}
+"""Schemas per group, stored as ``schema/<group>/<name>`` in the ConfigStore.
+
+Where a group has several schemas, the name is the value of the group's tag
+field (``name`` for ``env``, ``kind`` otherwise), so a saved config finds its
+schema again (:func:`from_container`).
+"""
+
+
+def register_configs() -> None:
+    """Register the root schema and every group schema with Hydra (idempotent)."""
+    store = ConfigStore.instance()
+    store.store(name="config_schema", node=Config)
+    for group, schemas in SCHEMAS.items():
+        for name, schema in schemas.items():
+            store.store(group=f"schema/{group}", name=name, node=schema)
+
+
+register_configs()
+
+
+# ---------------------------------------------------------------- validation
+
+
+def _require(ok: bool, key: str, rule: str, value: Any) -> None:
+    if not ok:
+        raise ConfigError(f"{key} must be {rule} (got {value!r})")
+
+
+def _validate_env(env: DictConfig) -> None:
+    if env.name != "turtlebot":
+        return
+    _require(env.linear_speed > 0, "env.linear_speed", "> 0", env.linear_speed)
+    _require(env.n_actions >= 2, "env.n_actions", ">= 2", env.n_actions)
+    _require(
+        env.omega_min < env.omega_max,
+        "env.omega_min",
+        f"< env.omega_max = {env.omega_max}",
+        env.omega_min,
+    )
+    _require(env.arena_half_width > 0, "env.arena_half_width", "> 0", env.arena_half_width)
+    _require(
+        0 < env.radius < env.arena_half_width,
+        "env.radius",
+        f"> 0 and < env.arena_half_width = {env.arena_half_width}",
+        env.radius,
+    )
+    _require(env.physics_timestep > 0, "env.physics_timestep", "> 0", env.physics_timestep)
+    substeps = env.control_timestep / env.physics_timestep
+    _require(
+        substeps >= 1 - 1e-9 and abs(substeps - round(substeps)) < 1e-6,
+        "env.control_timestep",
+        f"a positive multiple of env.physics_timestep = {env.physics_timestep}",
+        env.control_timestep,
+    )
+    _require(env.max_steps >= 1, "env.max_steps", ">= 1", env.max_steps)
+
+
+def _validate_reward(reward: DictConfig) -> None:
+    if reward.kind == "inverse":
+        _require(reward.cap > 0, "reward.cap", "> 0", reward.cap)
+        _require(reward.floor >= 0, "reward.floor", ">= 0", reward.floor)
+
+
+def _validate_learning(cfg: DictConfig) -> None:
+    for index, width in enumerate(cfg.network.num_cells):
+        _require(width >= 1, f"network.num_cells[{index}]", ">= 1", width)
+    loss = cfg.loss
+    _require(0 <= loss.gamma < 1, "loss.gamma", "in [0, 1)", loss.gamma)
+    _require(0 < loss.tau <= 1, "loss.tau", "in (0, 1]", loss.tau)
+    _require(
+        loss.hard_update_interval >= 1,
+        "loss.hard_update_interval",
+        ">= 1",
+        loss.hard_update_interval,
+    )
+    optim = cfg.optim
+    _require(optim.lr > 0 and math.isfinite(optim.lr), "optim.lr", "> 0", optim.lr)
+    _require(optim.weight_decay >= 0, "optim.weight_decay", ">= 0", optim.weight_decay)
+    if optim.max_grad_norm is not None:
+        _require(optim.max_grad_norm > 0, "optim.max_grad_norm", "> 0 or null", optim.max_grad_norm)
+    _require(
+        optim.updates_per_batch >= 1, "optim.updates_per_batch", ">= 1", optim.updates_per_batch
+    )
+    rb = cfg.replay_buffer
+    _require(rb.batch_size >= 1, "replay_buffer.batch_size", ">= 1", rb.batch_size)
+    _require(
+        rb.size >= rb.batch_size,
+        "replay_buffer.batch_size",
+        f"<= replay_buffer.size = {rb.size}",
+        rb.batch_size,
+    )
+    if rb.kind == "prioritized":
+        _require(rb.alpha >= 0, "replay_buffer.alpha", ">= 0", rb.alpha)
+        _require(0 <= rb.beta <= 1, "replay_buffer.beta", "in [0, 1]", rb.beta)
+
+
+def _validate_exploration(exploration: DictConfig) -> None:
+    if exploration.kind != "egreedy_frames":
+        return
+    for key in ("eps_init", "eps_end"):
+        value = exploration[key]
+        _require(0 <= value <= 1, f"exploration.{key}", "in [0, 1]", value)
+    _require(
+        exploration.eps_end <= exploration.eps_init,
+        "exploration.eps_end",
+        f"<= exploration.eps_init = {exploration.eps_init}",
+        exploration.eps_end,
+    )
+    _require(
+        exploration.annealing_frames >= 1,
+        "exploration.annealing_frames",
+        ">= 1",
+        exploration.annealing_frames,
+    )
+
+
+def _validate_loop(cfg: DictConfig) -> None:
+    col = cfg.collector
+    _require(col.frames_per_batch >= 1, "collector.frames_per_batch", ">= 1", col.frames_per_batch)
+    _require(
+        col.total_frames >= col.frames_per_batch,
+        "collector.total_frames",
+        f">= collector.frames_per_batch = {col.frames_per_batch}",
+        col.total_frames,
+    )
+    _require(
+        col.init_random_frames >= 0, "collector.init_random_frames", ">= 0", col.init_random_frames
+    )
+    _require(col.num_workers >= 1, "collector.num_workers", ">= 1", col.num_workers)
+    ev = cfg.eval
+    _require(ev.interval > 0, "eval.interval", "> 0", ev.interval)
+    _require(ev.steps >= 1, "eval.steps", ">= 1", ev.steps)
+    _require(
+        0 <= ev.window_start < ev.steps,
+        "eval.window_start",
+        f">= 0 and < eval.steps = {ev.steps}",
+        ev.window_start,
+    )
+    _require(
+        ev.circling_max_radius_error > 0,
+        "eval.circling_max_radius_error",
+        "> 0",
+        ev.circling_max_radius_error,
+    )
+    _require(cfg.train.num_threads >= 1, "train.num_threads", ">= 1", cfg.train.num_threads)
+
+
+def validate(cfg: DictConfig) -> DictConfig:
+    """Check the values a schema cannot; raise :class:`ConfigError` naming the field."""
+    _validate_env(cfg.env)
+    _validate_reward(cfg.reward)
+    _validate_exploration(cfg.exploration)
+    _validate_learning(cfg)
+    _validate_loop(cfg)
+    return cfg
+
+
+def to_container(cfg: DictConfig) -> dict[str, Any]:
+    """The resolved config as plain JSON-compatible data (enums as names)."""
+    return OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+
+
+def from_container(data: dict[str, Any]) -> DictConfig:
+    """Rebuild a typed config from :func:`to_container` output (e.g. a checkpoint)."""
+    cfg = OmegaConf.structured(Config)
+    for group, schemas in SCHEMAS.items():
+        value = data.get(group, {})
+        tag = "name" if group == "env" else "kind"
+        schema = schemas.get(value.get(tag)) if len(schemas) > 1 else None
+        schema = schema or next(iter(schemas.values()))
+        cfg[group] = OmegaConf.merge(OmegaConf.structured(schema), value)
+    rest = {key: value for key, value in data.items() if key not in SCHEMAS}
+    return OmegaConf.merge(cfg, rest)

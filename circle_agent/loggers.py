@@ -1,0 +1,48 @@
+"""Metric loggers: torchrl ``WandbLogger`` (always offline), ``CSVLogger`` or none."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from omegaconf import DictConfig
+from torchrl.record.loggers import CSVLogger, Logger, WandbLogger
+
+from circle_agent.config import to_container
+
+
+def make_logger(cfg: DictConfig, run_dir: Path, run_name: str) -> Logger | None:
+    """The configured logger writing inside ``run_dir``; ``None`` for ``logger=none``.
+
+    wandb runs offline: ``WANDB_MODE=offline`` is set before ``wandb.init``,
+    so it never asks for an account or opens a connection. The resolved
+    config is passed at init (offline runs drop later config updates).
+    """
+    kind = cfg.logger.kind
+    if kind == "none":
+        return None
+    if kind == "csv":
+        return CSVLogger(exp_name="csv", log_dir=str(run_dir))
+    if kind == "wandb":
+        os.environ["WANDB_MODE"] = "offline"
+        os.environ.setdefault("WANDB_SILENT", "true")
+        import wandb
+
+        return WandbLogger(
+            exp_name=run_name,
+            offline=True,
+            save_dir=str(run_dir),
+            project=cfg.logger.project,
+            group=cfg.logger.group,
+            config=to_container(cfg),
+            mode="offline",
+            settings=wandb.Settings(console="off", x_disable_stats=True),
+            log_env_packages=False,
+        )
+    raise ValueError(f"logger.kind: unknown logger {kind!r}")
+
+
+def close_logger(logger: Logger | None) -> None:
+    """Finish the wandb run (so the next job of a multirun starts its own)."""
+    if isinstance(logger, WandbLogger):
+        logger.experiment.finish()

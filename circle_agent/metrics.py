@@ -1,0 +1,77 @@
+"""Circle metrics of a trajectory: radius error, fitted circle, laps, ``circling``.
+
+Pure NumPy on an array of planar positions ``[T, 2]``; no TorchRL here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+def fit_circle(positions: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares circle through ``positions`` ``[T, 2]`` -> (centre, radius).
+
+    The algebraic (Kasa) fit: solve ``x^2 + y^2 = 2 a x + 2 b y + c`` for
+    (a, b, c) by linear least squares; centre (a, b), radius
+    ``sqrt(c + a^2 + b^2)``. Exact for points on a circle.
+    """
+    x, y = positions[:, 0], positions[:, 1]
+    design = np.stack([2 * x, 2 * y, np.ones_like(x)], axis=1)
+    (a, b, c), *_ = np.linalg.lstsq(design, x**2 + y**2, rcond=None)
+    return np.array([a, b]), float(np.sqrt(max(c + a**2 + b**2, 0.0)))
+
+
+def laps_around_origin(positions: np.ndarray) -> float:
+    """Net polar angle swept about the origin, in turns (sign dropped)."""
+    angle = np.unwrap(np.arctan2(positions[:, 1], positions[:, 0]))
+    return float(abs(angle[-1] - angle[0]) / (2 * np.pi))
+
+
+@dataclass(frozen=True)
+class CircleMetrics:
+    """What one greedy rollout says about circling; ``circling`` is the verdict."""
+
+    radius_error: float
+    """Mean ``| |p| - R |`` over the window (m)."""
+    center_offset: float
+    """Distance of the fitted circle's centre from the origin (m)."""
+    fitted_radius: float
+    laps: float
+    steps: int
+    """Steps the rollout lasted (fewer than asked if the robot left the arena)."""
+    circling: bool
+
+    def as_dict(self) -> dict[str, float | int | bool]:
+        return asdict(self)
+
+
+def circle_metrics(
+    positions: np.ndarray,
+    radius: float,
+    window_start: int,
+    max_radius_error: float,
+    min_laps: float,
+) -> CircleMetrics:
+    """Metrics on ``positions[window_start:]`` of one rollout.
+
+    A rollout that ended before ``window_start`` (the robot left the arena)
+    is measured on its whole length and never counts as ``circling``.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    steps = len(positions)
+    complete = steps > window_start + 2
+    window = positions[window_start:] if complete else positions
+    radius_error = float(np.abs(np.linalg.norm(window, axis=1) - radius).mean())
+    centre, fitted_radius = fit_circle(window)
+    laps = laps_around_origin(window)
+    circling = complete and radius_error <= max_radius_error and laps >= min_laps
+    return CircleMetrics(
+        radius_error=radius_error,
+        center_offset=float(np.linalg.norm(centre)),
+        fitted_radius=fitted_radius,
+        laps=laps,
+        steps=steps,
+        circling=bool(circling),
+    )

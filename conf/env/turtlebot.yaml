@@ -1,0 +1,16 @@
+# The dm_control TurtleBot3-sized robot (circle_agent/envs/turtlebot.py).
+defaults:
+  - /schema/env@_here_: turtlebot
+  - _self_
+
+linear_speed: 0.3        # m/s, constant; the R = 3 m circle needs omega = 0.1 rad/s
+omega_min: -1.0          # rad/s, the report's action range
+omega_max: 1.0
+n_actions: 21            # grid -1.0, -0.9, ..., 1.0
+radius: 3.0              # target circle around the origin (m)
+arena_half_width: 10.0   # leaving [-10, 10]^2 terminates the episode
+control_timestep: 0.1    # s per action
+physics_timestep: 0.01   # s per MuJoCo step (10 substeps per action)
+max_steps: 500           # training episode length (the report used 5000)
+random_heading: false    # start heading 0 (+x) at the origin
+obs: xy_heading          # xy (the report) | xy_heading (adds cos, sin of heading)

@@ -1,0 +1,10 @@
+# Greedy rollouts from the origin every `interval` frames and at the end.
+defaults:
+  - /schema/eval@_here_: eval
+  - _self_
+
+interval: 10000
+steps: 2000
+window_start: 500                 # metrics use steps 500..end
+circling_max_radius_error: 0.25   # circling: mean |r - R| <= 0.25 m ...
+circling_min_laps: 1.0            # ... and at least one lap around the origin

@@ -1,0 +1,11 @@
+# DQN (Mnih et al. 2015) with a target network.
+defaults:
+  - /schema/loss@_here_: dqn
+  - _self_
+
+double_dqn: false
+loss_function: l2
+gamma: 0.99
+target_update: soft      # soft: Polyak averaging with tau per update | hard: copy every hard_update_interval updates
+tau: 0.005
+hard_update_interval: 1000

@@ -1,0 +1,10 @@
+# Adam on the Q network; updates_per_batch gradient steps per collected batch
+# (update-to-data ratio = updates_per_batch / collector.frames_per_batch).
+defaults:
+  - /schema/optim@_here_: adam
+  - _self_
+
+lr: 0.001
+weight_decay: 0.0
+max_grad_norm: 10.0
+updates_per_batch: 8

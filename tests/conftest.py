@@ -1,0 +1,56 @@
+"""Shared fixtures: configs composed from the real ``conf/``, and CLI runners."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+
+from circle_agent.config import CONF_DIR
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+TINY_RUN = [
+    "collector.total_frames=640",
+    "collector.frames_per_batch=32",
+    "collector.init_random_frames=320",
+    "eval.interval=320",
+    "eval.steps=60",
+    "eval.window_start=20",
+    "replay_buffer.batch_size=32",
+    "optim.updates_per_batch=2",
+    "train.progress_bar=false",
+]
+"""Overrides that shrink a training run to a few seconds."""
+
+
+def compose_config(overrides: list[str] | None = None) -> DictConfig:
+    """The config ``python -m circle_agent.train`` would see for these overrides."""
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        return compose("config", overrides=overrides or [])
+
+
+@pytest.fixture
+def make_cfg() -> Callable[..., DictConfig]:
+    return compose_config
+
+
+def run_module(
+    module: str, args: list[str], cwd: Path, timeout: float = 300
+) -> subprocess.CompletedProcess:
+    """Run ``python -m module args`` as a user would, from ``cwd``."""
+    env = dict(os.environ, RL_WARNINGS="False", WANDB_MODE="offline", WANDB_SILENT="true")
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )

@@ -1,0 +1,65 @@
+"""Checkpoints: round trip to a greedy policy, and clear errors for bad files."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from circle_agent import load_policy
+from circle_agent.agent import make_agent
+from circle_agent.checkpoint import (
+    BEST,
+    CHECKPOINT_DIR,
+    CheckpointLoadError,
+    read_config,
+    training_checkpoint,
+)
+from circle_agent.envs import make_env
+from circle_agent.exploration import make_exploration
+
+from .conftest import compose_config
+
+
+@pytest.fixture
+def saved(tmp_path):
+    cfg = compose_config(["env.n_actions=11", "network.num_cells=[32,32]"])
+    agent = make_agent(cfg)
+    counters = {"frames": 1234}
+    path = tmp_path / CHECKPOINT_DIR / BEST
+    training_checkpoint(agent, make_exploration(cfg), counters, cfg).save(path)
+    return cfg, agent, tmp_path, path
+
+
+def test_load_policy_restores_the_greedy_policy(saved):
+    _, agent, run_dir, _ = saved
+    policy, loaded_cfg = load_policy(run_dir)  # a run dir means its best.pt
+    assert loaded_cfg.env.n_actions == 11 and list(loaded_cfg.network.num_cells) == [32, 32]
+    obs = TensorDict({"observation": torch.randn(50, 4)}, batch_size=[50])
+    assert torch.equal(policy(obs.clone())["action"], agent.q_network(obs.clone())["action"])
+    rollout = make_env(loaded_cfg).rollout(20, policy)  # acts on make_env(cfg)
+    assert rollout.shape == (20,)
+
+
+def test_config_is_stored_resolved(saved):
+    *_, path = saved
+    assert read_config(path).env.n_actions == 11
+
+
+def test_missing_and_corrupt_checkpoints_raise_one_line_errors(saved, tmp_path):
+    _, _, _, path = saved
+    with pytest.raises(CheckpointLoadError, match="no such checkpoint"):
+        load_policy(tmp_path / "nope.pt")
+    empty_dir = tmp_path / "empty"
+    empty_dir.mkdir()
+    with pytest.raises(CheckpointLoadError, match="holds no"):
+        load_policy(empty_dir)
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(path.read_bytes()[:200])
+    with pytest.raises(CheckpointLoadError, match="not a readable checkpoint") as info:
+        load_policy(corrupt)
+    assert "\n" not in str(info.value)
+    text = tmp_path / "text.pt"
+    text.write_text("hello")
+    with pytest.raises(CheckpointLoadError):
+        load_policy(text)
