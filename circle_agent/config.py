@@ -84,6 +84,8 @@ class TurtleBotEnvConfig(EnvConfig):
     physics_timestep: float = 0.01
     max_steps: int = 500
     random_heading: bool = False
+    start_radius: float = 0.0
+    num_robots: int = 1
     obs: Observation = Observation.xy_heading
 
 
@@ -235,7 +237,7 @@ class Config:
 
 SCHEMAS: dict[str, dict[str, type]] = {
     "env": {"turtlebot": TurtleBotEnvConfig},
-    "reward": {"inverse": InverseRewardConfig},
+    "reward": {"inverse": InverseRewardConfig, "tangential": InverseRewardConfig},
     "network": {"mlp": NetworkConfig},
     "loss": {"dqn": LossConfig},
     "exploration": {"egreedy_frames": EGreedyFramesConfig},
@@ -303,10 +305,17 @@ def _validate_env(env: DictConfig) -> None:
         env.control_timestep,
     )
     _require(env.max_steps >= 1, "env.max_steps", ">= 1", env.max_steps)
+    _require(env.num_robots >= 1, "env.num_robots", ">= 1", env.num_robots)
+    _require(
+        0 <= env.start_radius < env.arena_half_width,
+        "env.start_radius",
+        f">= 0 and < env.arena_half_width = {env.arena_half_width}",
+        env.start_radius,
+    )
 
 
 def _validate_reward(reward: DictConfig) -> None:
-    if reward.kind == "inverse":
+    if reward.kind in ("inverse", "tangential"):
         _require(reward.cap > 0, "reward.cap", "> 0", reward.cap)
         _require(reward.floor >= 0, "reward.floor", ">= 0", reward.floor)
 

@@ -88,7 +88,7 @@ class EvaluationHistory:
 
 def make_eval_env(cfg: DictConfig) -> EnvBase:
     """The evaluation environment: start at the origin facing +x, ``eval.steps`` long."""
-    return make_env(cfg, max_steps=cfg.eval.steps, random_heading=False)
+    return make_env(cfg, evaluation=True)
 
 
 def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Evaluation:

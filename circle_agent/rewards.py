@@ -1,10 +1,12 @@
 """Circle rewards: pure, vectorised functions of the robot's planar position.
 
-Every reward in the project is a :class:`CircleReward`: it maps positions of
-shape ``[..., 2]`` (metres, world frame) to rewards of shape ``[...]``. The
-formulas use only arithmetic, ``abs``, ``sum`` and ``clip``, so the same object
-serves the dm_control task (one NumPy position per step) and the TorchRL reward
-transform (batched torch tensors): a variant is defined once.
+Every reward in the project is a :class:`CircleReward`: it maps planar
+positions ``[..., 2]`` (metres, world frame) and velocities ``[..., 2+]``
+(m/s; only some variants read them) to rewards ``[...]``: a function of the
+state reached, as the report's R(s). The formulas use only arithmetic,
+``abs``, ``sum`` and ``clip``, so the same object serves the dm_control task
+(NumPy arrays) and the TorchRL reward transform (batched torch tensors): a
+variant is defined once.
 
 The variants come from the report's Sec. 2.2 and Fig. 3: with ``e = |R - r|``
 the distance from the target circle of radius ``R`` and ``r = |(x, y)|``,
@@ -39,8 +41,8 @@ class CircleReward:
 
     radius: float
 
-    def __call__(self, position: Array) -> Array:
-        """Reward of being at ``position`` (shape ``[..., 2]``) -> shape ``[...]``."""
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        """Reward of being at ``position`` ``[..., 2]`` moving at ``velocity`` -> ``[...]``."""
         raise NotImplementedError
 
     def of_distance(self, distance: torch.Tensor) -> torch.Tensor:
@@ -59,9 +61,29 @@ class InverseErrorReward(CircleReward):
     cap: float = 10.0
     floor: float = 0.0
 
-    def __call__(self, position: Array) -> Array:
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
         # min(1/e, cap) == 1 / max(e, 1/cap): finite on the ring, no 1/0.
         reward = 1.0 / radius_error(position, self.radius).clip(min=1.0 / self.cap)
         if self.floor > 0:
             reward = reward * (reward >= self.floor)
         return reward
+
+
+@dataclass(frozen=True)
+class TangentialReward(InverseErrorReward):
+    """The inverse-error reward, paid only for moving along the circle.
+
+    ``min(1/e, cap) * |sin a|``, where ``a`` is the angle between the position
+    and the velocity: full reward when driving tangentially (around the
+    origin), none when driving straight towards or away from it. Spinning on
+    the spot or weaving across the ring earns less than going round.
+    """
+
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        if velocity is None:
+            raise ValueError("TangentialReward needs the velocity")
+        velocity = velocity[..., :2]
+        cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
+        norms = distance_from_origin(position) * distance_from_origin(velocity)
+        alignment = cross / norms.clip(min=1e-9)
+        return super().__call__(position) * alignment

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from circle_agent.rewards import InverseErrorReward, radius_error
+from circle_agent.rewards import InverseErrorReward, TangentialReward, radius_error
 
 
 def at_distance(reward, r):
@@ -54,3 +54,17 @@ def test_of_distance_and_radius_error():
     distances = torch.tensor([0.0, 2.0, 3.0, 4.0])
     torch.testing.assert_close(reward.of_distance(distances), torch.tensor([1 / 3, 1.0, 10.0, 1.0]))
     assert float(radius_error(np.array([0.0, -4.0]), 3.0)) == pytest.approx(1.0)
+
+
+def test_tangential_pays_for_driving_along_the_circle_only():
+    reward = TangentialReward(radius=3.0, cap=10.0)
+    on_ring = np.array([3.0, 0.0])
+    assert float(reward(on_ring, np.array([0.0, 0.3, 0.0]))) == pytest.approx(10.0)
+    assert float(reward(on_ring, np.array([0.0, -0.3, 0.0]))) == pytest.approx(10.0)  # clockwise
+    assert float(reward(on_ring, np.array([0.3, 0.0, 0.0]))) == pytest.approx(0.0)  # outwards
+    diagonal = np.array([0.3, 0.3, 0.0]) / np.sqrt(2)
+    assert float(reward(on_ring, diagonal)) == pytest.approx(10.0 * np.sqrt(0.5))
+    inside = np.array([0.0, 2.0])
+    assert float(reward(inside, np.array([-0.3, 0.0]))) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="velocity"):
+        reward(on_ring)

@@ -13,12 +13,13 @@ from torchrl.envs import (
 )
 
 from circle_agent.envs import turtlebot
+from circle_agent.envs.multi_robot import MultiRobotEnv
 from circle_agent.envs.transforms import (
     CircleRewardTransform,
     DiscreteOmegaAction,
     policy_observation,
 )
-from circle_agent.rewards import CircleReward, InverseErrorReward
+from circle_agent.rewards import CircleReward, InverseErrorReward, TangentialReward
 
 
 def make_reward(cfg: DictConfig) -> CircleReward:
@@ -26,21 +27,26 @@ def make_reward(cfg: DictConfig) -> CircleReward:
     reward = cfg.reward
     if reward.kind == "inverse":
         return InverseErrorReward(radius=cfg.env.radius, cap=reward.cap, floor=reward.floor)
+    if reward.kind == "tangential":
+        return TangentialReward(radius=cfg.env.radius, cap=reward.cap, floor=reward.floor)
     raise ValueError(f"reward.kind: unknown reward {reward.kind!r}")
 
 
 def make_env(
     cfg: DictConfig,
     *,
+    evaluation: bool = False,
     max_steps: int | None = None,
-    random_heading: bool | None = None,
     seed: int | None = None,
 ) -> TransformedEnv:
     """The TurtleBot task wrapped for TorchRL, from a config composed from ``conf/``.
 
-    Keyword arguments override ``cfg.env.max_steps`` and
-    ``cfg.env.random_heading`` (evaluation uses its own rollout length and
-    starts facing +x). Transforms, innermost first:
+    With ``env.num_robots == 1`` the base env is torchrl's ``DMControlWrapper``
+    around :func:`turtlebot.load`; with more, it is :class:`MultiRobotEnv`
+    (batch size ``[num_robots]``, robots reset independently).
+    ``evaluation=True`` gives the evaluation env instead: one robot, starting
+    at the origin facing +x, ``eval.steps`` long. ``max_steps`` overrides the
+    episode length. Transforms, innermost first:
 
     1. ``DiscreteOmegaAction``: ``Categorical(n_actions)`` -> omega grid;
     2. ``DoubleToFloat``: dm_control's float64 observations -> float32;
@@ -51,26 +57,33 @@ def make_env(
     """
     env_cfg = cfg.env
     reward = make_reward(cfg)
-    dm_env = turtlebot.load(
+    num_robots = 1 if evaluation else env_cfg.num_robots
+    task_kwargs = dict(
         linear_speed=env_cfg.linear_speed,
         radius=env_cfg.radius,
         arena_half_width=env_cfg.arena_half_width,
         omega_range=(env_cfg.omega_min, env_cfg.omega_max),
         control_timestep=env_cfg.control_timestep,
         physics_timestep=env_cfg.physics_timestep,
-        # StepCounter truncates on the TorchRL side; one mechanism only.
-        max_steps=None,
-        random_heading=env_cfg.random_heading if random_heading is None else random_heading,
+        random_heading=env_cfg.random_heading and not evaluation,
+        start_radius=0.0 if evaluation else env_cfg.start_radius,
         reward=reward,
     )
+    if max_steps is None:
+        max_steps = cfg.eval.steps if evaluation else env_cfg.max_steps
+    if num_robots == 1:
+        # StepCounter truncates on the TorchRL side; one mechanism only.
+        base_env = DMControlWrapper(turtlebot.load(max_steps=None, **task_kwargs))
+    else:
+        base_env = MultiRobotEnv(num_robots, **task_kwargs)
     env = TransformedEnv(
-        DMControlWrapper(dm_env),
+        base_env,
         DiscreteOmegaAction(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions),
     )
     env.append_transform(DoubleToFloat())
     env.append_transform(CircleRewardTransform(reward))
     env.append_transform(policy_observation(env_cfg.obs.name, env_cfg.arena_half_width))
-    env.append_transform(StepCounter(max_steps or env_cfg.max_steps))
+    env.append_transform(StepCounter(max_steps))
     env.append_transform(RewardSum())
     env.append_transform(InitTracker())
     if seed is not None:

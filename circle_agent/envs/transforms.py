@@ -75,10 +75,10 @@ class DiscreteOmegaAction(Transform):
 
 
 class CircleRewardTransform(Transform):
-    """Sets ``reward`` to ``reward_fn(next position)`` on every step."""
+    """Sets ``reward`` to ``reward_fn(next position, next velocity)`` on every step."""
 
-    def __init__(self, reward_fn: CircleReward, position_key: str = "position"):
-        super().__init__(in_keys=[position_key], out_keys=["reward"])
+    def __init__(self, reward_fn: CircleReward):
+        super().__init__(in_keys=["position", "velocity"], out_keys=["reward"])
         self.reward_fn = reward_fn
         self._dtype = torch.get_default_dtype()
 
@@ -89,8 +89,8 @@ class CircleRewardTransform(Transform):
         return reward_spec
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        position = next_tensordict.get(self.in_keys[0])
-        reward = self.reward_fn(position).unsqueeze(-1).to(self._dtype)
+        position, velocity = (next_tensordict.get(key) for key in self.in_keys)
+        reward = self.reward_fn(position, velocity).unsqueeze(-1).to(self._dtype)
         next_tensordict.set(self.out_keys[0], reward)
         return next_tensordict
 

@@ -9,16 +9,24 @@ truncates them (discount 1).
 
 Written in the shape of ``dm_control/suite/point_mass.py``: a ``Physics``
 subclass with named read-outs, a ``base.Task`` subclass, and ``load()``.
+
+The same model can hold ``num_robots`` independent copies of the robot
+(:func:`get_model`): they share the floor but never touch each other, and
+:class:`MultiRobotCircleTask` drives them all with one action per robot. The
+single-robot :class:`CircleTask` is the reference; ``envs/multi_robot.py``
+puts the multi-robot task behind a batched TorchRL environment.
 """
 
 from __future__ import annotations
 
 import collections
+import copy
 import dataclasses
 import functools
 import math
 import os
 import pathlib
+import xml.etree.ElementTree as ET
 
 # Rendering stays off unless asked for (MUJOCO_GL=egl or osmesa): otherwise
 # dm_control probes GLFW at import and warns on machines without a display.
@@ -54,9 +62,48 @@ def default_reward(radius: float = DEFAULT_RADIUS) -> CircleReward:
     return InverseErrorReward(radius=radius, cap=2.0, floor=0.3)
 
 
-def get_model(radius: float = DEFAULT_RADIUS) -> mjcf.RootElement:
-    """The MJCF model with the target circle of ``radius`` drawn on the floor."""
-    model = mjcf.from_path(str(_XML_PATH))
+def robot_name(name: str, index: int, num_robots: int) -> str:
+    """Name of element ``name`` of robot ``index``: unchanged in the one-robot model."""
+    return name if num_robots == 1 else f"{name}_{index}"
+
+
+def _replicate_robot(xml: str, num_robots: int) -> str:
+    """The model XML with its robot (body and motors) copied ``num_robots`` times.
+
+    Copies get the suffix ``_i`` on every name and joint reference. Their
+    collision geoms get ``contype=2, conaffinity=1``: each collides with the
+    floor (contype 1) but no two robots collide with each other.
+    """
+    root = ET.fromstring(xml)
+    worldbody, actuator = root.find("worldbody"), root.find("actuator")
+    robot = worldbody.find("body[@name='robot']")
+    motors = list(actuator)
+    worldbody.remove(robot)
+    for motor in motors:
+        actuator.remove(motor)
+    for index in range(num_robots):
+        clone = copy.deepcopy(robot)
+        for element in clone.iter():
+            if "name" in element.attrib:
+                element.set("name", robot_name(element.get("name"), index, num_robots))
+            if element.tag == "geom" and element.get("class") != "visual":
+                element.set("contype", "2")
+                element.set("conaffinity", "1")
+        worldbody.append(clone)
+        for motor in motors:
+            clone = copy.deepcopy(motor)
+            for key in ("name", "joint"):
+                clone.set(key, robot_name(clone.get(key), index, num_robots))
+            actuator.append(clone)
+    return ET.tostring(root, encoding="unicode")
+
+
+def get_model(radius: float = DEFAULT_RADIUS, num_robots: int = 1) -> mjcf.RootElement:
+    """The MJCF model with ``num_robots`` robots and the target circle of ``radius``."""
+    xml = _XML_PATH.read_text()
+    if num_robots > 1:
+        xml = _replicate_robot(xml, num_robots)
+    model = mjcf.from_xml_string(xml)
     half_length = math.pi * radius / _RING_SEGMENTS
     for index in range(_RING_SEGMENTS):
         angle = 2 * math.pi * (index + 0.5) / _RING_SEGMENTS
@@ -75,6 +122,18 @@ def get_model(radius: float = DEFAULT_RADIUS) -> mjcf.RootElement:
     return model
 
 
+def make_physics(
+    radius: float = DEFAULT_RADIUS,
+    num_robots: int = 1,
+    physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
+) -> Physics:
+    """Compile the model into a :class:`Physics` with the given integration step."""
+    model = get_model(radius, num_robots)
+    physics = Physics.from_xml_string(model.to_xml_string(), model.get_assets())
+    physics.model.opt.timestep = physics_timestep
+    return physics
+
+
 def load(
     linear_speed: float = DEFAULT_LINEAR_SPEED,
     radius: float = DEFAULT_RADIUS,
@@ -84,10 +143,11 @@ def load(
     physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
     max_steps: int | None = DEFAULT_MAX_STEPS,
     random_heading: bool = False,
+    start_radius: float = 0.0,
     reward: CircleReward | None = None,
     random: int | np.random.RandomState | None = None,
 ) -> control.Environment:
-    """Build the circle-driving environment.
+    """Build the (single-robot) circle-driving environment.
 
     Args:
         linear_speed: constant forward speed v (m/s). With the defaults the
@@ -102,18 +162,19 @@ def load(
             no limit (e.g. when a TorchRL ``StepCounter`` truncates instead).
         random_heading: start each episode with a uniformly random heading
             instead of heading 0 (along +x).
+        start_radius: start each episode at a uniformly random point of the
+            disc of this radius around the origin (0: at the origin).
         reward: the task's reward; defaults to :func:`default_reward`.
-        random: seed or ``RandomState`` for the initial heading.
+        random: seed or ``RandomState`` for the initial state.
     """
-    model = get_model(radius)
-    physics = Physics.from_xml_string(model.to_xml_string(), model.get_assets())
-    physics.model.opt.timestep = physics_timestep
+    physics = make_physics(radius, 1, physics_timestep)
     task = CircleTask(
         linear_speed=linear_speed,
         radius=radius,
         arena_half_width=arena_half_width,
         omega_range=omega_range,
         random_heading=random_heading,
+        start_radius=start_radius,
         reward=reward,
         random=random,
     )
@@ -127,136 +188,238 @@ def load(
 
 
 class Physics(mujoco.Physics):
-    """Physics with named read-outs of the robot's planar state.
+    """Physics with named read-outs of the robots' planar states.
 
-    Indices are looked up once (``_index``): dm_control's named indexing costs
-    several microseconds per access, a large share of a 0.1 s control step.
+    The plural methods return one row per robot; the singular ones read robot
+    0, the only robot of the one-robot model. Indices are looked up once
+    (``_index``): dm_control's named indexing costs several microseconds per
+    access, a large share of a 0.1 s control step.
     """
 
     @functools.cached_property
     def _index(self) -> _RobotIndex:
         model = self.model
-        root = model.name2id("root", "joint")
+        bodies = {model.id2name(i, "body") for i in range(model.nbody)}
+        num_robots = 1 if "robot" in bodies else sum(1 for b in bodies if b.startswith("robot_"))
+
+        def ids(name: str, kind: str) -> np.ndarray:
+            return np.array(
+                [model.name2id(robot_name(name, i, num_robots), kind) for i in range(num_robots)]
+            )
+
+        roots = ids("root", "joint")
+        wheels = [ids(name, "joint") for name in ("left_wheel", "right_wheel")]
+        qvel = model.jnt_dofadr[roots]
         return _RobotIndex(
-            body=model.name2id("robot", "body"),
-            qpos=int(model.jnt_qposadr[root]),
-            qvel=int(model.jnt_dofadr[root]),
-            wheel_qvel=[
-                int(model.jnt_dofadr[model.name2id(name, "joint")])
-                for name in ("left_wheel", "right_wheel")
-            ],
-            motors=[model.name2id(name, "actuator") for name in ("left_motor", "right_motor")],
+            body=ids("robot", "body"),
+            qpos=model.jnt_qposadr[roots][:, None] + np.arange(7),
+            qvel=qvel[:, None] + np.arange(6),
+            planar_qvel=qvel[:, None] + np.array([0, 1, 5]),
+            wheel_qvel=np.stack([model.jnt_dofadr[w] for w in wheels], axis=1),
+            motors=np.stack(
+                [ids("left_motor", "actuator"), ids("right_motor", "actuator")], axis=1
+            ),
         )
 
+    @property
+    def num_robots(self) -> int:
+        return len(self._index.body)
+
+    def robot_positions(self) -> np.ndarray:
+        """(x, y) of each robot's wheel-axle midpoint in the world frame (m), ``[N, 2]``."""
+        return self.data.xpos[self._index.body, :2]
+
+    def robot_headings(self) -> np.ndarray:
+        """Yaw of each robot (rad, in (-pi, pi]), 0 when facing +x, ``[N]``."""
+        xmat = self.data.xmat[self._index.body]
+        # A body's x axis in world coordinates is the first column of its rotation.
+        return np.arctan2(xmat[:, 3], xmat[:, 0])
+
+    def robot_velocities(self) -> np.ndarray:
+        """(vx, vy, yaw rate) of each robot, world frame (m/s, rad/s), ``[N, 3]``."""
+        return self.data.qvel[self._index.planar_qvel]
+
+    def robot_ups(self) -> np.ndarray:
+        """Each robot's body z axis in the world frame, ``[N, 3]``; (0, 0, 1) when upright."""
+        return self.data.xmat[self._index.body][:, [2, 5, 8]]
+
     def robot_position(self) -> np.ndarray:
-        """(x, y) of the wheel-axle midpoint in the world frame (m)."""
-        return self.data.xpos[self._index.body, :2].copy()
+        """(x, y) of robot 0's wheel-axle midpoint in the world frame (m)."""
+        return self.robot_positions()[0]
 
     def robot_heading(self) -> float:
-        """Yaw of the robot (rad, in (-pi, pi]), 0 when facing +x."""
-        xmat = self.data.xmat[self._index.body]
-        # Body x axis in world coordinates is the first column of the rotation.
-        return math.atan2(xmat[3], xmat[0])
+        """Yaw of robot 0 (rad, in (-pi, pi]), 0 when facing +x."""
+        return float(self.robot_headings()[0])
 
     def robot_velocity(self) -> np.ndarray:
-        """(vx, vy, yaw rate): world-frame planar velocity (m/s) and yaw rate (rad/s)."""
-        start = self._index.qvel
-        return self.data.qvel[[start, start + 1, start + 5]].copy()
+        """(vx, vy, yaw rate) of robot 0: world-frame velocity (m/s) and yaw rate (rad/s)."""
+        return self.robot_velocities()[0]
 
     def robot_up(self) -> np.ndarray:
-        """The robot's body z axis in the world frame; (0, 0, 1) when upright."""
-        return self.data.xmat[self._index.body].reshape(3, 3)[:, 2].copy()
+        """Robot 0's body z axis in the world frame; (0, 0, 1) when upright."""
+        return self.robot_ups()[0]
 
-    def set_wheel_speeds(self, left: float, right: float) -> None:
-        """Velocity-servo targets of the two wheels (rad/s)."""
-        self.data.ctrl[self._index.motors] = (left, right)
+    def set_wheel_speeds(self, left: np.ndarray | float, right: np.ndarray | float) -> None:
+        """Velocity-servo targets of the wheels (rad/s), one value (or row) per robot."""
+        motors = self._index.motors
+        self.data.ctrl[motors[:, 0]] = left
+        self.data.ctrl[motors[:, 1]] = right
 
-    def place_robot(self, heading: float, linear_speed: float) -> None:
-        """Put the robot at the origin, facing ``heading``, already at speed.
+    def place_robots(
+        self,
+        robots: np.ndarray,
+        positions: np.ndarray,
+        headings: np.ndarray,
+        linear_speed: float,
+    ) -> None:
+        """Put ``robots`` (indices) at ``positions`` ``[n, 2]``, facing ``headings``, at speed.
 
         Starting at the cruise speed (wheels rolling without slip) means the
-        trajectory matches the unicycle model from the first step.
+        trajectory matches the unicycle model from the first step. Call
+        ``forward()`` afterwards when not inside ``reset_context()``.
         """
         index = self._index
-        qpos = [0.0, 0.0, WHEEL_RADIUS, math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
-        self.data.qpos[index.qpos : index.qpos + 7] = qpos
-        qvel = [linear_speed * math.cos(heading), linear_speed * math.sin(heading), 0, 0, 0, 0]
-        self.data.qvel[index.qvel : index.qvel + 6] = qvel
+        headings = np.asarray(headings, dtype=np.float64)
+        zeros = np.zeros_like(headings)
+        x, y = np.asarray(positions, dtype=np.float64).reshape(-1, 2).T
+        self.data.qpos[index.qpos[robots]] = np.stack(
+            [
+                x,
+                y,
+                zeros + WHEEL_RADIUS,
+                np.cos(headings / 2),
+                zeros,
+                zeros,
+                np.sin(headings / 2),
+            ],
+            axis=-1,
+        )
+        speed = np.stack(
+            [linear_speed * np.cos(headings), linear_speed * np.sin(headings)], axis=-1
+        )
+        self.data.qvel[index.qvel[robots]] = np.concatenate(
+            [speed, np.zeros((len(headings), 4))], axis=-1
+        )
         wheel_speed = linear_speed / WHEEL_RADIUS
-        self.data.qvel[index.wheel_qvel] = wheel_speed
-        self.set_wheel_speeds(wheel_speed, wheel_speed)
+        self.data.qvel[index.wheel_qvel[robots]] = wheel_speed
+        self.data.ctrl[index.motors[robots]] = wheel_speed
 
 
 @dataclasses.dataclass(frozen=True)
 class _RobotIndex:
-    """Addresses of the robot's body, joints and actuators in the MuJoCo arrays."""
+    """Addresses in the MuJoCo arrays, one row per robot."""
 
-    body: int
-    qpos: int
-    qvel: int
-    wheel_qvel: list[int]
-    motors: list[int]
+    body: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    planar_qvel: np.ndarray
+    wheel_qvel: np.ndarray
+    motors: np.ndarray
 
 
-def wheel_speeds(linear_speed: float, omega: float) -> tuple[float, float]:
-    """Differential drive: (left, right) wheel angular speeds for (v, omega)."""
+def wheel_speeds(linear_speed: float, omega):
+    """Differential drive: (left, right) wheel angular speeds for (v, omega).
+
+    ``omega`` may be a float or an array (one per robot).
+    """
     half_track = WHEEL_SEPARATION / 2
     left = (linear_speed - omega * half_track) / WHEEL_RADIUS
     right = (linear_speed + omega * half_track) / WHEEL_RADIUS
     return left, right
 
 
-class CircleTask(base.Task):
-    """Drive at constant speed; the action is the angular velocity omega."""
+class MultiRobotCircleTask(base.Task):
+    """Drive ``num_robots`` robots at constant speed; the action is one omega per robot.
+
+    Observations, rewards and the "outside the workspace" test have one row
+    per robot. :meth:`reset_robots` restarts any subset at the origin, which is
+    how the batched TorchRL environment resets each robot independently.
+    """
 
     def __init__(
         self,
+        num_robots: int = 1,
         linear_speed: float = DEFAULT_LINEAR_SPEED,
         radius: float = DEFAULT_RADIUS,
         arena_half_width: float = DEFAULT_ARENA_HALF_WIDTH,
         omega_range: tuple[float, float] = DEFAULT_OMEGA_RANGE,
         random_heading: bool = False,
+        start_radius: float = 0.0,
         reward: CircleReward | None = None,
         random: int | np.random.RandomState | None = None,
     ) -> None:
+        self.num_robots = int(num_robots)
         self.linear_speed = float(linear_speed)
         self.radius = float(radius)
         self.arena_half_width = float(arena_half_width)
         self.omega_range = (float(omega_range[0]), float(omega_range[1]))
         self.random_heading = random_heading
+        self.start_radius = float(start_radius)
         self.reward = reward if reward is not None else default_reward(radius)
         super().__init__(random=random)
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        """One continuous action: omega in ``omega_range`` (rad/s)."""
+        """One continuous action per robot: omega in ``omega_range`` (rad/s)."""
         low, high = self.omega_range
         return specs.BoundedArray(
-            shape=(1,), dtype=np.float64, minimum=low, maximum=high, name="omega"
+            shape=(self.num_robots,), dtype=np.float64, minimum=low, maximum=high, name="omega"
         )
 
+    def reset_robots(self, physics: Physics, robots: np.ndarray) -> None:
+        """Restart ``robots`` (indices): at the origin, or uniformly in the disc of
+        ``start_radius``; facing +x, or a uniformly random heading."""
+        count = len(robots)
+        positions = np.zeros((count, 2))
+        if self.start_radius > 0:
+            # Uniform over the disc: radius R sqrt(u), angle uniform.
+            radius = self.start_radius * np.sqrt(self.random.uniform(size=count))
+            angle = self.random.uniform(-math.pi, math.pi, size=count)
+            positions = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=-1)
+        if self.random_heading:
+            headings = self.random.uniform(-math.pi, math.pi, size=count)
+        else:
+            headings = np.zeros(count)
+        physics.place_robots(robots, positions, headings, self.linear_speed)
+
     def initialize_episode(self, physics: Physics) -> None:
-        heading = self.random.uniform(-math.pi, math.pi) if self.random_heading else 0.0
-        physics.place_robot(heading, self.linear_speed)
+        self.reset_robots(physics, np.arange(self.num_robots))
         super().initialize_episode(physics)
 
     def before_step(self, action, physics: Physics) -> None:
         low, high = self.omega_range
-        omega = float(np.clip(np.asarray(action).reshape(-1)[0], low, high))
+        omega = np.clip(np.asarray(action, dtype=np.float64).reshape(self.num_robots), low, high)
         physics.set_wheel_speeds(*wheel_speeds(self.linear_speed, omega))
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        heading = physics.robot_heading()
+        headings = physics.robot_headings()
         obs = collections.OrderedDict()
-        obs["position"] = physics.robot_position()
-        obs["heading"] = np.array([math.cos(heading), math.sin(heading)])
-        obs["velocity"] = physics.robot_velocity()
+        obs["position"] = physics.robot_positions().copy()
+        obs["heading"] = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+        obs["velocity"] = physics.robot_velocities().copy()
         return obs
 
-    def get_reward(self, physics: Physics) -> float:
-        return float(self.reward(physics.robot_position()))
+    def get_reward(self, physics: Physics) -> np.ndarray:
+        return self.reward(physics.robot_positions(), physics.robot_velocities())
+
+    def outside(self, physics: Physics) -> np.ndarray:
+        """Which robots are outside the workspace, ``[N]`` bool."""
+        return np.any(np.abs(physics.robot_positions()) > self.arena_half_width, axis=-1)
 
     def get_termination(self, physics: Physics) -> float | None:
-        """0.0 (terminal, discount 0) once the robot is outside the workspace."""
-        if np.any(np.abs(physics.robot_position()) > self.arena_half_width):
-            return 0.0
-        return None
+        """0.0 (terminal) once every robot is outside the workspace."""
+        return 0.0 if self.outside(physics).all() else None
+
+
+class CircleTask(MultiRobotCircleTask):
+    """The single-robot task: observations of robot 0, a float reward."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(num_robots=1, **kwargs)
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        return collections.OrderedDict(
+            (key, value[0]) for key, value in super().get_observation(physics).items()
+        )
+
+    def get_reward(self, physics: Physics) -> float:
+        return float(super().get_reward(physics)[0])

@@ -12,5 +12,7 @@ arena_half_width: 10.0   # leaving [-10, 10]^2 terminates the episode
 control_timestep: 0.1    # s per action
 physics_timestep: 0.01   # s per MuJoCo step (10 substeps per action)
 max_steps: 500           # training episode length (the report used 5000)
-random_heading: false    # start heading 0 (+x) at the origin
+random_heading: false    # training episodes start facing +x (true: a random heading)
+start_radius: 0.0        # training episodes start at the origin (> 0: uniform in that disc)
+num_robots: 1            # robots driving at once in one MuJoCo model (batched env when > 1)
 obs: xy_heading          # xy (the report) | xy_heading (adds cos, sin of heading)
