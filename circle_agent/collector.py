@@ -13,17 +13,22 @@ from torchrl.envs import EnvBase
 from circle_agent.envs import make_env
 
 
-def _worker_env(cfg: DictConfig) -> EnvBase:
+def _worker_env(cfg: DictConfig, seed: int) -> EnvBase:
     """Environment factory run inside a collector worker process.
 
     One torch thread per worker: with two cores, more threads only contend.
     """
     torch.set_num_threads(1)
-    return make_env(cfg)
+    return make_env(cfg, seed=seed)
 
 
 def make_collector(cfg: DictConfig, policy: TensorDictModuleBase) -> Collector:
-    """The configured collector of ``collector.total_frames`` frames, seeded with ``cfg.seed``."""
+    """The configured collector of ``collector.total_frames`` frames.
+
+    Environments are seeded when they are built (worker ``i`` with
+    ``cfg.seed + i``), before the collector's first reset, so the very first
+    episodes are reproducible too.
+    """
     col = cfg.collector
     common = dict(
         frames_per_batch=col.frames_per_batch,
@@ -33,11 +38,11 @@ def make_collector(cfg: DictConfig, policy: TensorDictModuleBase) -> Collector:
         storing_device="cpu",
     )
     if col.kind == "sync":
-        collector = Collector(create_env_fn=make_env(cfg), policy=policy, **common)
-    elif col.kind == "multi":
-        env_fn = functools.partial(_worker_env, cfg)
-        collector = MultiSyncCollector([env_fn] * col.num_workers, policy=policy, **common)
-    else:
-        raise ValueError(f"collector.kind: unknown collector {col.kind!r}")
-    collector.set_seed(cfg.seed)
-    return collector
+        return Collector(create_env_fn=make_env(cfg, seed=cfg.seed), policy=policy, **common)
+    if col.kind == "multi":
+        env_fns = [
+            functools.partial(_worker_env, cfg, cfg.seed + worker)
+            for worker in range(col.num_workers)
+        ]
+        return MultiSyncCollector(env_fns, policy=policy, **common)
+    raise ValueError(f"collector.kind: unknown collector {col.kind!r}")

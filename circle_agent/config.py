@@ -83,9 +83,9 @@ class TurtleBotEnvConfig(EnvConfig):
     control_timestep: float = 0.1
     physics_timestep: float = 0.01
     max_steps: int = 500
-    random_heading: bool = False
-    start_radius: float = 0.0
-    num_robots: int = 1
+    random_heading: bool = True
+    start_radius: float = 6.0
+    num_robots: int = 16
     obs: Observation = Observation.xy_heading
 
 
@@ -119,9 +119,9 @@ class LossConfig:
 
     double_dqn: bool = True
     loss_function: LossFunction = LossFunction.l2
-    gamma: float = 0.99
+    gamma: float = 0.97
     target_update: TargetUpdate = TargetUpdate.soft
-    tau: float = 0.005
+    tau: float = 0.02
     hard_update_interval: int = 1000
 
 
@@ -147,9 +147,9 @@ class CollectorConfig:
     """``collector=sync``: torchrl ``Collector`` over one environment."""
 
     kind: str = "sync"
-    frames_per_batch: int = 32
+    frames_per_batch: int = 256
     total_frames: int = 200_000
-    init_random_frames: int = 1_000
+    init_random_frames: int = 1_024
     num_workers: int = 1
 
 
@@ -178,7 +178,7 @@ class OptimConfig:
     lr: float = 1e-3
     weight_decay: float = 0.0
     max_grad_norm: float | None = 10.0
-    updates_per_batch: int = 8
+    updates_per_batch: int = 32
 
 
 @dataclass
@@ -201,7 +201,7 @@ class WandbLoggerConfig(LoggerConfig):
 class EvalConfig:
     """Greedy evaluation rollouts and what counts as ``circling``."""
 
-    interval: int = 10_000
+    interval: int = 5_000
     steps: int = 2_000
     window_start: int = 500
     circling_max_radius_error: float = 0.25

@@ -150,7 +150,10 @@ def main(argv: list[str] | None = None) -> int:
         radius=cfg.env.radius,
         arena_half_width=cfg.env.arena_half_width,
         window_start=cfg.eval.window_start,
-        title=f"{path}: radius error {metrics['radius_error']:.3f} m, laps {metrics['laps']:.2f}",
+        title=(
+            f"{path.name}: radius error {metrics['radius_error']:.3f} m, "
+            f"centre offset {metrics['center_offset']:.2f} m, laps {metrics['laps']:.2f}"
+        ),
     )
     print(json.dumps(metrics))
     return 0

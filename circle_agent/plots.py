@@ -5,6 +5,7 @@ Uses Matplotlib's non-interactive Agg backend, so nothing needs a display.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -59,7 +60,7 @@ def plot_trajectory(
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(textwrap.fill(title, 60), fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

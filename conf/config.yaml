@@ -4,7 +4,7 @@
 defaults:
   - config_schema
   - env: turtlebot
-  - reward: inverse_cap10
+  - reward: tangential
   - network: mlp
   - loss: double_dqn
   - exploration: egreedy_frames

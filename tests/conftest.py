@@ -30,6 +30,10 @@ TINY_RUN = [
 """Overrides that shrink a training run to a few seconds."""
 
 
+ONE_ROBOT_FROM_THE_ORIGIN = ["env.num_robots=1", "env.random_heading=false", "env.start_radius=0"]
+"""The report's episode start: one robot (``DMControlWrapper``) at the origin facing +x."""
+
+
 def compose_config(overrides: list[str] | None = None) -> DictConfig:
     """The config ``python -m circle_agent.train`` would see for these overrides."""
     with initialize_config_dir(str(CONF_DIR), version_base=None):

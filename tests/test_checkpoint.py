@@ -38,7 +38,7 @@ def test_load_policy_restores_the_greedy_policy(saved):
     obs = TensorDict({"observation": torch.randn(50, 4)}, batch_size=[50])
     assert torch.equal(policy(obs.clone())["action"], agent.q_network(obs.clone())["action"])
     rollout = make_env(loaded_cfg).rollout(20, policy)  # acts on make_env(cfg)
-    assert rollout.shape == (20,)
+    assert rollout.shape == (loaded_cfg.env.num_robots, 20)
 
 
 def test_config_is_stored_resolved(saved):

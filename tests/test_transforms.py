@@ -10,7 +10,7 @@ from torchrl.envs.utils import check_env_specs
 from circle_agent.envs import make_env, make_reward
 from circle_agent.envs.transforms import DiscreteOmegaAction, omega_grid
 
-from .conftest import compose_config
+from .conftest import ONE_ROBOT_FROM_THE_ORIGIN, compose_config
 
 
 def test_action_grid_is_exactly_the_reports_grid():
@@ -28,7 +28,7 @@ def test_action_transform_maps_index_to_omega():
 
 
 def test_env_exposes_a_categorical_action_and_drives_the_chosen_omega():
-    env = make_env(compose_config())
+    env = make_env(compose_config(ONE_ROBOT_FROM_THE_ORIGIN))
     spec = env.action_spec
     assert type(spec).__name__ == "Categorical" and spec.space.n == 21 and spec.shape == ()
     td = env.reset()
@@ -40,6 +40,7 @@ def test_env_exposes_a_categorical_action_and_drives_the_chosen_omega():
 
 OPTIONS = [
     [],
+    ONE_ROBOT_FROM_THE_ORIGIN,
     ["env.obs=xy"],
     ["env.random_heading=true"],
     ["env.n_actions=5", "env.omega_min=-0.5"],
@@ -73,7 +74,7 @@ def test_reward_transform_uses_the_configured_variant():
 
 
 def test_episode_is_truncated_at_max_steps():
-    env = make_env(compose_config(["env.max_steps=40"]))
+    env = make_env(compose_config([*ONE_ROBOT_FROM_THE_ORIGIN, "env.max_steps=40"]))
     td = env.rollout(100, break_when_any_done=True)
     assert td.shape == (40,)
     assert td["next", "truncated"][-1].item() and not td["next", "terminated"][-1].item()
@@ -84,7 +85,7 @@ def test_episode_is_truncated_at_max_steps():
 
 
 def test_leaving_the_arena_terminates():
-    env = make_env(compose_config(["env.max_steps=1000"]))
+    env = make_env(compose_config([*ONE_ROBOT_FROM_THE_ORIGIN, "env.max_steps=1000"]))
     td = env.reset()
     steps = []
     while True:

@@ -124,9 +124,12 @@ def test_random_heading_is_seeded():
 def test_task_reward_is_the_default_circle_reward():
     env = turtlebot.load()
     env.reset()
-    timestep = env.step([0.0])
-    expected = turtlebot.default_reward()(env.physics.robot_position())
+    for _ in range(3):
+        timestep = env.step([0.5])
+    physics = env.physics
+    expected = turtlebot.default_reward()(physics.robot_position(), physics.robot_velocity())
     assert timestep.reward == pytest.approx(float(expected))
+    assert 0 < timestep.reward < 1  # near the origin, turning: a small tangential reward
 
 
 def test_wheel_speeds_follow_the_differential_drive_model():

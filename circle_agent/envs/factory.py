@@ -87,5 +87,6 @@ def make_env(
     env.append_transform(RewardSum())
     env.append_transform(InitTracker())
     if seed is not None:
+        # Before anyone's first reset (a collector resets at construction).
         env.set_seed(seed)
     return env

@@ -38,7 +38,7 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from circle_agent.rewards import CircleReward, InverseErrorReward
+from circle_agent.rewards import CircleReward, TangentialReward
 
 _XML_PATH = pathlib.Path(__file__).with_name("turtlebot.xml")
 
@@ -58,8 +58,8 @@ _RING_SEGMENTS = 96
 
 
 def default_reward(radius: float = DEFAULT_RADIUS) -> CircleReward:
-    """The task's own reward: the report's final choice (Fig. 3c)."""
-    return InverseErrorReward(radius=radius, cap=2.0, floor=0.3)
+    """The task's own reward, the project's default (``reward=tangential``)."""
+    return TangentialReward(radius=radius, cap=10.0)
 
 
 def robot_name(name: str, index: int, num_robots: int) -> str:

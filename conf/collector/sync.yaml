@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 kind: sync
-frames_per_batch: 32
+frames_per_batch: 256      # 16 steps of the 16 robots
 total_frames: 200000
-init_random_frames: 1000   # uniform random actions before the policy acts
+init_random_frames: 1024   # uniform random actions before the policy acts
 num_workers: 1

@@ -12,7 +12,7 @@ arena_half_width: 10.0   # leaving [-10, 10]^2 terminates the episode
 control_timestep: 0.1    # s per action
 physics_timestep: 0.01   # s per MuJoCo step (10 substeps per action)
 max_steps: 500           # training episode length (the report used 5000)
-random_heading: false    # training episodes start facing +x (true: a random heading)
-start_radius: 0.0        # training episodes start at the origin (> 0: uniform in that disc)
-num_robots: 1            # robots driving at once in one MuJoCo model (batched env when > 1)
+random_heading: true     # training episodes start with a random heading (false: facing +x)
+start_radius: 6.0        # ... at a uniform point of this disc (0: at the origin)
+num_robots: 16           # robots driving at once in one MuJoCo model (1: DMControlWrapper)
 obs: xy_heading          # xy (the report) | xy_heading (adds cos, sin of heading)

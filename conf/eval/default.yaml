@@ -3,7 +3,7 @@ defaults:
   - /schema/eval@_here_: eval
   - _self_
 
-interval: 10000
+interval: 5000
 steps: 2000
 window_start: 500                 # metrics use steps 500..end
 circling_max_radius_error: 0.25   # circling: mean |r - R| <= 0.25 m ...

@@ -7,4 +7,4 @@ defaults:
 lr: 0.001
 weight_decay: 0.0
 max_grad_norm: 10.0
-updates_per_batch: 8
+updates_per_batch: 32
