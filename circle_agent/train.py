@@ -36,7 +36,7 @@ from circle_agent.evaluate import Evaluation, EvaluationHistory, evaluate, make_
 from circle_agent.exploration import make_exploration, make_exploration_policy
 from circle_agent.loggers import close_logger, make_logger
 from circle_agent.plots import plot_trajectory
-from circle_agent.replay_buffer import make_replay_buffer, transitions
+from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
 
 LOG_INTERVAL_FRAMES = 1_000
 """Training scalars are averaged and logged about this often."""
@@ -179,7 +179,7 @@ def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dic
                     batch = buffer.sample()
                     stats.add("train/q_loss", agent.update(batch))
                     if prioritized:
-                        buffer.update_tensordict_priority(batch)
+                        update_priorities(buffer, batch)
                     counters.updates += 1
             if cfg.collector.kind == "multi":
                 collector.update_policy_weights_()

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
+from circle_agent.config import CONF_DIR
 from circle_agent.envs import make_env, make_reward
 from circle_agent.envs.transforms import DiscreteOmegaAction, omega_grid
 
@@ -38,16 +41,21 @@ def test_env_exposes_a_categorical_action_and_drives_the_chosen_omega():
     assert float(td["velocity"][2]) == pytest.approx(0.5, rel=0.02)
 
 
+def _options(group: str) -> list[list[str]]:
+    return [[f"{group}={path.stem}"] for path in sorted((Path(CONF_DIR) / group).glob("*.yaml"))]
+
+
 OPTIONS = [
     [],
     ONE_ROBOT_FROM_THE_ORIGIN,
     ["env.obs=xy"],
-    ["env.random_heading=true"],
+    ["env.random_heading=false"],
     ["env.n_actions=5", "env.omega_min=-0.5"],
-    ["reward=inverse_cap2_floor"],
-    ["reward=inverse_cap"],
-    ["experiment=report"],
+    *_options("env"),
+    *_options("reward"),
+    *_options("experiment"),
 ]
+"""Every option that changes the environment: its own and each reward and preset."""
 
 
 @pytest.mark.parametrize("overrides", OPTIONS, ids=lambda o: ",".join(o) or "default")

@@ -1,0 +1,81 @@
+"""Replay buffers and collectors of each config option, in short real runs."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from circle_agent.agent import make_agent
+from circle_agent.envs import make_env
+from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
+from circle_agent.train import train
+
+from .conftest import TINY_RUN, compose_config
+from .test_agent import random_batch
+
+
+def test_prioritized_buffer_takes_priorities_from_the_td_error():
+    cfg = compose_config(["replay_buffer=prioritized", "replay_buffer.batch_size=64"])
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    buffer.extend(random_batch(1000, 4, 21))
+    agent = make_agent(cfg)
+    batch = buffer.sample()
+    assert torch.equal(batch["priority_weight"], torch.ones(64))  # all new: equal priorities
+    agent.update(batch)
+    update_priorities(buffer, batch)
+    sampler = buffer.sampler
+    alpha = cfg.replay_buffer.alpha
+    expected = (batch["td_error"].squeeze(-1).double() + sampler.eps) ** alpha
+    torch.testing.assert_close(sampler._priorities[batch["index"]], expected)
+    # Untouched samples keep the priority they were stored with (the maximum then).
+    untouched = torch.ones(1000, dtype=torch.bool)
+    untouched[batch["index"]] = False
+    assert torch.all(sampler._priorities[:1000][untouched] == 1.0)
+    # New samples get the largest priority seen so far.
+    index = buffer.extend(random_batch(10, 4, 21))
+    assert torch.all(sampler._priorities[index] == max(1.0, float(expected.max())))
+
+
+def test_prioritized_sampling_follows_the_priorities():
+    cfg = compose_config(["replay_buffer=prioritized", "replay_buffer.batch_size=4000"])
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    buffer.extend(random_batch(4, 4, 21))
+    buffer.update_priority(torch.arange(4), torch.tensor([1.0, 1.0, 1.0, 2.0 ** (1 / 0.6)]))
+    batch = buffer.sample()
+    counts = torch.bincount(batch["index"], minlength=4).double()
+    # Priorities 1, 1, 1, 2 after the exponent: the last is drawn 2/5 of the time.
+    assert counts[3] / counts.sum() == pytest.approx(0.4, abs=0.03)
+    weights = batch["priority_weight"]
+    assert weights[batch["index"] == 3].max() == pytest.approx(2**-0.4, rel=1e-4)
+    assert weights.max() == pytest.approx(1.0)
+
+
+def test_transitions_keep_only_what_dqn_needs():
+    cfg = compose_config(["env.num_robots=4"])
+    data = make_env(cfg).rollout(10, break_when_any_done=False)
+    rows = transitions(data)
+    assert rows.shape == (40,)
+    assert set(rows.keys(True, True)) == {
+        "observation",
+        "action",
+        ("next", "observation"),
+        ("next", "reward"),
+        ("next", "done"),
+        ("next", "terminated"),
+    }
+
+
+def test_multi_collector_and_prioritized_buffer_train(tmp_path):
+    cfg = compose_config(
+        [
+            *TINY_RUN,
+            "collector=multi",
+            "replay_buffer=prioritized",
+            "logger=none",
+            "env.num_robots=2",
+        ]
+    )
+    summary = train(cfg, tmp_path)
+    assert summary["frames"] >= cfg.collector.total_frames
+    assert summary["updates"] > 0 and summary["evaluations"] >= 2
+    assert (tmp_path / "checkpoints" / "best.pt").is_file()
