@@ -1,0 +1,345 @@
+"""Throughput benchmark: ``python -m circle_agent.bench [key=value ...]``.
+
+Measures, in one process, the pipeline from raw physics to the training loop
+and prints one table (steps or frames per second, and the ratio to row 1)
+followed by one JSON line. Every number is the median of ``repeats`` runs.
+Overrides are config keys (e.g. ``env.num_robots=32``) applied to the default
+config, plus ``repeats=N``, ``steps=N`` (row 1-4 length) and
+``train_frames=N`` (row 6 length).
+
+Rows:
+  1. raw dm_control: ``turtlebot.load()``, ``env.step`` in a Python loop;
+  2. raw MuJoCo: ``mujoco.mj_step`` for the same physics substeps (the floor);
+  3. TorchRL ``DMControlWrapper`` alone, ``rollout``;
+  4. the full env of ``make_env(cfg)`` (``env.num_robots`` robots), ``rollout``;
+  5. the training ``Collector`` with a random policy, then with the
+     epsilon-greedy DQN policy;
+  6. the real training loop (``train``) without evaluations, frames/s;
+  7. ms per optimisation step (sample, loss, backward, Adam, target update),
+     beside a plain-PyTorch double-DQN step of the same network and batch.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.envs import DMControlWrapper
+
+from circle_agent.agent import make_agent, observation_size
+from circle_agent.config import CONF_DIR, validate
+from circle_agent.envs import make_env, turtlebot
+from circle_agent.exploration import make_exploration, make_exploration_policy
+from circle_agent.replay_buffer import make_replay_buffer
+from circle_agent.train import train
+
+
+def median_rate(run: Callable[[], int], repeats: int) -> float:
+    """Median of ``count / seconds`` over ``repeats`` calls of ``run`` (returns the count)."""
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        count = run()
+        rates.append(count / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def median_timed_rate(run: Callable[[], tuple[int, float]], repeats: int) -> float:
+    """Median rate where ``run`` times itself and returns ``(count, seconds)``."""
+    return statistics.median(count / seconds for count, seconds in (run() for _ in range(repeats)))
+
+
+def raw_dm_control(cfg: DictConfig, steps: int) -> Callable[[], int]:
+    env = turtlebot.load(max_steps=None, physics_timestep=cfg.env.physics_timestep)
+    env.reset()
+    action = np.array([0.1])
+
+    def run() -> int:
+        for _ in range(steps):
+            env.step(action)
+        return steps
+
+    return run
+
+
+def raw_mujoco(cfg: DictConfig, steps: int) -> Callable[[], int]:
+    """Control steps per second if the physics were all there is."""
+    env = turtlebot.load(max_steps=None, physics_timestep=cfg.env.physics_timestep)
+    env.reset()
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    substeps = round(cfg.env.control_timestep / cfg.env.physics_timestep)
+
+    def run() -> int:
+        for _ in range(steps):
+            mujoco.mj_step(model, data, substeps)
+        return steps
+
+    return run
+
+
+def rollout_rate(env, steps: int) -> Callable[[], int]:
+    env.rollout(10, break_when_any_done=False)
+
+    def run() -> int:
+        data = env.rollout(steps, break_when_any_done=False)
+        return data.numel()
+
+    return run
+
+
+def collector_rate(cfg: DictConfig, policy, batches: int) -> Callable[[], tuple[int, float]]:
+    """Frames and seconds of iterating a fresh collector (construction not timed)."""
+
+    def run() -> tuple[int, float]:
+        collector = Collector(
+            make_env(cfg, seed=cfg.seed),
+            policy,
+            frames_per_batch=cfg.collector.frames_per_batch,
+            total_frames=cfg.collector.frames_per_batch * batches,
+        )
+        start = time.perf_counter()
+        frames = sum(data.numel() for data in collector)
+        elapsed = time.perf_counter() - start
+        collector.shutdown()
+        return frames, elapsed
+
+    return run
+
+
+def plain_update_step(cfg: DictConfig) -> Callable[[], int]:
+    """The same double-DQN math in plain PyTorch: the floor for this CPU."""
+    sizes = [observation_size(cfg.env), *cfg.network.num_cells, cfg.env.n_actions]
+    layers: list[torch.nn.Module] = []
+    for fan_in, fan_out in itertools.pairwise(sizes):
+        layers += [torch.nn.Linear(fan_in, fan_out), torch.nn.ReLU()]
+    online = torch.nn.Sequential(*layers[:-1])
+    target = copy.deepcopy(online)
+    optimizer = torch.optim.Adam(online.parameters(), lr=cfg.optim.lr)
+    size, batch = 50_000, cfg.replay_buffer.batch_size
+    obs = torch.randn(size, sizes[0])
+    next_obs = torch.randn(size, sizes[0])
+    action = torch.randint(sizes[-1], (size,))
+    reward = torch.rand(size)
+    terminal = torch.zeros(size, dtype=torch.bool)
+    gamma, tau = cfg.loss.gamma, cfg.loss.tau
+
+    def step() -> None:
+        index = torch.randint(size, (batch,))
+        q = online(obs[index]).gather(1, action[index, None]).squeeze(1)
+        with torch.no_grad():
+            best = online(next_obs[index]).argmax(1, keepdim=True)
+            next_q = target(next_obs[index]).gather(1, best).squeeze(1)
+            y = reward[index] + gamma * (~terminal[index]) * next_q
+        loss = (q - y).pow(2).mean()
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(online.parameters(), cfg.optim.max_grad_norm or 1e9)
+        optimizer.step()
+        with torch.no_grad():
+            for p, p_target in zip(online.parameters(), target.parameters(), strict=True):
+                p_target.lerp_(p, tau)
+
+    return step
+
+
+def project_update_step(cfg: DictConfig) -> Callable[[], int]:
+    """The training loop's update: replay sample + ``Agent.update``."""
+    agent = make_agent(cfg)
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    size, dim, n = 50_000, observation_size(cfg.env), cfg.env.n_actions
+    buffer.extend(
+        TensorDict(
+            {
+                "observation": torch.randn(size, dim),
+                "action": torch.randint(n, (size,)),
+                "next": {
+                    "observation": torch.randn(size, dim),
+                    "reward": torch.rand(size, 1),
+                    "done": torch.zeros(size, 1, dtype=torch.bool),
+                    "terminated": torch.zeros(size, 1, dtype=torch.bool),
+                },
+            },
+            batch_size=[size],
+        )
+    )
+
+    def step() -> None:
+        agent.update(buffer.sample())
+
+    return step
+
+
+def ms_per_call(step: Callable[[], None], calls: int, repeats: int) -> float:
+    for _ in range(20):
+        step()
+
+    def run() -> int:
+        for _ in range(calls):
+            step()
+        return calls
+
+    return 1000.0 / median_rate(run, repeats)
+
+
+def training_rate(cfg: DictConfig, frames: int) -> Callable[[], int]:
+    run_cfg = cfg.copy()
+    run_cfg.collector.total_frames = frames
+    run_cfg.eval.interval = frames * 10  # only the final evaluation
+    run_cfg.eval.steps = 1 + run_cfg.eval.window_start
+    run_cfg.logger = compose_default(["logger=none"]).logger
+    run_cfg.train.progress_bar = False
+
+    def run() -> int:
+        with tempfile.TemporaryDirectory() as run_dir:
+            summary = train(run_cfg, Path(run_dir))
+        return summary["frames"]
+
+    return run
+
+
+def compose_default(overrides: list[str]) -> DictConfig:
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        return compose("config", overrides=overrides)
+
+
+def machine_facts() -> dict[str, object]:
+    cpu = platform.processor() or platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    import tensordict
+    import torchrl
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "torchrl": torchrl.__version__,
+        "tensordict": tensordict.__version__,
+        "mujoco": mujoco.__version__,
+        "torch_threads": torch.get_num_threads(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    options = {"repeats": 3, "steps": 2000, "train_frames": 20_480}
+    overrides = []
+    for arg in args:
+        key, _, value = arg.partition("=")
+        if key in options:
+            options[key] = int(value)
+        else:
+            overrides.append(arg)
+    cfg = validate(compose_default(overrides))
+    torch.set_num_threads(cfg.train.num_threads)
+    repeats, steps = options["repeats"], options["steps"]
+    robots = cfg.env.num_robots
+
+    rows: list[tuple[str, str, float]] = []
+    results: dict[str, float] = {}
+
+    def measure(key: str, label: str, unit: str, rate: float) -> None:
+        rows.append((label, unit, rate))
+        results[key] = rate
+
+    measure(
+        "raw_dm_control_sps",
+        "1 raw dm_control env.step loop",
+        "steps/s",
+        median_rate(raw_dm_control(cfg, steps), repeats),
+    )
+    measure(
+        "mujoco_floor_sps",
+        "2 raw mj_step, same substeps",
+        "steps/s",
+        median_rate(raw_mujoco(cfg, steps), repeats),
+    )
+    wrapper = DMControlWrapper(turtlebot.load(max_steps=None))
+    measure(
+        "dmcontrol_wrapper_sps",
+        "3 DMControlWrapper rollout",
+        "steps/s",
+        median_rate(rollout_rate(wrapper, steps), repeats),
+    )
+    single = compose_default([*overrides, "env.num_robots=1"])
+    measure(
+        "make_env_single_fps",
+        "4a make_env, 1 robot, rollout",
+        "frames/s",
+        median_rate(rollout_rate(make_env(single), steps), repeats),
+    )
+    measure(
+        "make_env_fps",
+        f"4b make_env, {robots} robots, rollout",
+        "frames/s",
+        median_rate(rollout_rate(make_env(cfg), max(steps // robots, 50)), repeats),
+    )
+    batches = max(4000 // cfg.collector.frames_per_batch, 10)
+    measure(
+        "collector_random_fps",
+        "5a Collector, random policy",
+        "frames/s",
+        median_timed_rate(collector_rate(cfg, None, batches), repeats),
+    )
+    agent = make_agent(cfg)
+    policy = make_exploration_policy(agent.q_network, make_exploration(cfg))
+    measure(
+        "collector_policy_fps",
+        "5b Collector, epsilon-greedy DQN",
+        "frames/s",
+        median_timed_rate(collector_rate(cfg, policy, batches), repeats),
+    )
+    measure(
+        "train_fps",
+        "6 training loop (no evaluation)",
+        "frames/s",
+        median_rate(training_rate(cfg, options["train_frames"]), repeats),
+    )
+    update_ms = ms_per_call(project_update_step(cfg), 200, repeats)
+    plain_ms = ms_per_call(plain_update_step(cfg), 200, repeats)
+    results["update_ms"], results["plain_update_ms"] = update_ms, plain_ms
+
+    facts = machine_facts()
+    print("machine: " + ", ".join(f"{key} {value}" for key, value in facts.items()))
+    print(
+        f"config: env.num_robots={robots}, collector.frames_per_batch="
+        f"{cfg.collector.frames_per_batch}, optim.updates_per_batch="
+        f"{cfg.optim.updates_per_batch}, replay_buffer.batch_size="
+        f"{cfg.replay_buffer.batch_size}; medians of {repeats} repeats"
+    )
+    base = rows[0][2]
+    print(f"{'row':<40} {'rate':>12}  {'unit':<9} {'x row 1':>8}")
+    for label, unit, rate in rows:
+        print(f"{label:<40} {rate:>12,.0f}  {unit:<9} {rate / base:>8.2f}")
+    print(
+        f"{'7 update step (project)':<40} {update_ms:>12.2f}  {'ms':<9} "
+        f"{update_ms / plain_ms:>7.2f}x plain"
+    )
+    print(f"{'7 update step (plain PyTorch)':<40} {plain_ms:>12.2f}  {'ms':<9}")
+    print(json.dumps({**{k: round(v, 3) for k, v in results.items()}, **facts}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
