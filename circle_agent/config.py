@@ -87,6 +87,7 @@ class TurtleBotEnvConfig(EnvConfig):
     start_radius: float = 6.0
     num_robots: int = 16
     obs: Observation = Observation.xy_heading
+    position_scale: float = 3.0
 
 
 @dataclass
@@ -235,6 +236,47 @@ class Config:
     train: TrainConfig = field(default_factory=TrainConfig)
 
 
+@dataclass
+class MazeConfig:
+    """A maze layout (``1d`` or ``2d``) and its targets ``[[x, y], ...]``."""
+
+    layout: str = "1d"
+    targets: list[list[int]] = field(default_factory=lambda: [[5, 0]])
+
+
+@dataclass
+class MazeAppConfig:
+    """The root config of ``python -m circle_agent.maze`` (``conf/maze.yaml``)."""
+
+    maze: MazeConfig = MISSING
+    iterations: int = 1000
+    gamma: float = 0.9
+    seed: int = 0
+    logger: LoggerConfig = MISSING
+
+
+@dataclass
+class NoiseAntsConfig:
+    """Noise as velocity: ants turning to ``2 pi * noise(x, y, t)``."""
+
+    count: int = 200
+    steps: int = 300
+    frequency: float = 0.25
+    step_size: float = 0.05
+    time_scale: float = 0.0
+    gif: bool = True
+
+
+@dataclass
+class NoiseConfig:
+    """The root config of ``python -m circle_agent.noise`` (``conf/noise.yaml``)."""
+
+    seed: int = 0
+    octaves: int = 1
+    ants: NoiseAntsConfig = field(default_factory=NoiseAntsConfig)
+    logger: LoggerConfig = MISSING
+
+
 SCHEMAS: dict[str, dict[str, type]] = {
     "env": {"turtlebot": TurtleBotEnvConfig},
     "reward": {"inverse": InverseRewardConfig, "tangential": InverseRewardConfig},
@@ -262,6 +304,9 @@ def register_configs() -> None:
     """Register the root schema and every group schema with Hydra (idempotent)."""
     store = ConfigStore.instance()
     store.store(name="config_schema", node=Config)
+    store.store(name="noise_schema", node=NoiseConfig)
+    store.store(name="maze_schema", node=MazeAppConfig)
+    store.store(group="schema/maze", name="maze", node=MazeConfig)
     for group, schemas in SCHEMAS.items():
         for name, schema in schemas.items():
             store.store(group=f"schema/{group}", name=name, node=schema)
@@ -306,6 +351,7 @@ def _validate_env(env: DictConfig) -> None:
     )
     _require(env.max_steps >= 1, "env.max_steps", ">= 1", env.max_steps)
     _require(env.num_robots >= 1, "env.num_robots", ">= 1", env.num_robots)
+    _require(env.position_scale > 0, "env.position_scale", "> 0", env.position_scale)
     _require(
         0 <= env.start_radius < env.arena_half_width,
         "env.start_radius",

@@ -42,6 +42,15 @@ def make_logger(cfg: DictConfig, run_dir: Path, run_name: str) -> Logger | None:
     raise ValueError(f"logger.kind: unknown logger {kind!r}")
 
 
+def log_images(logger: Logger | None, images: dict[str, Path], step: int | None = None) -> None:
+    """Log PNG files as images (wandb); other loggers keep them as files in the run dir."""
+    if isinstance(logger, WandbLogger):
+        import wandb
+
+        payload = {name: wandb.Image(str(path)) for name, path in images.items()}
+        logger.experiment.log(payload, step=step)
+
+
 def close_logger(logger: Logger | None) -> None:
     """Finish the wandb run (so the next job of a multirun starts its own)."""
     if isinstance(logger, WandbLogger):

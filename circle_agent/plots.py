@@ -29,7 +29,6 @@ def plot_trajectory(
     Steps before ``window_start`` (excluded from the metrics) are drawn
     lighter. Returns the written path.
     """
-    path = Path(path)
     positions = np.asarray(positions)
     fig, ax = plt.subplots(figsize=(5.2, 5.2), dpi=110)
     angle = np.linspace(0, 2 * np.pi, 361)
@@ -61,8 +60,14 @@ def plot_trajectory(
     ax.legend(loc="upper right", fontsize=8)
     if title:
         ax.set_title(textwrap.fill(title, 60), fontsize=9)
-    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def save_figure(fig: plt.Figure, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (folders made as needed) and close it."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
     return path

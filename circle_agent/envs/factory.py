@@ -82,7 +82,7 @@ def make_env(
     )
     env.append_transform(DoubleToFloat())
     env.append_transform(CircleRewardTransform(reward))
-    env.append_transform(policy_observation(env_cfg.obs.name, env_cfg.arena_half_width))
+    env.append_transform(policy_observation(env_cfg.obs.name, env_cfg.position_scale))
     env.append_transform(StepCounter(max_steps))
     env.append_transform(RewardSum())
     env.append_transform(InitTracker())

@@ -98,14 +98,15 @@ class CircleRewardTransform(Transform):
         return f"{type(self).__name__}({self.reward_fn})"
 
 
-def policy_observation(obs: str, arena_half_width: float) -> Compose:
-    """The policy input ``observation``: the task entries of ``obs``, scaled to [-1, 1].
+def policy_observation(obs: str, position_scale: float) -> Compose:
+    """The policy input ``observation``: the task entries of ``obs``, scaled.
 
-    Position is divided by the arena half-width; heading is already (cos, sin).
+    Position is divided by ``position_scale`` (the arena half-width maps the
+    arena to [-1, 1]); heading is already (cos, sin).
     """
     keys = OBSERVATION_KEYS[obs]
     scaled = "position_scaled"
-    scale = torch.full((2,), 1.0 / arena_half_width)
+    scale = torch.full((2,), 1.0 / position_scale)
     return Compose(
         ObservationNorm(
             loc=torch.zeros(2),

@@ -1,0 +1,48 @@
+"""``python -m circle_agent.noise [key=value ...]``: draw the noise pictures into the run dir.
+
+Writes ``noise_1d.png`` (noise beside uniform random values),
+``noise_2d.png`` (a field), ``ants.png`` and ``ants.gif`` (200 ants steered by
+the noise) and logs the images to the run's logger (``logger=wandb`` for an
+offline wandb run).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from circle_agent.config import CONF_DIR
+from circle_agent.loggers import close_logger, log_images, make_logger
+from circle_agent.noise import pictures
+
+
+@hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="noise")
+def main(cfg: DictConfig) -> None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    ants = cfg.ants
+    if ants.count < 1 or ants.steps < 1 or cfg.octaves < 1:
+        print("error: ants.count, ants.steps and octaves must be >= 1", file=sys.stderr)
+        raise SystemExit(2)
+    paths = pictures.ant_paths(
+        cfg.seed, ants.count, ants.steps, ants.frequency, ants.step_size, ants.time_scale
+    )
+    images = {
+        "noise/1d": pictures.plot_noise_vs_random(cfg.seed, run_dir / "noise_1d.png", cfg.octaves),
+        "noise/2d": pictures.plot_noise_field(cfg.seed, run_dir / "noise_2d.png", cfg.octaves),
+        "noise/ants": pictures.plot_ants(paths, run_dir / "ants.png"),
+    }
+    if ants.gif:
+        pictures.animate_ants(paths, run_dir / "ants.gif")
+    logger = make_logger(cfg, run_dir, "noise")
+    log_images(logger, images)
+    close_logger(logger)
+    for path in images.values():
+        print(path)
+
+
+if __name__ == "__main__":
+    main()
