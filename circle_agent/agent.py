@@ -18,20 +18,15 @@ from torchrl.modules import MLP, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 from torchrl.objectives.utils import TargetNetUpdater
 
-from circle_agent.envs.transforms import OBSERVATION_KEYS, POLICY_OBSERVATION_KEY
+from circle_agent.envs.factory import num_actions, observation_size
+from circle_agent.envs.transforms import POLICY_OBSERVATION_KEY
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
-OBSERVATION_SIZES = {"position": 2, "heading": 2}
-
-
-def observation_size(env_cfg: DictConfig) -> int:
-    """Length of the policy ``observation`` vector for ``env_cfg.obs``."""
-    return sum(OBSERVATION_SIZES[key] for key in OBSERVATION_KEYS[env_cfg.obs.name])
 
 
 def action_spec(env_cfg: DictConfig) -> Categorical:
-    """The discrete action spec that ``make_env`` exposes (one index per omega)."""
-    return Categorical(env_cfg.n_actions, shape=(), dtype=torch.int64)
+    """The discrete action spec of one env (one index per omega, or per maze move)."""
+    return Categorical(num_actions(env_cfg), shape=(), dtype=torch.int64)
 
 
 def make_q_network(cfg: DictConfig) -> QValueActor:
@@ -42,7 +37,7 @@ def make_q_network(cfg: DictConfig) -> QValueActor:
     """
     mlp = MLP(
         in_features=observation_size(cfg.env),
-        out_features=cfg.env.n_actions,
+        out_features=num_actions(cfg.env),
         num_cells=list(cfg.network.num_cells),
         activation_class=ACTIVATIONS[cfg.network.activation.name],
     )

@@ -42,9 +42,10 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import DMControlWrapper
 
-from circle_agent.agent import make_agent, observation_size
+from circle_agent.agent import make_agent
 from circle_agent.config import CONF_DIR, validate
 from circle_agent.envs import make_env, turtlebot
+from circle_agent.envs.factory import observation_size
 from circle_agent.exploration import make_exploration, make_exploration_policy
 from circle_agent.replay_buffer import make_replay_buffer
 from circle_agent.train import train

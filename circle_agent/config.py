@@ -19,6 +19,8 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
+from circle_agent.maze.layouts import make_layout
+
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 """The project's ``conf/`` directory (the package is installed editable)."""
 
@@ -55,8 +57,11 @@ class TargetUpdate(Enum):
 
 
 class StopWhen(Enum):
+    """``circling`` (or ``success``): stop at the first successful evaluation."""
+
     never = "never"
     circling = "circling"
+    success = "success"
 
 
 # ---------------------------------------------------------------- groups
@@ -88,6 +93,18 @@ class TurtleBotEnvConfig(EnvConfig):
     num_robots: int = 16
     obs: Observation = Observation.xy_heading
     position_scale: float = 3.0
+
+
+@dataclass
+class MazeEnvConfig(EnvConfig):
+    """A maze of the talk (``circle_agent/maze``), trained through the DQN pipeline."""
+
+    name: str = "maze"
+    layout: str = "1d"
+    targets: list[list[int]] = field(default_factory=lambda: [[5, 0]])
+    random_start: bool = True
+    max_steps: int = 20
+    num_robots: int = 8
 
 
 @dataclass
@@ -278,7 +295,7 @@ class NoiseConfig:
 
 
 SCHEMAS: dict[str, dict[str, type]] = {
-    "env": {"turtlebot": TurtleBotEnvConfig},
+    "env": {"turtlebot": TurtleBotEnvConfig, "maze": MazeEnvConfig},
     "reward": {"inverse": InverseRewardConfig, "tangential": InverseRewardConfig},
     "network": {"mlp": NetworkConfig},
     "loss": {"dqn": LossConfig},
@@ -323,8 +340,18 @@ def _require(ok: bool, key: str, rule: str, value: Any) -> None:
         raise ConfigError(f"{key} must be {rule} (got {value!r})")
 
 
+def _validate_maze(env: DictConfig) -> None:
+    try:
+        make_layout(env.layout, env.targets)
+    except ValueError as error:
+        raise ConfigError(f"env.{str(error).removeprefix('maze.')}") from None
+    _require(env.max_steps >= 1, "env.max_steps", ">= 1", env.max_steps)
+    _require(env.num_robots >= 1, "env.num_robots", ">= 1", env.num_robots)
+
+
 def _validate_env(env: DictConfig) -> None:
-    if env.name != "turtlebot":
+    if env.name == "maze":
+        _validate_maze(env)
         return
     _require(env.linear_speed > 0, "env.linear_speed", "> 0", env.linear_speed)
     _require(env.n_actions >= 2, "env.n_actions", ">= 2", env.n_actions)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -25,76 +26,98 @@ from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 from circle_agent.checkpoint import CheckpointLoadError, load_policy, resolve_checkpoint
 from circle_agent.config import ConfigError, validate
 from circle_agent.envs import make_env
+from circle_agent.envs.factory import maze_layout
+from circle_agent.maze.evaluation import MazeMetrics, q_table, shortest_steps
+from circle_agent.maze.pictures import plot_q_table
 from circle_agent.metrics import CircleMetrics, circle_metrics
 from circle_agent.plots import plot_trajectory
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """One greedy rollout: its return, circle metrics and the path it drove."""
+    """One greedy rollout: its return, the task's metrics and the path it took.
+
+    ``metrics`` is :class:`CircleMetrics` for the TurtleBot (success =
+    ``circling``) or :class:`MazeMetrics` for a maze (success = ``optimal``).
+    ``trajectory`` holds positions ``[T, 2]`` or maze states ``[T]``.
+    """
 
     episode_return: float
-    metrics: CircleMetrics
-    positions: np.ndarray
+    metrics: CircleMetrics | MazeMetrics
+    trajectory: np.ndarray
+
+    @property
+    def success(self) -> bool:
+        return self.metrics.success
 
     def as_dict(self) -> dict[str, float | int | bool]:
-        """Flat metrics, JSON-ready: ``return`` plus the circle metrics."""
+        """Flat metrics, JSON-ready: ``return`` plus the task's metrics."""
         return {"return": self.episode_return, **self.metrics.as_dict()}
 
 
 @dataclass
 class EvaluationHistory:
-    """Evaluations of one run: the best so far and how reliably it keeps circling.
+    """Evaluations of one run: the best so far and how reliably it keeps succeeding.
 
-    Greedy DQN policies flicker; ``circling_rate`` is the share of evaluations,
-    from the first ``circling`` one on, that circle.
+    Greedy DQN policies flicker; ``success_rate`` is the share of evaluations,
+    from the first successful one on, that succeed (for the TurtleBot: the
+    ``circling_rate``).
     """
 
     count: int = 0
-    first_circling: int | None = None
-    """Index of the first circling evaluation."""
-    circling_since_first: int = 0
+    first_success: int | None = None
+    """Index of the first successful evaluation."""
+    successes_since_first: int = 0
     best_key: tuple[bool, float] | None = None
 
     def add(self, evaluation: Evaluation) -> bool:
         """Record an evaluation; ``True`` if it is the best so far."""
-        metrics = evaluation.metrics
-        if metrics.circling and self.first_circling is None:
-            self.first_circling = self.count
-        if self.first_circling is not None and metrics.circling:
-            self.circling_since_first += 1
+        if evaluation.success and self.first_success is None:
+            self.first_success = self.count
+        if self.first_success is not None and evaluation.success:
+            self.successes_since_first += 1
         self.count += 1
-        # Circling beats not circling; then the lower radius error wins.
-        key = (metrics.circling, -metrics.radius_error)
+        # Success beats failure; then the task's score (e.g. lower radius error) wins.
+        key = (evaluation.success, evaluation.metrics.score)
         is_best = self.best_key is None or key > self.best_key
         if is_best:
             self.best_key = key
         return is_best
 
     @property
-    def circling_rate(self) -> float:
-        if self.first_circling is None:
+    def success_rate(self) -> float:
+        if self.first_success is None:
             return 0.0
-        return self.circling_since_first / (self.count - self.first_circling)
+        return self.successes_since_first / (self.count - self.first_success)
 
     def state_dict(self) -> dict:
         return {
             "count": self.count,
-            "first_circling": self.first_circling,
-            "circling_since_first": self.circling_since_first,
+            "first_success": self.first_success,
+            "successes_since_first": self.successes_since_first,
             "best_key": None if self.best_key is None else list(self.best_key),
         }
 
 
 def make_eval_env(cfg: DictConfig) -> EnvBase:
-    """The evaluation environment: start at the origin facing +x, ``eval.steps`` long."""
+    """The evaluation environment: from the start state, ``eval.steps`` long."""
     return make_env(cfg, evaluation=True)
 
 
 def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Evaluation:
-    """Roll ``policy`` out greedily for ``cfg.eval.steps`` steps (or until it leaves)."""
+    """Roll ``policy`` out greedily for ``cfg.eval.steps`` steps (or until the episode ends)."""
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(cfg.eval.steps, policy, break_when_any_done=True)
+    rollout = rollout.reshape(-1)  # one episode; batched envs give [1, T]
+    episode_return = float(rollout["next", "reward"].sum())
+    if cfg.env.name == "maze":
+        states = torch.cat([rollout["state"][:1], rollout["next", "state"]]).numpy()
+        reached = bool(rollout["next", "terminated"][-1])
+        layout = maze_layout(cfg.env)
+        metrics = MazeMetrics(
+            steps=len(rollout), reached_target=reached, shortest_steps=shortest_steps(layout)
+        )
+        return Evaluation(episode_return, metrics, states)
     positions = torch.cat([rollout["position"][:1], rollout["next", "position"]]).numpy()
     ev = cfg.eval
     metrics = circle_metrics(
@@ -104,8 +127,27 @@ def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Eva
         max_radius_error=ev.circling_max_radius_error,
         min_laps=ev.circling_min_laps,
     )
-    episode_return = float(rollout["next", "reward"].sum())
-    return Evaluation(episode_return=episode_return, metrics=metrics, positions=positions)
+    return Evaluation(episode_return, metrics, positions)
+
+
+def save_evaluation_figure(
+    evaluation: Evaluation,
+    path: Path,
+    cfg: DictConfig,
+    policy: TensorDictModuleBase,
+    title: str,
+) -> Path:
+    """The picture of an evaluation: the driven path, or the maze's Q table."""
+    if cfg.env.name == "maze":
+        return plot_q_table(maze_layout(cfg.env), q_table(policy, maze_layout(cfg.env)), path)
+    return plot_trajectory(
+        evaluation.trajectory,
+        path,
+        radius=cfg.env.radius,
+        arena_half_width=cfg.env.arena_half_width,
+        window_start=cfg.eval.window_start,
+        title=title,
+    )
 
 
 def _parse_overrides(args: list[str]) -> tuple[str, list[str]]:
@@ -144,16 +186,12 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
     metrics = result.as_dict()
     (path.parent / "eval.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    plot_trajectory(
-        result.positions,
+    save_evaluation_figure(
+        result,
         path.parent / "eval_trajectory.png",
-        radius=cfg.env.radius,
-        arena_half_width=cfg.env.arena_half_width,
-        window_start=cfg.eval.window_start,
-        title=(
-            f"{path.name}: radius error {metrics['radius_error']:.3f} m, "
-            f"centre offset {metrics['center_offset']:.2f} m, laps {metrics['laps']:.2f}"
-        ),
+        cfg,
+        policy,
+        f"{path.name}: {result.metrics.label()}",
     )
     print(json.dumps(metrics))
     return 0

@@ -33,6 +33,8 @@ def laps_around_origin(positions: np.ndarray) -> float:
 class CircleMetrics:
     """What one greedy rollout says about circling; ``circling`` is the verdict."""
 
+    SUCCESS = "circling"
+
     radius_error: float
     """Mean ``| |p| - R |`` over the window (m)."""
     center_offset: float
@@ -42,6 +44,19 @@ class CircleMetrics:
     steps: int
     """Steps the rollout lasted (fewer than asked if the robot left the arena)."""
     circling: bool
+
+    @property
+    def success(self) -> bool:
+        return self.circling
+
+    @property
+    def score(self) -> float:
+        """Higher is better among rollouts that do not circle."""
+        return -self.radius_error
+
+    def label(self) -> str:
+        verdict = "circling" if self.circling else "no"
+        return f"{verdict} err={self.radius_error:.2f} laps={self.laps:.1f}"
 
     def as_dict(self) -> dict[str, float | int | bool]:
         return asdict(self)

@@ -32,10 +32,15 @@ from circle_agent.agent import make_agent
 from circle_agent.checkpoint import BEST, CHECKPOINT_DIR, LATEST, training_checkpoint
 from circle_agent.collector import make_collector
 from circle_agent.config import CONF_DIR, ConfigError, validate
-from circle_agent.evaluate import Evaluation, EvaluationHistory, evaluate, make_eval_env
+from circle_agent.evaluate import (
+    Evaluation,
+    EvaluationHistory,
+    evaluate,
+    make_eval_env,
+    save_evaluation_figure,
+)
 from circle_agent.exploration import make_exploration, make_exploration_policy
 from circle_agent.loggers import close_logger, make_logger
-from circle_agent.plots import plot_trajectory
 from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
 
 LOG_INTERVAL_FRAMES = 1_000
@@ -57,8 +62,8 @@ class Counters:
     episodes: int = 0
     evaluations: int = 0
     wall_time_s: float = 0.0
-    first_circling_frames: int | None = None
-    first_circling_wall_time_s: float | None = None
+    first_success_frames: int | None = None
+    first_success_wall_time_s: float | None = None
     history: dict[str, Any] = field(default_factory=dict)
 
 
@@ -95,29 +100,20 @@ def record_batch(stats: TrainingStats, data: TensorDictBase) -> int:
 
 
 def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str, float]:
+    """Scalars of an evaluation, with the success rate as ``eval/<success>_rate``
+    (``eval/circling_rate`` for the TurtleBot)."""
     metrics = {f"eval/{key}": float(value) for key, value in evaluation.as_dict().items()}
-    metrics["eval/circling_rate"] = history.circling_rate
+    metrics[f"eval/{evaluation.metrics.SUCCESS}_rate"] = history.success_rate
     return metrics
 
 
 def save_evaluation(
-    run_dir: Path, name: str, evaluation: Evaluation, cfg: DictConfig, frames: int
+    run_dir: Path, name: str, evaluation: Evaluation, cfg: DictConfig, policy, frames: int
 ) -> Path:
-    """The trajectory PNG of an evaluation, beside the checkpoint ``name``."""
-    metrics = evaluation.metrics
-    title = (
-        f"{frames} frames: radius error {metrics.radius_error:.3f} m, "
-        f"centre offset {metrics.center_offset:.2f} m, laps {metrics.laps:.2f}"
-        + (", circling" if metrics.circling else "")
-    )
-    return plot_trajectory(
-        evaluation.positions,
-        run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png",
-        radius=cfg.env.radius,
-        arena_half_width=cfg.env.arena_half_width,
-        window_start=cfg.eval.window_start,
-        title=title,
-    )
+    """The picture of an evaluation, ``<checkpoint>_trajectory.png`` beside the checkpoint."""
+    path = run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
+    title = f"{frames} frames: {evaluation.metrics.label()}"
+    return save_evaluation_figure(evaluation, path, cfg, policy, title)
 
 
 def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dict[str, Any]:
@@ -153,9 +149,9 @@ def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dic
         evaluation = evaluate(agent.q_network, eval_env, cfg)
         counters.evaluations += 1
         counters.wall_time_s = time.perf_counter() - start
-        if evaluation.metrics.circling and counters.first_circling_frames is None:
-            counters.first_circling_frames = counters.frames
-            counters.first_circling_wall_time_s = counters.wall_time_s
+        if evaluation.success and counters.first_success_frames is None:
+            counters.first_success_frames = counters.frames
+            counters.first_success_wall_time_s = counters.wall_time_s
         is_best = history.add(evaluation)
         counters.history = history.state_dict()
         counter_state.clear()
@@ -163,7 +159,7 @@ def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dic
         names = [LATEST, BEST] if is_best else [LATEST]
         for name in names:
             checkpoint.save(run_dir / CHECKPOINT_DIR / name, metadata={"frames": counters.frames})
-            save_evaluation(run_dir, name, evaluation, cfg, counters.frames)
+            save_evaluation(run_dir, name, evaluation, cfg, agent.q_network, counters.frames)
         return evaluation
 
     try:
@@ -212,11 +208,7 @@ def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dic
                 eval=_eval_label(last_eval),
                 refresh=False,
             )
-            if (
-                cfg.train.stop_when.name == "circling"
-                and last_eval is not None
-                and last_eval.metrics.circling
-            ):
+            if cfg.train.stop_when.name != "never" and last_eval and last_eval.success:
                 break
     finally:
         progress.close()
@@ -224,26 +216,27 @@ def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dic
         eval_env.close()
         close_logger(logger)
 
+    # Task words in the summary: "first_circling_frames" for the TurtleBot.
+    success = last_eval.metrics.SUCCESS if last_eval else "success"
     summary = {
-        **{key: value for key, value in vars(counters).items() if key != "history"},
-        "circling_rate": history.circling_rate,
-        "final_eval": last_eval.as_dict() if last_eval else None,
+        key.replace("success", success): value
+        for key, value in vars(counters).items()
+        if key != "history"
     }
+    summary[f"{success}_rate"] = history.success_rate
+    summary["final_eval"] = last_eval.as_dict() if last_eval else None
+    summary["final_score"] = last_eval.metrics.score if last_eval else None
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
 def _eval_label(evaluation: Evaluation | None) -> str:
-    if evaluation is None:
-        return "-"
-    metrics = evaluation.metrics
-    verdict = "circling" if metrics.circling else "no"
-    return f"{verdict} err={metrics.radius_error:.2f} laps={metrics.laps:.1f}"
+    return "-" if evaluation is None else evaluation.metrics.label()
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> float | None:
-    """Hydra entry point; returns the best evaluation's radius error (for sweepers)."""
+    """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
     try:
         validate(cfg)
     except ConfigError as error:
@@ -253,8 +246,7 @@ def main(cfg: DictConfig) -> float | None:
     run_dir = Path(hydra_cfg.runtime.output_dir)
     run_name = hydra_cfg.job.override_dirname or "default"
     summary = train(cfg, run_dir, run_name)
-    final = summary["final_eval"]
-    return None if final is None else final["radius_error"]
+    return summary["final_score"]
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 from omegaconf.errors import ConfigAttributeError, ValidationError
@@ -13,7 +14,9 @@ from circle_agent.config import CONF_DIR, ConfigError, from_container, to_contai
 
 from .conftest import compose_config
 
-GROUPS = sorted(p.name for p in Path(CONF_DIR).iterdir() if p.is_dir())
+APP_GROUPS = {"maze"}
+"""Groups of the other entry points' configs (``conf/maze.yaml``), not of training."""
+GROUPS = sorted(p.name for p in Path(CONF_DIR).iterdir() if p.is_dir() and p.name not in APP_GROUPS)
 
 
 def group_options():
@@ -51,6 +54,9 @@ def test_every_option_composes_and_validates(override):
         if isinstance(value, dict):
             for sub_key, sub_value in value.items():
                 assert _plain(target[key][sub_key]) == sub_value, f"{key}.{sub_key}"
+        elif isinstance(value, str) and value.startswith("${."):
+            # A sibling interpolation, e.g. position_scale: ${.radius}.
+            assert target[key] == target[value[3:-1]], key
         else:
             assert _plain(target[key]) == value, key
 
@@ -135,3 +141,15 @@ def test_saved_config_round_trips_with_its_schemas():
     assert OmegaConf.get_type(rebuilt.replay_buffer).__name__ == "PrioritizedReplayBufferConfig"
     with pytest.raises(ConfigAttributeError, match="lienar_speed"):
         rebuilt.env.lienar_speed = 1.0
+
+
+@pytest.mark.parametrize(
+    ("config", "overrides"),
+    [("maze", ["maze=1d"]), ("maze", ["maze=2d", "maze.targets=[[0,4],[2,0]]"]), ("noise", [])],
+)
+def test_the_other_entry_points_configs_compose(config, overrides):
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        cfg = compose(config, overrides=overrides)
+    assert cfg.logger.kind == "none"
+    if config == "maze":
+        assert cfg.maze.layout in ("1d", "2d") and cfg.gamma == 0.9

@@ -122,3 +122,38 @@ def test_maze_cli_2d_with_targets_and_a_bad_target(tmp_path):
         REPO_ROOT,
     )
     assert bad.returncode == 2 and "maze.targets" in bad.stderr
+
+
+def test_dqn_pipeline_learns_the_tabular_greedy_policy_on_the_1d_maze(tmp_path):
+    from circle_agent import load_policy
+    from circle_agent.envs.factory import maze_layout
+    from circle_agent.maze.evaluation import q_table
+    from circle_agent.train import train
+
+    from .conftest import compose_config
+
+    cfg = compose_config(
+        [
+            "env=maze1d",
+            "loss.gamma=0.9",
+            "collector.total_frames=4096",
+            "collector.frames_per_batch=64",
+            "collector.init_random_frames=512",
+            "optim.updates_per_batch=4",
+            "replay_buffer.batch_size=64",
+            "exploration.annealing_frames=2000",
+            "eval.interval=1024",
+            "eval.steps=60",
+            "eval.window_start=10",
+            "logger=none",
+            "train.progress_bar=false",
+        ]
+    )
+    summary = train(cfg, tmp_path)
+    assert summary["final_eval"]["optimal"] and summary["final_eval"]["steps"] == 2
+    policy, loaded = load_policy(tmp_path / "checkpoints" / "latest.pt")
+    layout = maze_layout(loaded.env)
+    walkable = layout.walkable_states()
+    dqn_greedy = q_table(policy, layout).argmax(0)[walkable]
+    tabular_greedy = learn_q_table(layout, iterations=300).argmax(0)[walkable]
+    assert torch.equal(dqn_greedy, tabular_greedy)  # right, from every cell

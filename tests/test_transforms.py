@@ -64,10 +64,11 @@ def test_check_env_specs_passes(overrides):
     check_env_specs(env)
 
 
-def test_observation_is_scaled_position_and_heading():
-    env = make_env(compose_config())
+@pytest.mark.parametrize(("overrides", "scale"), [([], 3.0), (["env.position_scale=10"], 10.0)])
+def test_observation_is_scaled_position_and_heading(overrides, scale):
+    env = make_env(compose_config(overrides))
     td = env.rollout(30)
-    expected = torch.cat([td["next", "position"] / 10.0, td["next", "heading"]], dim=-1)
+    expected = torch.cat([td["next", "position"] / scale, td["next", "heading"]], dim=-1)
     torch.testing.assert_close(td["next", "observation"], expected)
     xy = make_env(compose_config(["env.obs=xy"])).rollout(5)
     assert xy["observation"].shape[-1] == 2

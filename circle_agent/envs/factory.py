@@ -1,4 +1,4 @@
-"""``make_env(cfg)``: the dm_control task as a TorchRL environment for DQN."""
+"""``make_env(cfg)``: the configured task (``env=turtlebot`` or a maze) as a TorchRL env."""
 
 from __future__ import annotations
 
@@ -15,10 +15,13 @@ from torchrl.envs import (
 from circle_agent.envs import turtlebot
 from circle_agent.envs.multi_robot import MultiRobotEnv
 from circle_agent.envs.transforms import (
+    OBSERVATION_KEYS,
     CircleRewardTransform,
     DiscreteOmegaAction,
     policy_observation,
 )
+from circle_agent.maze.env import MazeEnv
+from circle_agent.maze.layouts import MazeLayout, make_layout
 from circle_agent.rewards import CircleReward, InverseErrorReward, TangentialReward
 
 
@@ -30,6 +33,47 @@ def make_reward(cfg: DictConfig) -> CircleReward:
     if reward.kind == "tangential":
         return TangentialReward(radius=cfg.env.radius, cap=reward.cap, floor=reward.floor)
     raise ValueError(f"reward.kind: unknown reward {reward.kind!r}")
+
+
+_OBSERVATION_SIZES = {"position": 2, "heading": 2}
+
+
+def maze_layout(env_cfg: DictConfig) -> MazeLayout:
+    """The layout of an ``env=maze1d`` / ``env=maze2d`` config."""
+    return make_layout(env_cfg.layout, env_cfg.targets)
+
+
+def observation_size(env_cfg: DictConfig) -> int:
+    """Length of the policy ``observation`` vector."""
+    if env_cfg.name == "maze":
+        return maze_layout(env_cfg).n_states
+    return sum(_OBSERVATION_SIZES[key] for key in OBSERVATION_KEYS[env_cfg.obs.name])
+
+
+def num_actions(env_cfg: DictConfig) -> int:
+    """Number of discrete actions the policy chooses from."""
+    if env_cfg.name == "maze":
+        return len(maze_layout(env_cfg).actions)
+    return env_cfg.n_actions
+
+
+def make_maze_env(cfg: DictConfig, *, evaluation: bool = False, seed: int | None = None):
+    """A maze (``env=maze1d`` or ``env=maze2d``): ``env.num_robots`` walkers at once.
+
+    Evaluation walks one walker from the start, ``eval.steps`` at most.
+    """
+    env_cfg = cfg.env
+    base = MazeEnv(
+        maze_layout(env_cfg),
+        batch_size=1 if evaluation else env_cfg.num_robots,
+        random_start=env_cfg.random_start and not evaluation,
+    )
+    env = TransformedEnv(base, StepCounter(cfg.eval.steps if evaluation else env_cfg.max_steps))
+    env.append_transform(RewardSum())
+    env.append_transform(InitTracker())
+    if seed is not None:
+        env.set_seed(seed)
+    return env
 
 
 def make_env(
@@ -55,6 +99,8 @@ def make_env(
     5. ``StepCounter(max_steps)``: truncates episodes, counts ``step_count``;
     6. ``RewardSum``: ``episode_reward``; 7. ``InitTracker``: ``is_init``.
     """
+    if cfg.env.name == "maze":
+        return make_maze_env(cfg, evaluation=evaluation, seed=seed)
     env_cfg = cfg.env
     reward = make_reward(cfg)
     num_robots = 1 if evaluation else env_cfg.num_robots
