@@ -2,7 +2,7 @@
 defaults:
   - maze_schema
   - maze: 1d
-  - logger: none
+  - logger: wandb
   - _self_
 
 iterations: 1000   # steps of the random walk

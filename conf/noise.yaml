@@ -1,7 +1,7 @@
 # python -m circle_agent.noise: the Perlin-noise talk's pictures, into the run dir.
 defaults:
   - noise_schema
-  - logger: none
+  - logger: wandb
   - _self_
 
 seed: 0

@@ -150,6 +150,6 @@ def test_saved_config_round_trips_with_its_schemas():
 def test_the_other_entry_points_configs_compose(config, overrides):
     with initialize_config_dir(str(CONF_DIR), version_base=None):
         cfg = compose(config, overrides=overrides)
-    assert cfg.logger.kind == "none"
+    assert cfg.logger.kind == "wandb"  # pictures go to an offline wandb run by default
     if config == "maze":
         assert cfg.maze.layout in ("1d", "2d") and cfg.gamma == 0.9

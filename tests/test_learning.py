@@ -10,7 +10,7 @@ from .conftest import compose_config
 
 SEED = 0
 FRAME_BUDGET = 150_000
-"""Seed 0 of the default config first circles after 70,144 frames on this machine
+"""Seed 0 of the default config first circles after 65,024 frames on this machine
 (README, Results); the run stops at that evaluation. The budget leaves room for
 floating-point differences on another CPU."""
 

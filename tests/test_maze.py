@@ -97,20 +97,29 @@ def test_blocked_moves_stay_in_place():
 def test_maze_cli_prints_the_final_table(tmp_path):
     run_dir = tmp_path / "maze"
     result = run_module(
-        "circle_agent.maze", ["maze=1d", "iterations=300", f"hydra.run.dir={run_dir}"], REPO_ROOT
+        "circle_agent.maze",
+        ["maze=1d", "iterations=300", f"hydra.run.dir={run_dir}"],
+        REPO_ROOT,
     )
     assert result.returncode == 0, result.stderr[-2000:]
     table = json.loads(result.stdout.strip().splitlines()[-1])
     assert table["actions"] == ["left", "right"] and table["states"] == list(range(6))
     torch.testing.assert_close(torch.tensor(table["Q"]), torch.tensor(DOCUMENT_1D_TABLE))
     assert (run_dir / "q_table.png").stat().st_size > 1000
+    assert list((run_dir / "wandb").glob("offline-run-*/files/media/images/maze/q_table*.png"))
 
 
 def test_maze_cli_2d_with_targets_and_a_bad_target(tmp_path):
     run_dir = tmp_path / "maze2d"
     result = run_module(
         "circle_agent.maze",
-        ["maze=2d", "iterations=2000", "maze.targets=[[0,4],[4,4]]", f"hydra.run.dir={run_dir}"],
+        [
+            "maze=2d",
+            "iterations=2000",
+            "maze.targets=[[0,4],[4,4]]",
+            "logger=none",
+            f"hydra.run.dir={run_dir}",
+        ],
         REPO_ROOT,
     )
     assert result.returncode == 0, result.stderr[-2000:]

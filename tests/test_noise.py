@@ -75,3 +75,5 @@ def test_noise_cli_draws_the_pictures(tmp_path):
     for name in ("noise_1d.png", "noise_2d.png", "ants.png", "ants.gif"):
         assert (run_dir / name).stat().st_size > 1000, name
     assert (run_dir / "ants.gif").read_bytes()[:6] == b"GIF89a"
+    logged = list((run_dir / "wandb").glob("offline-run-*/files/media/images/noise/*.png"))
+    assert len(logged) == 3  # the three PNGs, logged to the offline wandb run
