@@ -7,6 +7,7 @@ torchrl/torch object; the training loop only wires them together.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -96,17 +97,25 @@ class Agent:
     optimizer: torch.optim.Optimizer
     max_grad_norm: float | None = None
 
-    def update(self, batch: TensorDictBase) -> torch.Tensor:
+    def update(
+        self, batch: TensorDictBase, on_non_finite: Callable[[str], None] | None = None
+    ) -> torch.Tensor:
         """One gradient step on a sampled ``batch``; returns the (detached) loss.
 
         The loss writes each sample's TD error into ``batch["td_error"]``, which
-        a prioritized buffer reads back as the new priorities.
+        a prioritized buffer reads back as the new priorities. A NaN or
+        infinite loss or gradient is never applied: ``on_non_finite(what)``
+        is called instead (it is expected to raise).
         """
         loss = self.loss(batch)["loss"]
+        if on_non_finite is not None and not torch.isfinite(loss):
+            on_non_finite("the loss")
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        if self.max_grad_norm is not None:
-            nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
+        norm = nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm or float("inf"))
+        if on_non_finite is not None and not torch.isfinite(norm):
+            self.optimizer.zero_grad(set_to_none=True)
+            on_non_finite("a gradient")
         self.optimizer.step()
         self.target_updater.step()
         return loss.detach()

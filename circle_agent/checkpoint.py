@@ -1,33 +1,48 @@
 """Checkpoints of a run, written and read with ``torchrl.checkpoint``.
 
-A checkpoint is one ``torchrl.checkpoint`` archive (a ZIP holding a JSON
-manifest, TensorDict tensor payloads and JSON values): it is published
-atomically (staged, then renamed) and reading it never unpickles objects.
-Each run dir holds ``checkpoints/latest.pt`` (after every evaluation) and
-``checkpoints/best.pt`` (the best evaluation: circling first, then the
-lowest radius error), each beside the trajectory PNG of its evaluation.
+A checkpoint is one ``torchrl.checkpoint`` archive (a ZIP with a JSON
+manifest, TensorDict tensor payloads, JSON values and CRC-32 checksums);
+reading one never unpickles objects. A run dir's ``checkpoints/`` holds
+
+* ``step-<frames>.pt`` every ``checkpoint.interval`` frames, on SIGINT/SIGTERM
+  and at the end; the newest ``checkpoint.keep`` are kept;
+* ``latest.pt`` after every evaluation and ``best.pt`` for the best one
+  (success first, then the task's score), each beside the PNG of its
+  evaluation.
 
 Components: ``q_network`` (the greedy policy), ``loss`` (online and target
 networks), ``target_updater`` (its counter), ``optimizer``, ``exploration``,
-``counters``, ``config`` (the resolved config) and ``rng`` (Python, NumPy and
-torch generators).
+``progress`` (counters, evaluation history, logger run id), ``config`` (the
+resolved config), ``rng`` (Python, NumPy and torch generators) and, with
+``checkpoint.replay_buffer=true``, ``replay_buffer``.
 """
 
 from __future__ import annotations
 
+import logging
+import os
+import uuid
+import zipfile
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
 from torchrl.checkpoint import Checkpoint, CheckpointError, GlobalRNGState
 from torchrl.modules import QValueActor
 
 from circle_agent.agent import Agent, make_q_network
 from circle_agent.config import from_container, to_container
 
+log = logging.getLogger(__name__)
+
 CHECKPOINT_DIR = "checkpoints"
 LATEST = "latest.pt"
 BEST = "best.pt"
+STEP_PREFIX = "step-"
+LOGGED = "last_logged_step"
+
+_READ_ERRORS = (CheckpointError, OSError, ValueError, KeyError, RuntimeError, zipfile.BadZipFile)
 
 
 class CheckpointLoadError(ValueError):
@@ -35,20 +50,125 @@ class CheckpointLoadError(ValueError):
 
 
 def training_checkpoint(
-    agent: Agent, exploration: Any, counters: dict[str, Any], cfg: DictConfig
+    agent: Agent,
+    exploration: Any,
+    progress: dict[str, Any],
+    cfg: DictConfig,
+    replay_buffer: Any | None = None,
 ) -> Checkpoint:
     """The set of components that make up a training checkpoint."""
-    return Checkpoint(
-        format="archive",
+    components = dict(
         q_network=agent.q_network,
         loss=agent.loss,
         target_updater=agent.target_updater,
         optimizer=agent.optimizer,
         exploration=exploration,
-        counters=counters,
+        progress=progress,
         config=to_container(cfg),
         rng=GlobalRNGState(),
     )
+    if replay_buffer is not None:
+        components["replay_buffer"] = replay_buffer
+    return Checkpoint(format="archive", **components)
+
+
+def _fsync(path: Path) -> None:
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+class RunCheckpoints:
+    """The ``checkpoints/`` folder of a run dir: atomic saves, rotation, fallback loads.
+
+    A save goes to a temporary file in the same folder, is fsync'ed, then
+    renamed over the target (and the folder fsync'ed), so a reader sees the
+    old file or the new one, never half of one. torchrl's
+    ``CheckpointRotation`` does the rotation but renames without an fsync,
+    which a power cut can turn into a truncated file under the final name.
+    """
+
+    def __init__(self, run_dir: Path, keep: int = 3):
+        self.directory = Path(run_dir) / CHECKPOINT_DIR
+        self.keep = keep
+
+    def save(self, checkpoint: Checkpoint, name: str, frames: int) -> Path:
+        self.directory.mkdir(parents=True, exist_ok=True)
+        target = self.directory / name
+        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
+        try:
+            checkpoint.save(staging, metadata={"frames": frames})
+            _fsync(staging)
+            os.replace(staging, target)
+        finally:
+            staging.unlink(missing_ok=True)
+        _fsync(self.directory)
+        return target
+
+    def save_step(self, checkpoint: Checkpoint, frames: int) -> Path:
+        """``step-<frames>.pt``, then drop all but the newest ``keep`` of them."""
+        path = self.save(checkpoint, f"{STEP_PREFIX}{frames:010d}.pt", frames)
+        for old in self.step_files()[self.keep :]:
+            old.unlink(missing_ok=True)
+        return path
+
+    def record_logged(self, frames: int) -> None:
+        """Note the last logged step outside the checkpoints (it survives ``kill -9``)."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        staging = self.directory / f".{LOGGED}.tmp"
+        staging.write_text(str(frames))
+        os.replace(staging, self.directory / LOGGED)
+
+    def last_logged(self) -> int:
+        try:
+            return int((self.directory / LOGGED).read_text())
+        except (OSError, ValueError):
+            return 0
+
+    def step_files(self) -> list[Path]:
+        """The periodic checkpoints, newest first."""
+        return sorted(self.directory.glob(f"{STEP_PREFIX}*.pt"), reverse=True)
+
+    def resume_candidates(self) -> list[Path]:
+        """Checkpoints to resume from, newest first (periodic ones by their name)."""
+        paths = [*self.step_files(), self.directory / LATEST]
+        return sorted((p for p in paths if p.is_file()), key=_frames_of, reverse=True)
+
+    def load_newest(self, checkpoint: Checkpoint, components: list[str]) -> Path:
+        """Load the newest checkpoint that reads cleanly; warn about each that does not."""
+        for path in self.resume_candidates():
+            try:
+                checkpoint.load(path, components=components)
+            except _READ_ERRORS as error:
+                log.warning("skipping unreadable checkpoint %s (%s)", path, _reason(error))
+                continue
+            return path
+        raise CheckpointLoadError(f"{self.directory}: no readable checkpoint to resume from")
+
+
+def _frames_of(path: Path) -> int:
+    """Frames of a checkpoint: from a ``step-<frames>.pt`` name, else from its manifest.
+
+    Names are trusted over contents, so a damaged newest file is still tried
+    first -- and reported -- before an older one is used.
+    """
+    if path.name.startswith(STEP_PREFIX):
+        return int(path.stem.removeprefix(STEP_PREFIX))
+    try:
+        return int(Checkpoint.manifest(path).get("metadata", {}).get("frames", -1))
+    except _READ_ERRORS:
+        return -1
+
+
+def _reason(error: BaseException) -> str:
+    """The informative line of a load error (a shape mismatch names both shapes)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    for line in lines:
+        if line.startswith(("size mismatch", "Missing key", "Unexpected key")):
+            return line
+    return lines[0] if lines else type(error).__name__
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
@@ -61,15 +181,18 @@ def resolve_checkpoint(path: str | Path) -> Path:
         raise CheckpointLoadError(f"{path}: directory holds no {CHECKPOINT_DIR}/{BEST}")
     if not path.exists():
         raise CheckpointLoadError(f"{path}: no such checkpoint file")
+    if path.stat().st_size == 0:
+        raise CheckpointLoadError(f"{path}: empty file, not a checkpoint")
     return path
 
 
 def _load(path: Path, **components: Any) -> None:
     try:
         Checkpoint(**components).load(path, components=list(components))
-    except (CheckpointError, OSError, ValueError, KeyError, RuntimeError) as error:
-        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise CheckpointLoadError(f"{path}: not a readable checkpoint ({reason})") from error
+    except _READ_ERRORS as error:
+        raise CheckpointLoadError(
+            f"{path}: not a readable checkpoint ({_reason(error)})"
+        ) from error
 
 
 def read_config(path: str | Path) -> DictConfig:
@@ -77,11 +200,18 @@ def read_config(path: str | Path) -> DictConfig:
     path = resolve_checkpoint(path)
     config: dict[str, Any] = {}
     _load(path, config=config)
-    return from_container(config)
+    try:
+        return from_container(config)
+    except (ValueError, KeyError, OmegaConfBaseException) as error:
+        raise CheckpointLoadError(f"{path}: its config does not fit ({_reason(error)})") from None
 
 
-def load_policy(path: str | Path) -> tuple[QValueActor, DictConfig]:
+def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValueActor, DictConfig]:
     """The greedy policy of a checkpoint (a run dir means its ``best.pt``) and its config.
+
+    ``cfg`` (default: the checkpoint's own) decides the network's shape; a
+    checkpoint that does not fit it raises :class:`CheckpointLoadError`
+    naming both shapes.
 
     The policy is a TensorDict module that reads ``observation`` and writes
     ``action`` for ``make_env(cfg)``::
@@ -92,7 +222,7 @@ def load_policy(path: str | Path) -> tuple[QValueActor, DictConfig]:
             rollout = env.rollout(2000, policy)
     """
     path = resolve_checkpoint(path)
-    cfg = read_config(path)
+    cfg = read_config(path) if cfg is None else cfg
     q_network = make_q_network(cfg)
     _load(path, q_network=q_network)
     return q_network.eval(), cfg

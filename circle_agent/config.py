@@ -227,6 +227,15 @@ class EvalConfig:
 
 
 @dataclass
+class CheckpointConfig:
+    """Periodic checkpoints for resuming (``checkpoints/step-<frames>.pt``)."""
+
+    interval: int = 20_000
+    keep: int = 3
+    replay_buffer: bool = False
+
+
+@dataclass
 class TrainConfig:
     """Loop-level settings that belong to no component."""
 
@@ -250,7 +259,9 @@ class Config:
     optim: OptimConfig = MISSING
     logger: LoggerConfig = MISSING
     eval: EvalConfig = MISSING
+    checkpoint: CheckpointConfig = MISSING
     train: TrainConfig = field(default_factory=TrainConfig)
+    resume: str | None = None
 
 
 @dataclass
@@ -308,6 +319,7 @@ SCHEMAS: dict[str, dict[str, type]] = {
     "optim": {"adam": OptimConfig},
     "logger": {"wandb": WandbLoggerConfig, "csv": LoggerConfig, "none": LoggerConfig},
     "eval": {"eval": EvalConfig},
+    "checkpoint": {"checkpoint": CheckpointConfig},
 }
 """Schemas per group, stored as ``schema/<group>/<name>`` in the ConfigStore.
 
@@ -329,7 +341,27 @@ def register_configs() -> None:
             store.store(group=f"schema/{group}", name=name, node=schema)
 
 
+def _is_run_dir(path: str | None) -> bool:
+    return bool(path) and (Path(path).expanduser() / "checkpoints").is_dir()
+
+
+def _run_dir_or(resume: str | None, default: str) -> str:
+    """``hydra.run.dir``: the resumed run's own dir, else the timestamped default.
+
+    A ``resume=`` that is not a run dir gets the default, so Hydra writes
+    nothing into it; the job then stops with a one-line error.
+    """
+    return str(resume) if _is_run_dir(resume) else default
+
+
+def _output_subdir(resume: str | None, stamp: str) -> str:
+    """``hydra.output_subdir``: keep a resumed run's original ``.hydra`` files."""
+    return f".hydra/resume-{stamp}" if _is_run_dir(resume) else ".hydra"
+
+
 register_configs()
+OmegaConf.register_new_resolver("run_dir_or", _run_dir_or, replace=True)
+OmegaConf.register_new_resolver("output_subdir", _output_subdir, replace=True)
 
 
 # ---------------------------------------------------------------- validation
@@ -475,6 +507,9 @@ def _validate_loop(cfg: DictConfig) -> None:
         ev.circling_max_radius_error,
     )
     _require(cfg.train.num_threads >= 1, "train.num_threads", ">= 1", cfg.train.num_threads)
+    ck = cfg.checkpoint
+    _require(ck.interval > 0, "checkpoint.interval", "> 0", ck.interval)
+    _require(ck.keep >= 1, "checkpoint.keep", ">= 1", ck.keep)
 
 
 def validate(cfg: DictConfig) -> DictConfig:

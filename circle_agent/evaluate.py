@@ -23,7 +23,12 @@ from omegaconf.errors import OmegaConfBaseException
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 
-from circle_agent.checkpoint import CheckpointLoadError, load_policy, resolve_checkpoint
+from circle_agent.checkpoint import (
+    CheckpointLoadError,
+    load_policy,
+    read_config,
+    resolve_checkpoint,
+)
 from circle_agent.config import ConfigError, validate
 from circle_agent.envs import make_env
 from circle_agent.envs.factory import maze_layout
@@ -98,6 +103,13 @@ class EvaluationHistory:
             "best_key": None if self.best_key is None else list(self.best_key),
         }
 
+    def load_state_dict(self, state: dict) -> None:
+        self.count = state.get("count", 0)
+        self.first_success = state.get("first_success")
+        self.successes_since_first = state.get("successes_since_first", 0)
+        best = state.get("best_key")
+        self.best_key = None if best is None else (bool(best[0]), float(best[1]))
+
 
 def make_eval_env(cfg: DictConfig) -> EnvBase:
     """The evaluation environment: from the start state, ``eval.steps`` long."""
@@ -170,9 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         checkpoint, overrides = _parse_overrides(sys.argv[1:] if argv is None else argv)
         path = resolve_checkpoint(checkpoint)
-        policy, cfg = load_policy(path)
-        cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides))
+        cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
         validate(cfg)
+        policy, cfg = load_policy(path, cfg)
     except (CheckpointLoadError, ConfigError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

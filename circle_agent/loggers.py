@@ -11,12 +11,17 @@ from torchrl.record.loggers import CSVLogger, Logger, WandbLogger
 from circle_agent.config import to_container
 
 
-def make_logger(cfg: DictConfig, run_dir: Path, run_name: str) -> Logger | None:
+def make_logger(
+    cfg: DictConfig, run_dir: Path, run_name: str, run_id: str | None = None
+) -> Logger | None:
     """The configured logger writing inside ``run_dir``; ``None`` for ``logger=none``.
 
     wandb runs offline: ``WANDB_MODE=offline`` is set before ``wandb.init``,
     so it never asks for an account or opens a connection. The resolved
     config is passed at init (offline runs drop later config updates).
+    ``run_id`` continues that wandb run (``resume="allow"``): a resumed
+    training writes a new offline folder with the same id, and ``wandb sync``
+    of both folders gives one run.
     """
     kind = cfg.logger.kind
     if kind == "none":
@@ -34,6 +39,7 @@ def make_logger(cfg: DictConfig, run_dir: Path, run_name: str) -> Logger | None:
             save_dir=str(run_dir),
             project=cfg.logger.project,
             group=cfg.logger.group,
+            id=run_id,
             config=to_container(cfg),
             mode="offline",
             settings=wandb.Settings(console="off", x_disable_stats=True),
@@ -49,6 +55,11 @@ def log_images(logger: Logger | None, images: dict[str, Path], step: int | None 
 
         payload = {name: wandb.Image(str(path)) for name, path in images.items()}
         logger.experiment.log(payload, step=step)
+
+
+def run_id(logger: Logger | None) -> str | None:
+    """The wandb run id (to continue the same run after a resume), else ``None``."""
+    return logger.experiment.id if isinstance(logger, WandbLogger) else None
 
 
 def close_logger(logger: Logger | None) -> None:

@@ -2,21 +2,25 @@
 
 Hydra composes the config from ``conf/`` (any ``group=option`` or
 ``key=value`` override, ``-m`` for sweeps); the run writes into its Hydra run
-dir: the offline wandb run (or CSV logs), ``checkpoints/latest.pt`` and
-``checkpoints/best.pt`` with the trajectory PNG of each, and ``summary.json``.
+dir: the offline wandb run (or CSV logs), ``checkpoints/`` (periodic,
+``latest.pt``, ``best.pt`` with the picture of each evaluation) and
+``summary.json``. ``resume=RUN_DIR`` continues an interrupted run in its own
+dir, with its own config, up to its original budget.
 
 The loop: collect a batch with the epsilon-greedy policy, store its
 transitions, take ``optim.updates_per_batch`` gradient steps on replayed
 batches, evaluate greedily every ``eval.interval`` frames, log, checkpoint.
+SIGINT and SIGTERM end the loop after the current batch with a checkpoint.
 """
 
 from __future__ import annotations
 
 import json
 import random
+import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,12 +28,20 @@ import hydra
 import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tqdm import tqdm
 
 from circle_agent.agent import make_agent
-from circle_agent.checkpoint import BEST, CHECKPOINT_DIR, LATEST, training_checkpoint
+from circle_agent.checkpoint import (
+    BEST,
+    CHECKPOINT_DIR,
+    LATEST,
+    CheckpointLoadError,
+    RunCheckpoints,
+    training_checkpoint,
+)
 from circle_agent.collector import make_collector
 from circle_agent.config import CONF_DIR, ConfigError, validate
 from circle_agent.evaluate import (
@@ -40,11 +52,16 @@ from circle_agent.evaluate import (
     save_evaluation_figure,
 )
 from circle_agent.exploration import make_exploration, make_exploration_policy
-from circle_agent.loggers import close_logger, make_logger
+from circle_agent.loggers import close_logger, make_logger, run_id
 from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
+from circle_agent.resume import ResumeError, prepare_resume
 
 LOG_INTERVAL_FRAMES = 1_000
 """Training scalars are averaged and logged about this often."""
+
+
+class NonFiniteError(RuntimeError):
+    """The loss, a gradient or a Q-value became NaN or infinite."""
 
 
 def seed_everything(seed: int) -> None:
@@ -54,8 +71,8 @@ def seed_everything(seed: int) -> None:
 
 
 @dataclass
-class Counters:
-    """Progress of a run; saved in every checkpoint."""
+class Progress:
+    """Where a run stands; saved in every checkpoint and restored on resume."""
 
     frames: int = 0
     updates: int = 0
@@ -64,6 +81,8 @@ class Counters:
     wall_time_s: float = 0.0
     first_success_frames: int | None = None
     first_success_wall_time_s: float | None = None
+    last_logged_frames: int = 0
+    logger_run_id: str | None = None
     history: dict[str, Any] = field(default_factory=dict)
 
 
@@ -89,16 +108,6 @@ class TrainingStats:
         return means
 
 
-def record_batch(stats: TrainingStats, data: TensorDictBase) -> int:
-    """Add a collected batch's episode and Q statistics; return the finished episodes."""
-    done = data["next", "done"]
-    stats.add("train/episode_return", data["next", "episode_reward"][done])
-    stats.add("train/episode_length", data["next", "step_count"][done])
-    if "chosen_action_value" in data:
-        stats.add("train/q_value", data["chosen_action_value"])
-    return int(done.sum())
-
-
 def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str, float]:
     """Scalars of an evaluation, with the success rate as ``eval/<success>_rate``
     (``eval/circling_rate`` for the TurtleBot)."""
@@ -107,145 +116,274 @@ def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str
     return metrics
 
 
-def save_evaluation(
-    run_dir: Path, name: str, evaluation: Evaluation, cfg: DictConfig, policy, frames: int
-) -> Path:
-    """The picture of an evaluation, ``<checkpoint>_trajectory.png`` beside the checkpoint."""
-    path = run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
-    title = f"{frames} frames: {evaluation.metrics.label()}"
-    return save_evaluation_figure(evaluation, path, cfg, policy, title)
+class StopRequest:
+    """SIGINT/SIGTERM handlers that ask the loop to stop after the current batch."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopRequest:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signal = signum
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
 
 
-def train(cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent") -> dict[str, Any]:
-    """Run one training job into ``run_dir``; returns the summary (also ``summary.json``)."""
-    torch.set_num_threads(cfg.train.num_threads)
-    seed_everything(cfg.seed)
-    agent = make_agent(cfg)
-    exploration = make_exploration(cfg)
-    policy = make_exploration_policy(agent.q_network, exploration)
-    buffer = make_replay_buffer(cfg.replay_buffer)
-    prioritized = cfg.replay_buffer.kind == "prioritized"
-    collector = make_collector(cfg, policy)
-    eval_env = make_eval_env(cfg)
-    logger = make_logger(cfg, run_dir, run_name)
+class Trainer:
+    """One training run into ``run_dir``: the components and the loop that drives them."""
 
-    counters = Counters()
-    counter_state: dict[str, Any] = {}
-    checkpoint = training_checkpoint(agent, exploration, counter_state, cfg)
-    history = EvaluationHistory()
-    stats = TrainingStats()
-    last_eval: Evaluation | None = None
-    next_eval = cfg.eval.interval
-    next_log = LOG_INTERVAL_FRAMES
-    start = time.perf_counter()
-    progress = tqdm(
-        total=cfg.collector.total_frames,
-        disable=not cfg.train.progress_bar,
-        unit="frame",
-        dynamic_ncols=True,
-    )
+    def __init__(self, cfg: DictConfig, run_dir: Path, run_name: str, resume: bool = False):
+        self.cfg, self.run_dir = cfg, Path(run_dir)
+        torch.set_num_threads(cfg.train.num_threads)
+        seed_everything(cfg.seed)
+        self.agent = make_agent(cfg)
+        self.exploration = make_exploration(cfg)
+        self.policy = make_exploration_policy(self.agent.q_network, self.exploration)
+        self.buffer = make_replay_buffer(cfg.replay_buffer)
+        self.progress = Progress()
+        self._progress_state: dict[str, Any] = {}
+        self.checkpoint = training_checkpoint(
+            self.agent,
+            self.exploration,
+            self._progress_state,
+            cfg,
+            self.buffer if cfg.checkpoint.replay_buffer else None,
+        )
+        self.checkpoints = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
+        self.history = EvaluationHistory()
+        self.resumed_from = self._restore() if resume else None
+        self.stats = TrainingStats()
+        self.last_eval: Evaluation | None = None
+        self.eval_env = make_eval_env(cfg)
+        self.logger = make_logger(cfg, self.run_dir, run_name, run_id=self.progress.logger_run_id)
+        self.progress.logger_run_id = run_id(self.logger)
+        remaining = cfg.collector.total_frames - self.progress.frames
+        self.collector = make_collector(
+            cfg, self.policy, total_frames=remaining, start_frames=self.progress.frames
+        )
+        self._start = time.perf_counter() - self.progress.wall_time_s
 
-    def run_evaluation() -> Evaluation:
-        evaluation = evaluate(agent.q_network, eval_env, cfg)
-        counters.evaluations += 1
-        counters.wall_time_s = time.perf_counter() - start
-        if evaluation.success and counters.first_success_frames is None:
-            counters.first_success_frames = counters.frames
-            counters.first_success_wall_time_s = counters.wall_time_s
-        is_best = history.add(evaluation)
-        counters.history = history.state_dict()
-        counter_state.clear()
-        counter_state.update(vars(counters))
-        names = [LATEST, BEST] if is_best else [LATEST]
-        for name in names:
-            checkpoint.save(run_dir / CHECKPOINT_DIR / name, metadata={"frames": counters.frames})
-            save_evaluation(run_dir, name, evaluation, cfg, agent.q_network, counters.frames)
+    # ------------------------------------------------------------ checkpoints
+
+    def _restore(self) -> Path:
+        """Load the newest readable checkpoint; the run continues from its frames."""
+        components = [name for name in self.checkpoint.components if name != "config"]
+        path = self.checkpoints.load_newest(self.checkpoint, components)
+        self.progress = Progress(**self._progress_state)
+        self.progress.last_logged_frames = max(
+            self.progress.last_logged_frames, self.checkpoints.last_logged()
+        )
+        self.history.load_state_dict(self.progress.history)
+        return path
+
+    def _sync_progress(self) -> None:
+        self.progress.wall_time_s = time.perf_counter() - self._start
+        self.progress.history = self.history.state_dict()
+        self._progress_state.clear()
+        self._progress_state.update(asdict(self.progress))
+
+    def save_step_checkpoint(self) -> Path:
+        self._sync_progress()
+        return self.checkpoints.save_step(self.checkpoint, self.progress.frames)
+
+    # ------------------------------------------------------------ the loop
+
+    def run(self) -> dict[str, Any]:
+        cfg = self.cfg
+        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
+        next_checkpoint = _next_multiple(self.progress.frames, cfg.checkpoint.interval)
+        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
+        progress_bar = tqdm(
+            total=cfg.collector.total_frames,
+            initial=self.progress.frames,
+            disable=not cfg.train.progress_bar,
+            unit="frame",
+            dynamic_ncols=True,
+        )
+        stopped_by: int | None = None
+        try:
+            with StopRequest() as stop:
+                for data in self.collector:
+                    self._learn_from(data)
+                    final = self.progress.frames >= cfg.collector.total_frames
+                    metrics: dict[str, float] = {}
+                    if self.progress.frames >= next_eval or final:
+                        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
+                        self.last_eval = self._evaluate()
+                        metrics.update(eval_metrics(self.last_eval, self.history))
+                    if self.progress.frames >= next_log or metrics or final:
+                        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
+                        self._log(metrics)
+                    if self.progress.frames >= next_checkpoint and not final:
+                        next_checkpoint = _next_multiple(
+                            self.progress.frames, cfg.checkpoint.interval
+                        )
+                        self.save_step_checkpoint()
+                    self._show(progress_bar, data.numel())
+                    if stop.signal is not None:
+                        stopped_by = stop.signal
+                        break
+                    stop_on_success = cfg.train.stop_when.name != "never"
+                    if stop_on_success and self.last_eval and self.last_eval.success:
+                        break
+            self.save_step_checkpoint()
+        finally:
+            progress_bar.close()
+            self.collector.shutdown()
+            self.eval_env.close()
+            close_logger(self.logger)
+        summary = self._summary()
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if stopped_by is not None:
+            name = signal.Signals(stopped_by).name
+            print(
+                f"stopped by {name} at {self.progress.frames} frames; checkpoint in "
+                f"{self.run_dir / CHECKPOINT_DIR}; continue with: "
+                f"python -m circle_agent.train resume={self.run_dir}",
+                file=sys.stderr,
+            )
+            raise SystemExit(128 + stopped_by)
+        return summary
+
+    def _learn_from(self, data: TensorDictBase) -> None:
+        cfg, progress = self.cfg, self.progress
+        frames = data.numel()
+        progress.frames += frames
+        done = data["next", "done"]
+        progress.episodes += int(done.sum())
+        self.stats.add("train/episode_return", data["next", "episode_reward"][done])
+        self.stats.add("train/episode_length", data["next", "step_count"][done])
+        if "chosen_action_value" in data:
+            q_values = data["chosen_action_value"]
+            self._check_finite(q_values, "a Q-value")
+            self.stats.add("train/q_value", q_values)
+        self.buffer.extend(transitions(data))
+        self.exploration.step(frames)
+        if progress.frames >= cfg.collector.init_random_frames:
+            for _ in range(cfg.optim.updates_per_batch):
+                batch = self.buffer.sample()
+                loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
+                self.stats.add("train/q_loss", loss)
+                if cfg.replay_buffer.kind == "prioritized":
+                    update_priorities(self.buffer, batch)
+                progress.updates += 1
+        if cfg.collector.kind == "multi":
+            self.collector.update_policy_weights_()
+
+    def _check_finite(self, values: torch.Tensor, what: str) -> None:
+        if not torch.isfinite(values).all():
+            self._on_non_finite(what)
+
+    def _on_non_finite(self, what: str) -> None:
+        """Save the last good state (the bad step was not applied) and stop."""
+        path = self.save_step_checkpoint()
+        raise NonFiniteError(
+            f"{what} is NaN or infinite at {self.progress.frames} frames; "
+            f"the last good state is in {path}"
+        )
+
+    def _evaluate(self) -> Evaluation:
+        evaluation = evaluate(self.agent.q_network, self.eval_env, self.cfg)
+        progress = self.progress
+        progress.evaluations += 1
+        if evaluation.success and progress.first_success_frames is None:
+            progress.first_success_frames = progress.frames
+            progress.first_success_wall_time_s = time.perf_counter() - self._start
+        is_best = self.history.add(evaluation)
+        self._sync_progress()
+        title = f"{progress.frames} frames: {evaluation.metrics.label()}"
+        for name in [LATEST, BEST] if is_best else [LATEST]:
+            self.checkpoints.save(self.checkpoint, name, progress.frames)
+            picture = self.run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
+            save_evaluation_figure(evaluation, picture, self.cfg, self.agent.q_network, title)
         return evaluation
 
-    try:
-        for data in collector:
-            frames = data.numel()
-            counters.frames += frames
-            counters.episodes += record_batch(stats, data)
-            buffer.extend(transitions(data))
-            exploration.step(frames)
+    def _log(self, metrics: dict[str, float]) -> None:
+        progress = self.progress
+        elapsed = time.perf_counter() - self._start
+        metrics.update(self.stats.pop_means())
+        metrics["train/epsilon"] = float(self.exploration.eps)
+        metrics["train/updates"] = progress.updates
+        metrics["train/episodes"] = progress.episodes
+        metrics["time/fps"] = progress.frames / max(elapsed, 1e-9)
+        metrics["time/elapsed_s"] = elapsed
+        # After a resume, frames up to the last logged step are collected again:
+        # their scalars are not logged twice.
+        if self.logger is not None and progress.frames > progress.last_logged_frames:
+            self.logger.log_metrics(metrics, step=progress.frames)
+            progress.last_logged_frames = progress.frames
+            self.checkpoints.record_logged(progress.frames)
 
-            if counters.frames >= cfg.collector.init_random_frames:
-                for _ in range(cfg.optim.updates_per_batch):
-                    batch = buffer.sample()
-                    stats.add("train/q_loss", agent.update(batch))
-                    if prioritized:
-                        update_priorities(buffer, batch)
-                    counters.updates += 1
-            if cfg.collector.kind == "multi":
-                collector.update_policy_weights_()
+    def _show(self, progress_bar: tqdm, frames: int) -> None:
+        elapsed = time.perf_counter() - self._start
+        progress_bar.update(frames)
+        progress_bar.set_postfix(
+            fps=f"{self.progress.frames / max(elapsed, 1e-9):.0f}",
+            eps=f"{float(self.exploration.eps):.2f}",
+            ret=f"{self.stats.last.get('train/episode_return', float('nan')):.1f}",
+            eval="-" if self.last_eval is None else self.last_eval.metrics.label(),
+            refresh=False,
+        )
 
-            metrics: dict[str, float] = {}
-            final = counters.frames >= cfg.collector.total_frames
-            if counters.frames >= next_eval or final:
-                next_eval += cfg.eval.interval * (
-                    1 + (counters.frames - next_eval) // cfg.eval.interval
-                )
-                last_eval = run_evaluation()
-                metrics.update(eval_metrics(last_eval, history))
-            elapsed = time.perf_counter() - start
-            counters.wall_time_s = elapsed
-            if counters.frames >= next_log or metrics or final:
-                next_log = counters.frames + LOG_INTERVAL_FRAMES
-                metrics.update(stats.pop_means())
-                metrics["train/epsilon"] = float(exploration.eps)
-                metrics["train/updates"] = counters.updates
-                metrics["train/episodes"] = counters.episodes
-                metrics["time/fps"] = counters.frames / elapsed
-                metrics["time/elapsed_s"] = elapsed
-                if logger is not None:
-                    logger.log_metrics(metrics, step=counters.frames)
-            progress.update(frames)
-            progress.set_postfix(
-                fps=f"{counters.frames / elapsed:.0f}",
-                eps=f"{float(exploration.eps):.2f}",
-                ret=f"{stats.last.get('train/episode_return', float('nan')):.1f}",
-                eval=_eval_label(last_eval),
-                refresh=False,
-            )
-            if cfg.train.stop_when.name != "never" and last_eval and last_eval.success:
-                break
-    finally:
-        progress.close()
-        collector.shutdown()
-        eval_env.close()
-        close_logger(logger)
-
-    # Task words in the summary: "first_circling_frames" for the TurtleBot.
-    success = last_eval.metrics.SUCCESS if last_eval else "success"
-    summary = {
-        key.replace("success", success): value
-        for key, value in vars(counters).items()
-        if key != "history"
-    }
-    summary[f"{success}_rate"] = history.success_rate
-    summary["final_eval"] = last_eval.as_dict() if last_eval else None
-    summary["final_score"] = last_eval.metrics.score if last_eval else None
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    def _summary(self) -> dict[str, Any]:
+        # Task words in the summary: "first_circling_frames" for the TurtleBot.
+        last = self.last_eval
+        word = last.metrics.SUCCESS if last else "success"
+        skip = {"history", "last_logged_frames", "logger_run_id"}
+        summary = {
+            key.replace("success", word): value
+            for key, value in asdict(self.progress).items()
+            if key not in skip
+        }
+        summary[f"{word}_rate"] = self.history.success_rate
+        summary["final_eval"] = last.as_dict() if last else None
+        summary["final_score"] = last.metrics.score if last else None
+        summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
+        return summary
 
 
-def _eval_label(evaluation: Evaluation | None) -> str:
-    return "-" if evaluation is None else evaluation.metrics.label()
+def _next_multiple(frames: int, interval: int) -> int:
+    """The first multiple of ``interval`` above ``frames``."""
+    return (frames // interval + 1) * interval
+
+
+def train(
+    cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent", resume: bool = False
+) -> dict[str, Any]:
+    """Run (or, with ``resume``, continue) one training job; returns the summary."""
+    return Trainer(cfg, run_dir, run_name, resume=resume).run()
+
+
+def _fail(message: str) -> None:
+    """One line on stderr and exit 2 -- or, inside a sweep, an exception that
+    fails this job only (the sweep goes on and reports it at the end)."""
+    if HydraConfig.get().mode == RunMode.MULTIRUN:
+        raise ConfigError(message) from None
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
-    try:
-        validate(cfg)
-    except ConfigError as error:
-        print(f"error: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
+    resuming = bool(cfg.resume)
+    try:
+        if resuming:
+            cfg, run_dir = prepare_resume(cfg)
+        validate(cfg)
+    except (ConfigError, ResumeError, CheckpointLoadError) as error:
+        _fail(str(error))
     run_name = hydra_cfg.job.override_dirname or "default"
-    summary = train(cfg, run_dir, run_name)
+    summary = train(cfg, run_dir, run_name, resume=resuming)
     return summary["final_score"]
 
 

@@ -13,10 +13,12 @@ defaults:
   - optim: adam
   - logger: wandb
   - eval: default
+  - checkpoint: default
   - _self_
   - experiment: null
 
 seed: 0
+resume: null          # resume=RUN_DIR continues that run, in that dir, with its config
 
 train:
   stop_when: never
@@ -25,7 +27,11 @@ train:
 
 hydra:
   run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${run_dir_or:${resume},outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}}
+  output_subdir: ${output_subdir:${resume},${now:%Y-%m-%d_%H-%M-%S}}
+  callbacks:
+    sweep_failures:
+      _target_: circle_agent.sweeps.SweepFailures
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}

@@ -120,3 +120,25 @@ def test_bad_overrides_exit_nonzero_naming_the_key(tmp_path, override, named):
     assert result.returncode != 0
     assert named in result.stderr
     assert not (tmp_path / "run" / "checkpoints").exists()
+
+
+def test_evaluate_cli_names_both_shapes_when_the_network_does_not_fit(trained_run):
+    result = run_module(
+        "circle_agent.evaluate",
+        [f"checkpoint={trained_run}", "network.num_cells=[50,50]"],
+        REPO_ROOT,
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "size mismatch" in lines[0] and "[100, 4]" in lines[0] and "[50, 4]" in lines[0]
+
+
+@pytest.mark.parametrize("content", [b"", b"just some text\n"])
+def test_evaluate_cli_rejects_empty_and_foreign_files(tmp_path, content):
+    path = tmp_path / "model.pt"
+    path.write_bytes(content)
+    result = run_module("circle_agent.evaluate", [f"checkpoint={path}"], REPO_ROOT)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0]

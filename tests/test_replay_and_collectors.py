@@ -79,3 +79,21 @@ def test_multi_collector_and_prioritized_buffer_train(tmp_path):
     assert summary["frames"] >= cfg.collector.total_frames
     assert summary["updates"] > 0 and summary["evaluations"] >= 2
     assert (tmp_path / "checkpoints" / "best.pt").is_file()
+
+
+def test_replay_buffer_goes_into_the_checkpoint_when_asked(tmp_path):
+    from circle_agent.checkpoint import training_checkpoint
+    from circle_agent.exploration import make_exploration
+
+    cfg = compose_config(["checkpoint.replay_buffer=true"])
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    buffer.extend(random_batch(3000, 4, 21))
+    agent = make_agent(cfg)
+    training_checkpoint(agent, make_exploration(cfg), {}, cfg, buffer).save(tmp_path / "c.pt")
+    restored = make_replay_buffer(cfg.replay_buffer)
+    checkpoint = training_checkpoint(agent, make_exploration(cfg), {}, cfg, restored)
+    checkpoint.load(tmp_path / "c.pt", components=["replay_buffer"])
+    assert len(restored) == 3000
+    assert torch.equal(restored[:3000]["observation"], buffer[:3000]["observation"])
+    index = restored.extend(random_batch(5, 4, 21))
+    assert index.tolist() == [3000, 3001, 3002, 3003, 3004]  # the writer goes on where it was
