@@ -42,6 +42,7 @@ from circle_agent.checkpoint import (
     RunCheckpoints,
     training_checkpoint,
 )
+from circle_agent.cli import hydra_entry_point, task_started
 from circle_agent.collector import make_collector
 from circle_agent.config import CONF_DIR, ConfigError, validate
 from circle_agent.evaluate import (
@@ -371,8 +372,9 @@ def _fail(message: str) -> None:
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
-def main(cfg: DictConfig) -> float | None:
+def hydra_main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
+    task_started()
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     resuming = bool(cfg.resume)
@@ -385,6 +387,10 @@ def main(cfg: DictConfig) -> float | None:
     run_name = hydra_cfg.job.override_dirname or "default"
     summary = train(cfg, run_dir, run_name, resume=resuming)
     return summary["final_score"]
+
+
+main = hydra_entry_point(hydra_main)
+"""The console entry point: Hydra's start-up errors become one line (exit 2)."""
 
 
 if __name__ == "__main__":

@@ -103,23 +103,30 @@ def test_csv_and_none_loggers(tmp_path):
 @pytest.mark.parametrize(
     ("override", "named"),
     [
-        ("reward=nope", "reward/nope"),
-        ("env.lienar_speed=0.3", "lienar_speed"),
-        ("optim.lr=fast", "optim.lr"),
+        ("reward=nope", "reward/nope"),  # unknown option
+        ("env.lienar_speed=0.3", "env.lienar_speed"),  # misspelled key
+        ("optim.lr=fast", "optim.lr"),  # wrong type
         ("env.n_actions=1", "env.n_actions"),
-        ("replay_buffer.batch_size=0", "replay_buffer.batch_size"),
+        ("env.omega_min=1.0", "env.omega_min"),  # empty omega range
+        ("env.linear_speed=0", "env.linear_speed"),
+        ("env.radius=0", "env.radius"),
+        ("env.radius=10", "env.radius"),  # not inside the arena
+        ("env.max_steps=0", "env.max_steps"),
+        ("replay_buffer.batch_size=200000", "replay_buffer.batch_size"),  # larger than the buffer
+        ("optim.lr=0", "optim.lr"),
+        ("loss.gamma=1.0", "loss.gamma"),
+        ("eval.interval=0", "eval.interval"),
     ],
 )
-def test_bad_overrides_exit_nonzero_naming_the_key(tmp_path, override, named):
+def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):
+    run_dir = tmp_path / "run"
     result = run_module(
-        "circle_agent.train",
-        [override, f"hydra.run.dir={tmp_path / 'run'}"],
-        REPO_ROOT,
-        timeout=120,
+        "circle_agent.train", [override, f"hydra.run.dir={run_dir}"], REPO_ROOT, timeout=120
     )
-    assert result.returncode != 0
-    assert named in result.stderr
-    assert not (tmp_path / "run" / "checkpoints").exists()
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and named in lines[0], lines
+    assert not (run_dir / "checkpoints").exists() and not (run_dir / "wandb").exists()
 
 
 def test_evaluate_cli_names_both_shapes_when_the_network_does_not_fit(trained_run):

@@ -16,6 +16,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from circle_agent.cli import hydra_entry_point, task_started
 from circle_agent.config import CONF_DIR
 from circle_agent.loggers import close_logger, log_images, make_logger
 from circle_agent.maze.layouts import make_layout
@@ -24,7 +25,8 @@ from circle_agent.maze.tabular import learn_q_table
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="maze")
-def main(cfg: DictConfig) -> None:
+def hydra_main(cfg: DictConfig) -> None:
+    task_started()
     try:
         layout = make_layout(cfg.maze.layout, cfg.maze.targets)
         if cfg.iterations < 1:
@@ -49,6 +51,10 @@ def main(cfg: DictConfig) -> None:
     }
     (run_dir / "q_table.json").write_text(json.dumps(table) + "\n")
     print(json.dumps(table))
+
+
+main = hydra_entry_point(hydra_main)
+"""The console entry point: Hydra's start-up errors become one line (exit 2)."""
 
 
 if __name__ == "__main__":

@@ -15,13 +15,15 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from circle_agent.cli import hydra_entry_point, task_started
 from circle_agent.config import CONF_DIR
 from circle_agent.loggers import close_logger, log_images, make_logger
 from circle_agent.noise import pictures
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="noise")
-def main(cfg: DictConfig) -> None:
+def hydra_main(cfg: DictConfig) -> None:
+    task_started()
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     ants = cfg.ants
     if ants.count < 1 or ants.steps < 1 or cfg.octaves < 1:
@@ -42,6 +44,10 @@ def main(cfg: DictConfig) -> None:
     close_logger(logger)
     for path in images.values():
         print(path)
+
+
+main = hydra_entry_point(hydra_main)
+"""The console entry point: Hydra's start-up errors become one line (exit 2)."""
 
 
 if __name__ == "__main__":
