@@ -124,6 +124,14 @@ class InverseRewardConfig(RewardConfig):
 
 
 @dataclass
+class SparseBandRewardConfig(RewardConfig):
+    """1 within ``band`` metres of the circle, else 0."""
+
+    kind: str = "sparse_band"
+    band: float = 0.25
+
+
+@dataclass
 class NetworkConfig:
     """The Q network: an MLP from the observation to one value per action."""
 
@@ -158,6 +166,39 @@ class EGreedyFramesConfig(ExplorationConfig):
     eps_init: float = 1.0
     eps_end: float = 0.05
     annealing_frames: int = 50_000
+
+
+class EpsilonProfile(Enum):
+    linear = "linear"
+    exponential = "exponential"
+
+
+@dataclass
+class EGreedyEpisodesConfig(ExplorationConfig):
+    """Epsilon per environment from its episode index (report Fig. 4)."""
+
+    kind: str = "egreedy_episodes"
+    profile: EpsilonProfile = EpsilonProfile.exponential
+    eps_init: float = 1.0
+    eps_end: float = 0.05
+    episodes: int = 100
+
+
+@dataclass
+class DirectionalConfig(EGreedyEpisodesConfig):
+    """Report Sec. 3.2.1: random omegas of one sign only (+1: omega in [0, 1])."""
+
+    kind: str = "directional"
+    sign: int = 1
+
+
+@dataclass
+class PerlinExplorationConfig(EGreedyEpisodesConfig):
+    """Random omegas follow Perlin noise of time: ``frequency`` lattice cells per step."""
+
+    kind: str = "perlin"
+    frequency: float = 0.05
+    amplitude: float = 1.5
 
 
 @dataclass
@@ -236,6 +277,16 @@ class CheckpointConfig:
 
 
 @dataclass
+class FiguresConfig:
+    """The report's figures in ``<run dir>/figures/`` (``circle_agent/run_figures.py``)."""
+
+    policy_map_episodes: list[int] = field(default_factory=lambda: [1, 10, 100])
+    policy_map_resolution: int = 41
+    extent: float = 6.0
+    returns_window: int = 20
+
+
+@dataclass
 class TrainConfig:
     """Loop-level settings that belong to no component."""
 
@@ -261,6 +312,7 @@ class Config:
     eval: EvalConfig = MISSING
     checkpoint: CheckpointConfig = MISSING
     train: TrainConfig = field(default_factory=TrainConfig)
+    figures: FiguresConfig = field(default_factory=FiguresConfig)
     resume: str | None = None
 
 
@@ -307,10 +359,19 @@ class NoiseConfig:
 
 SCHEMAS: dict[str, dict[str, type]] = {
     "env": {"turtlebot": TurtleBotEnvConfig, "maze": MazeEnvConfig},
-    "reward": {"inverse": InverseRewardConfig, "tangential": InverseRewardConfig},
+    "reward": {
+        "inverse": InverseRewardConfig,
+        "tangential": InverseRewardConfig,
+        "sparse_band": SparseBandRewardConfig,
+    },
     "network": {"mlp": NetworkConfig},
     "loss": {"dqn": LossConfig},
-    "exploration": {"egreedy_frames": EGreedyFramesConfig},
+    "exploration": {
+        "egreedy_frames": EGreedyFramesConfig,
+        "egreedy_episodes": EGreedyEpisodesConfig,
+        "directional": DirectionalConfig,
+        "perlin": PerlinExplorationConfig,
+    },
     "collector": {"collector": CollectorConfig},
     "replay_buffer": {
         "uniform": ReplayBufferConfig,
@@ -420,6 +481,8 @@ def _validate_env(env: DictConfig) -> None:
 
 
 def _validate_reward(reward: DictConfig) -> None:
+    if reward.kind == "sparse_band":
+        _require(reward.band > 0, "reward.band", "> 0", reward.band)
     if reward.kind in ("inverse", "tangential"):
         _require(reward.cap > 0, "reward.cap", "> 0", reward.cap)
         _require(reward.floor >= 0, "reward.floor", ">= 0", reward.floor)
@@ -459,8 +522,13 @@ def _validate_learning(cfg: DictConfig) -> None:
 
 
 def _validate_exploration(exploration: DictConfig) -> None:
+    if exploration.kind == "directional":
+        _require(exploration.sign in (-1, 1), "exploration.sign", "1 or -1", exploration.sign)
+    if exploration.kind == "perlin":
+        _require(exploration.frequency > 0, "exploration.frequency", "> 0", exploration.frequency)
+        _require(exploration.amplitude > 0, "exploration.amplitude", "> 0", exploration.amplitude)
     if exploration.kind != "egreedy_frames":
-        return
+        _require(exploration.episodes >= 1, "exploration.episodes", ">= 1", exploration.episodes)
     for key in ("eps_init", "eps_end"):
         value = exploration[key]
         _require(0 <= value <= 1, f"exploration.{key}", "in [0, 1]", value)
@@ -470,12 +538,13 @@ def _validate_exploration(exploration: DictConfig) -> None:
         f"<= exploration.eps_init = {exploration.eps_init}",
         exploration.eps_end,
     )
-    _require(
-        exploration.annealing_frames >= 1,
-        "exploration.annealing_frames",
-        ">= 1",
-        exploration.annealing_frames,
-    )
+    if exploration.kind == "egreedy_frames":
+        _require(
+            exploration.annealing_frames >= 1,
+            "exploration.annealing_frames",
+            ">= 1",
+            exploration.annealing_frames,
+        )
 
 
 def _validate_loop(cfg: DictConfig) -> None:
@@ -507,6 +576,15 @@ def _validate_loop(cfg: DictConfig) -> None:
         ev.circling_max_radius_error,
     )
     _require(cfg.train.num_threads >= 1, "train.num_threads", ">= 1", cfg.train.num_threads)
+    fig = cfg.figures
+    _require(
+        fig.policy_map_resolution >= 2,
+        "figures.policy_map_resolution",
+        ">= 2",
+        fig.policy_map_resolution,
+    )
+    _require(fig.extent > 0, "figures.extent", "> 0", fig.extent)
+    _require(fig.returns_window >= 1, "figures.returns_window", ">= 1", fig.returns_window)
     ck = cfg.checkpoint
     _require(ck.interval > 0, "checkpoint.interval", "> 0", ck.interval)
     _require(ck.keep >= 1, "checkpoint.keep", ">= 1", ck.keep)

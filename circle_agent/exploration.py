@@ -1,19 +1,140 @@
 """Exploration modules appended to the greedy Q-value actor.
 
-``exploration=egreedy_frames`` is torchrl's ``EGreedyModule`` (epsilon linear
-in frames). Modules explore only under ``ExplorationType.RANDOM`` (the
-collector's default) and act greedily under ``DETERMINISTIC``. Every module
-offers ``eps`` (the current random-action probability) and ``step(frames)``
-(advance the schedule by that many collected frames).
+* ``egreedy_frames``: torchrl's ``EGreedyModule``, epsilon linear in frames.
+* ``egreedy_episodes``: epsilon a function of each environment's episode
+  index (the report's Fig. 4), read from the ``episode`` key that
+  :class:`~circle_agent.envs.transforms.EpisodeCounter` puts in the data.
+* ``directional``: the report's "directional bias" (Sec. 3.2.1): the random
+  branch draws only omegas of one sign (omega in [0, 1] by default), for the
+  whole episode.
+* ``perlin``: when exploring, omega follows 1-D Perlin noise of the step
+  count (an independent stream per environment and episode), snapped to the
+  action grid: smooth arcs instead of jitter.
+
+All explore only under ``ExplorationType.RANDOM`` (the collector's default)
+and act greedily under ``DETERMINISTIC``. Every module offers ``eps`` (the
+current random-action probability) and ``step(frames)``. The episode-driven
+ones are written here because torchrl's ``EGreedyModule`` anneals one global
+epsilon per frame, which cannot follow each environment's own episodes.
 """
 
 from __future__ import annotations
 
+import torch
 from omegaconf import DictConfig
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 
 from circle_agent.agent import action_spec
+from circle_agent.envs.transforms import EPISODE_KEY, omega_grid
+from circle_agent.noise import PerlinNoise
+
+EPSILON_KEY = "epsilon"
+"""Where the episode-driven modules record the epsilon they applied."""
+
+
+def episode_epsilon(
+    episode: torch.Tensor,
+    profile: str,
+    eps_init: float,
+    eps_end: float,
+    episodes: int,
+) -> torch.Tensor:
+    """Epsilon of each episode index: ``linear`` from ``eps_init`` to ``eps_end`` over
+    ``episodes``, or ``exponential``: ``eps_end + (eps_init - eps_end) * exp(-5 e / episodes)``
+    (within 1 % of ``eps_end`` after ``episodes``)."""
+    progress = episode.double() / episodes
+    if profile == "linear":
+        value = eps_init - (eps_init - eps_end) * progress.clamp(max=1.0)
+    else:
+        value = eps_end + (eps_init - eps_end) * torch.exp(-5.0 * progress)
+    return value.float()
+
+
+class EpisodeEGreedyModule(TensorDictModuleBase):
+    """Epsilon-greedy with epsilon per environment from its episode index.
+
+    ``random_actions`` restricts the random branch to some action indices
+    (the directional bias); ``noise`` replaces the uniform draw by a Perlin
+    walk over the omega grid.
+    """
+
+    def __init__(
+        self,
+        n_actions: int,
+        profile: str,
+        eps_init: float,
+        eps_end: float,
+        episodes: int,
+        random_actions: torch.Tensor | None = None,
+        noise: PerlinWalk | None = None,
+    ):
+        super().__init__()
+        self.in_keys = ["action", EPISODE_KEY]
+        self.out_keys = ["action", EPSILON_KEY]
+        self.profile, self.episodes = profile, episodes
+        self.register_buffer("eps_init", torch.tensor(float(eps_init)))
+        self.register_buffer("eps_end", torch.tensor(float(eps_end)))
+        self.register_buffer("eps", torch.tensor(float(eps_init)))
+        allowed = torch.arange(n_actions) if random_actions is None else random_actions
+        self.register_buffer("random_actions", allowed.long())
+        self.noise = noise
+
+    def step(self, frames: int = 1) -> None:
+        """Nothing to do per frame: epsilon follows the episodes in the data."""
+
+    def epsilon(self, episode: torch.Tensor) -> torch.Tensor:
+        return episode_epsilon(
+            episode, self.profile, float(self.eps_init), float(self.eps_end), self.episodes
+        )
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if exploration_type() not in (ExplorationType.RANDOM, None):
+            return tensordict
+        action = tensordict.get("action")
+        episode = tensordict.get(EPISODE_KEY).reshape(action.shape)
+        eps = self.epsilon(episode)
+        # torch's global generator: seeded by the run, saved in checkpoints.
+        explore = torch.rand(action.shape) < eps
+        if self.noise is not None:
+            random_action = self.noise.actions(tensordict, episode)
+        else:
+            random_action = self.random_actions[
+                torch.randint(len(self.random_actions), action.shape)
+            ]
+        tensordict.set("action", torch.where(explore, random_action, action))
+        tensordict.set(EPSILON_KEY, eps.unsqueeze(-1))
+        self.eps.copy_(eps.mean())
+        return tensordict
+
+
+class PerlinWalk(torch.nn.Module):
+    """Omega from Perlin noise of the step count, snapped to the omega grid.
+
+    The noise is 2-D: time (``step * frequency`` lattice cells) along x, and
+    one row per environment (its position in the batch) and episode along y,
+    so every stream has gradients of its own.
+    """
+
+    def __init__(self, grid: torch.Tensor, frequency: float, amplitude: float, seed: int = 0):
+        super().__init__()
+        self.register_buffer("grid", grid.double())
+        self.frequency, self.amplitude = frequency, amplitude
+        self.perlin = PerlinNoise(2, seed)
+
+    def omega(self, step: torch.Tensor, episode: torch.Tensor) -> torch.Tensor:
+        env_index = torch.arange(step.numel()).reshape(step.shape).double()
+        row = 0.5 + 7.0 * env_index + 131.0 * episode.double()
+        where = torch.stack([step.double() * self.frequency, row], dim=-1)
+        value = self.amplitude * self.perlin(where)
+        return value.clamp(float(self.grid[0]), float(self.grid[-1]))
+
+    def actions(self, tensordict: TensorDictBase, episode: torch.Tensor) -> torch.Tensor:
+        step = tensordict.get("step_count").reshape(episode.shape)
+        omega = self.omega(step, episode)
+        return (omega.unsqueeze(-1) - self.grid).abs().argmin(-1)
 
 
 def make_exploration(cfg: DictConfig) -> TensorDictModuleBase:
@@ -26,7 +147,26 @@ def make_exploration(cfg: DictConfig) -> TensorDictModuleBase:
             eps_end=float(exploration.eps_end),
             annealing_num_steps=exploration.annealing_frames,
         )
-    raise ValueError(f"exploration.kind: unknown exploration {exploration.kind!r}")
+    if exploration.kind not in ("egreedy_episodes", "directional", "perlin"):
+        raise ValueError(f"exploration.kind: unknown exploration {exploration.kind!r}")
+    n_actions = action_spec(cfg.env).space.n
+    random_actions, noise = None, None
+    if exploration.kind in ("directional", "perlin"):
+        grid = omega_grid(cfg.env.omega_min, cfg.env.omega_max, cfg.env.n_actions)
+    if exploration.kind == "directional":
+        # omega in [0, max] for sign +1 (the report's [0, 1] rad/s), [min, 0] for -1.
+        random_actions = torch.nonzero(grid * exploration.sign >= 0).squeeze(-1)
+    if exploration.kind == "perlin":
+        noise = PerlinWalk(grid, exploration.frequency, exploration.amplitude, seed=cfg.seed)
+    return EpisodeEGreedyModule(
+        n_actions,
+        profile=exploration.profile.name,
+        eps_init=exploration.eps_init,
+        eps_end=exploration.eps_end,
+        episodes=exploration.episodes,
+        random_actions=random_actions,
+        noise=noise,
+    )
 
 
 def make_exploration_policy(

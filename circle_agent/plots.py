@@ -71,3 +71,87 @@ def save_figure(fig: plt.Figure, path: str | Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def plot_reward_profile(
+    distance: np.ndarray, reward: np.ndarray, path: str | Path, *, radius: float, title: str
+) -> Path:
+    """Report Fig. 3: reward against the distance from the origin."""
+    fig, ax = plt.subplots(figsize=(6, 3.4), dpi=110)
+    ax.plot(distance, reward, color="tab:purple", lw=1.4)
+    ax.axvline(radius, color="tab:green", ls="--", lw=1, label=f"target r = {radius:g} m")
+    ax.set_xlabel("distance from the origin r (m)")
+    ax.set_ylabel("reward")
+    ax.set_title(textwrap.fill(title, 70), fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def plot_epsilon_per_episode(episode: np.ndarray, epsilon: np.ndarray, path: str | Path) -> Path:
+    """Report Fig. 4: the epsilon each finished episode was explored with."""
+    fig, ax = plt.subplots(figsize=(6, 3.4), dpi=110)
+    ax.plot(episode, epsilon, ".", ms=3, alpha=0.6, color="tab:blue")
+    ax.set_xlabel("episode (of each robot)")
+    ax.set_ylabel("epsilon")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title("epsilon applied per episode", fontsize=9)
+    ax.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to ``window`` values (same length as ``values``)."""
+    values = np.asarray(values, dtype=np.float64)
+    cumulative = np.cumsum(np.insert(values, 0, 0.0))
+    counts = np.minimum(np.arange(1, len(values) + 1), window)
+    return (cumulative[1:] - cumulative[np.arange(1, len(values) + 1) - counts]) / counts
+
+
+def plot_episode_returns(returns: np.ndarray, path: str | Path, window: int = 20) -> Path:
+    """Report Fig. 5a / 7a: the return of every finished episode and a moving average."""
+    fig, ax = plt.subplots(figsize=(6, 3.4), dpi=110)
+    index = np.arange(1, len(returns) + 1)
+    ax.plot(index, returns, color="tab:blue", alpha=0.35, lw=0.8, label="episode return")
+    if len(returns):
+        ax.plot(
+            index,
+            moving_average(returns, window),
+            color="tab:blue",
+            lw=1.6,
+            label=f"moving average ({window})",
+        )
+    ax.set_xlabel("finished episode")
+    ax.set_ylabel("return")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def plot_policy_map(
+    omega: np.ndarray,
+    extent: float,
+    path: str | Path,
+    *,
+    radius: float,
+    title: str,
+    omega_range: tuple[float, float] = (-1.0, 1.0),
+) -> Path:
+    """Report Fig. 6 / 8: the greedy omega over a grid of positions, with a colour bar."""
+    fig, ax = plt.subplots(figsize=(5.6, 4.8), dpi=110)
+    image = ax.imshow(
+        omega,
+        origin="lower",
+        extent=(-extent, extent, -extent, extent),
+        cmap="coolwarm",
+        vmin=omega_range[0],
+        vmax=omega_range[1],
+    )
+    angle = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(radius * np.cos(angle), radius * np.sin(angle), "k--", lw=0.8)
+    fig.colorbar(image, ax=ax, label="greedy omega (rad/s), > 0 turns left")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    ax.set_title(textwrap.fill(title, 60), fontsize=9)
+    return save_figure(fig, path)

@@ -87,3 +87,13 @@ class TangentialReward(InverseErrorReward):
         norms = distance_from_origin(position) * distance_from_origin(velocity)
         alignment = cross / norms.clip(min=1e-9)
         return super().__call__(position) * alignment
+
+
+@dataclass(frozen=True)
+class SparseBandReward(CircleReward):
+    """1 within ``band`` metres of the circle, else 0 (the report's Sec. 4 sparse case)."""
+
+    band: float = 0.25
+
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        return (radius_error(position, self.radius) <= self.band) * 1.0

@@ -53,9 +53,10 @@ from circle_agent.evaluate import (
     save_evaluation_figure,
 )
 from circle_agent.exploration import make_exploration, make_exploration_policy
-from circle_agent.loggers import close_logger, make_logger, run_id
+from circle_agent.loggers import close_logger, log_images, make_logger, run_id
 from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
 from circle_agent.resume import ResumeError, prepare_resume
+from circle_agent.run_figures import RunFigures
 
 LOG_INTERVAL_FRAMES = 1_000
 """Training scalars are averaged and logged about this often."""
@@ -160,6 +161,7 @@ class Trainer:
         self.checkpoints = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
         self.history = EvaluationHistory()
         self.resumed_from = self._restore() if resume else None
+        self.figures = RunFigures(cfg, self.run_dir, self.progress.frames if resume else None)
         self.stats = TrainingStats()
         self.last_eval: Evaluation | None = None
         self.eval_env = make_eval_env(cfg)
@@ -227,6 +229,11 @@ class Trainer:
                             self.progress.frames, cfg.checkpoint.interval
                         )
                         self.save_step_checkpoint()
+                    self._draw(
+                        self.figures.policy_maps_due(
+                            self.agent.q_network, self._episodes_per_robot()
+                        )
+                    )
                     self._show(progress_bar, data.numel())
                     if stop.signal is not None:
                         stopped_by = stop.signal
@@ -235,6 +242,7 @@ class Trainer:
                     if stop_on_success and self.last_eval and self.last_eval.success:
                         break
             self.save_step_checkpoint()
+            self._draw(self.figures.final(self.agent.q_network, self.last_eval))
         finally:
             progress_bar.close()
             self.collector.shutdown()
@@ -265,6 +273,7 @@ class Trainer:
             q_values = data["chosen_action_value"]
             self._check_finite(q_values, "a Q-value")
             self.stats.add("train/q_value", q_values)
+        self.figures.record(data, progress.frames, float(self.exploration.eps))
         self.buffer.extend(transitions(data))
         self.exploration.step(frames)
         if progress.frames >= cfg.collector.init_random_frames:
@@ -321,6 +330,13 @@ class Trainer:
             self.logger.log_metrics(metrics, step=progress.frames)
             progress.last_logged_frames = progress.frames
             self.checkpoints.record_logged(progress.frames)
+
+    def _episodes_per_robot(self) -> int:
+        return self.progress.episodes // max(self.cfg.env.num_robots, 1)
+
+    def _draw(self, images: dict[str, Path]) -> None:
+        if images:
+            log_images(self.logger, images, step=self.progress.frames)
 
     def _show(self, progress_bar: tqdm, frames: int) -> None:
         elapsed = time.perf_counter() - self._start

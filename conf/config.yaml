@@ -25,6 +25,12 @@ train:
   num_threads: 1
   progress_bar: true
 
+figures:                           # the report's figures, in <run dir>/figures/
+  policy_map_episodes: [1, 10, 100]  # policy maps once every robot has finished k episodes
+  policy_map_resolution: 41
+  extent: 6.0                      # policy maps cover [-6, 6]^2 m
+  returns_window: 20               # moving average of the episode returns
+
 hydra:
   run:
     dir: ${run_dir_or:${resume},outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}}

@@ -35,6 +35,20 @@ def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
     assert (trained_run / ".hydra" / "config.yaml").is_file()
 
 
+def test_training_run_draws_the_reports_figures(trained_run):
+    figures = trained_run / "figures"
+    names = ["reward_profile", "epsilon", "returns", "trajectory", "policy_map_final"]
+    for name in names:
+        assert (figures / f"{name}.png").read_bytes()[:4] == b"\x89PNG", name
+    rows = (figures / "episodes.csv").read_text().splitlines()
+    assert rows[0] == "frames,episode,return,length,epsilon" and len(rows) > 1
+    logged = {
+        p.name.split("_")[0]
+        for p in (trained_run / "wandb").glob("offline-run-*/files/media/images/figures/*.png")
+    }
+    assert {"returns", "epsilon", "trajectory", "reward", "policy"} <= logged
+
+
 def test_evaluate_cli_prints_metrics_json(trained_run):
     result = run_module("circle_agent.evaluate", [f"checkpoint={trained_run}"], REPO_ROOT)
     assert result.returncode == 0, result.stderr[-2000:]

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from circle_agent.rewards import InverseErrorReward, TangentialReward, radius_error
+from circle_agent.rewards import (
+    InverseErrorReward,
+    SparseBandReward,
+    TangentialReward,
+    radius_error,
+)
 
 
 def at_distance(reward, r):
@@ -68,3 +73,10 @@ def test_tangential_pays_for_driving_along_the_circle_only():
     assert float(reward(inside, np.array([-0.3, 0.0]))) == pytest.approx(1.0)
     with pytest.raises(ValueError, match="velocity"):
         reward(on_ring)
+
+
+@pytest.mark.parametrize(
+    ("r", "expected"), [(3.0, 1.0), (3.25, 1.0), (2.8, 1.0), (3.3, 0.0), (0.0, 0.0)]
+)
+def test_sparse_band(r, expected):
+    assert at_distance(SparseBandReward(radius=3.0, band=0.25), r) == expected

@@ -18,11 +18,17 @@ from circle_agent.envs.transforms import (
     OBSERVATION_KEYS,
     CircleRewardTransform,
     DiscreteOmegaAction,
+    EpisodeCounter,
     policy_observation,
 )
 from circle_agent.maze.env import MazeEnv
 from circle_agent.maze.layouts import MazeLayout, make_layout
-from circle_agent.rewards import CircleReward, InverseErrorReward, TangentialReward
+from circle_agent.rewards import (
+    CircleReward,
+    InverseErrorReward,
+    SparseBandReward,
+    TangentialReward,
+)
 
 
 def make_reward(cfg: DictConfig) -> CircleReward:
@@ -32,6 +38,8 @@ def make_reward(cfg: DictConfig) -> CircleReward:
         return InverseErrorReward(radius=cfg.env.radius, cap=reward.cap, floor=reward.floor)
     if reward.kind == "tangential":
         return TangentialReward(radius=cfg.env.radius, cap=reward.cap, floor=reward.floor)
+    if reward.kind == "sparse_band":
+        return SparseBandReward(radius=cfg.env.radius, band=reward.band)
     raise ValueError(f"reward.kind: unknown reward {reward.kind!r}")
 
 
@@ -71,6 +79,7 @@ def make_maze_env(cfg: DictConfig, *, evaluation: bool = False, seed: int | None
     env = TransformedEnv(base, StepCounter(cfg.eval.steps if evaluation else env_cfg.max_steps))
     env.append_transform(RewardSum())
     env.append_transform(InitTracker())
+    env.append_transform(EpisodeCounter())
     if seed is not None:
         env.set_seed(seed)
     return env
@@ -97,7 +106,8 @@ def make_env(
     3. ``CircleRewardTransform``: the configured reward variant;
     4. ``ObservationNorm`` + ``CatTensors``: the policy ``observation``;
     5. ``StepCounter(max_steps)``: truncates episodes, counts ``step_count``;
-    6. ``RewardSum``: ``episode_reward``; 7. ``InitTracker``: ``is_init``.
+    6. ``RewardSum``: ``episode_reward``; 7. ``InitTracker``: ``is_init``;
+    8. ``EpisodeCounter``: each environment's ``episode`` index.
     """
     if cfg.env.name == "maze":
         return make_maze_env(cfg, evaluation=evaluation, seed=seed)
@@ -132,6 +142,7 @@ def make_env(
     env.append_transform(StepCounter(max_steps))
     env.append_transform(RewardSum())
     env.append_transform(InitTracker())
+    env.append_transform(EpisodeCounter())
     if seed is not None:
         # Before anyone's first reset (a collector resets at construction).
         env.set_seed(seed)

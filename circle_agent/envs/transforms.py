@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.data import Categorical, Composite
+from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import CatTensors, Compose, ObservationNorm, Transform
 
 from circle_agent.rewards import CircleReward
 
 POLICY_OBSERVATION_KEY = "observation"
+EPISODE_KEY = "episode"
 OBSERVATION_KEYS = {"xy": ("position",), "xy_heading": ("position", "heading")}
 """The task observations that make up each ``env.obs`` choice, in order."""
 
@@ -96,6 +97,40 @@ class CircleRewardTransform(Transform):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.reward_fn})"
+
+
+class EpisodeCounter(Transform):
+    """``episode``: each environment's own episode index (0, 1, 2, ...).
+
+    torchrl's ``TrajCounter`` numbers trajectories across all environments;
+    per-episode schedules (the report's epsilon per episode) need each
+    environment's own count, so with N robots every robot's k-th episode
+    gets index k. Counts live here, in the env, not in a global counter.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(in_keys=[], out_keys=[EPISODE_KEY])
+        self._count: torch.Tensor | None = None
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
+        shape = tensordict_reset.batch_size
+        if self._count is None or self._count.shape != shape:
+            self._count = torch.full(shape, -1, dtype=torch.int64)
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        reset = torch.ones(shape, dtype=torch.bool) if mask is None else mask.reshape(shape)
+        self._count = torch.where(reset, self._count + 1, self._count)
+        tensordict_reset.set(EPISODE_KEY, self._count.unsqueeze(-1).clone())
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase):
+        next_tensordict.set(EPISODE_KEY, tensordict.get(EPISODE_KEY).clone())
+        return next_tensordict
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[EPISODE_KEY] = Unbounded(
+            (*observation_spec.shape, 1), dtype=torch.int64, device=observation_spec.device
+        )
+        return observation_spec
 
 
 def policy_observation(obs: str, position_scale: float) -> Compose:
