@@ -6,7 +6,7 @@
 * ``trajectory.png`` (Figs. 5b, 7b): the last greedy evaluation rollout;
 * ``policy_map_<k>.png`` (Figs. 6, 8): the greedy omega over positions once
   every robot has finished ``k`` episodes (``figures.policy_map_episodes``),
-  and ``policy_map_final.png``.
+  and ``policy_map_final.png``; each map's values also as ``.npy``.
 
 The finished episodes are also kept as ``figures/episodes.csv`` (frames,
 episode index, return, length, epsilon), appended as the run goes.
@@ -109,6 +109,7 @@ class RunFigures:
     def _policy_map(self, q_network, name: str, when: str) -> Path:
         figures, env = self.cfg.figures, self.cfg.env
         omega = policy_map(q_network, self.cfg, figures.policy_map_resolution, figures.extent)
+        np.save((self.directory / name).with_suffix(".npy"), omega)  # for reports
         return plot_policy_map(
             omega,
             figures.extent,
