@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import os
 from pathlib import Path
 
@@ -46,6 +47,29 @@ def make_logger(
             log_env_packages=False,
         )
     raise ValueError(f"logger.kind: unknown logger {kind!r}")
+
+
+SCALARS_CSV = "scalars.csv"
+"""Every logged scalar, also kept in the run dir whatever the logger (for reports)."""
+
+
+def append_scalars(path: Path, step: int, metrics: dict[str, float]) -> None:
+    """Append ``step,name,value`` rows (long format: metrics differ from row to row)."""
+    new = not path.exists()
+    with path.open("a", newline="") as file:
+        writer = csv.writer(file)
+        if new:
+            writer.writerow(["step", "name", "value"])
+        writer.writerows([step, name, f"{float(value):.8g}"] for name, value in metrics.items())
+
+
+def read_scalars(path: Path) -> dict[str, list[tuple[int, float]]]:
+    """``{name: [(step, value), ...]}`` from :func:`append_scalars` output."""
+    series: dict[str, list[tuple[int, float]]] = {}
+    with path.open(newline="") as file:
+        for row in csv.DictReader(file):
+            series.setdefault(row["name"], []).append((int(row["step"]), float(row["value"])))
+    return series
 
 
 def log_images(logger: Logger | None, images: dict[str, Path], step: int | None = None) -> None:

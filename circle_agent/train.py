@@ -53,7 +53,14 @@ from circle_agent.evaluate import (
     save_evaluation_figure,
 )
 from circle_agent.exploration import make_exploration, make_exploration_policy
-from circle_agent.loggers import close_logger, log_images, make_logger, run_id
+from circle_agent.loggers import (
+    SCALARS_CSV,
+    append_scalars,
+    close_logger,
+    log_images,
+    make_logger,
+    run_id,
+)
 from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
 from circle_agent.resume import ResumeError, prepare_resume
 from circle_agent.run_figures import RunFigures
@@ -326,8 +333,10 @@ class Trainer:
         metrics["time/elapsed_s"] = elapsed
         # After a resume, frames up to the last logged step are collected again:
         # their scalars are not logged twice.
-        if self.logger is not None and progress.frames > progress.last_logged_frames:
-            self.logger.log_metrics(metrics, step=progress.frames)
+        if progress.frames > progress.last_logged_frames:
+            if self.logger is not None:
+                self.logger.log_metrics(metrics, step=progress.frames)
+            append_scalars(self.run_dir / SCALARS_CSV, progress.frames, metrics)
             progress.last_logged_frames = progress.frames
             self.checkpoints.record_logged(progress.frames)
 
