@@ -145,8 +145,28 @@ def group_table(groups: dict[str, list[Job]]) -> list[dict[str, str]]:
         row["first circling (frames)"] = f"{len(first)}/{len(jobs)} " + (
             _stats(first) if first else ""
         )
+        episodes = [e for e in (episodes_to_first_circling(job) for job in jobs) if e is not None]
+        row["first circling (episodes)"] = _stats(episodes)
+        spreads = [s for s in (policy_spread(job) for job in jobs) if s is not None]
+        row["policy map spread (std omega)"] = _stats(spreads)
         rows.append(row)
     return rows
+
+
+def episodes_to_first_circling(job: Job) -> int | None:
+    """Training episodes finished before the first circling evaluation (all robots)."""
+    frames = job.summary.get("first_circling_frames")
+    episodes_csv = job.path / "figures" / "episodes.csv"
+    if frames is None or not episodes_csv.exists():
+        return None
+    rows = episodes_csv.read_text().splitlines()[1:]
+    return sum(1 for row in rows if int(row.split(",")[0]) <= frames)
+
+
+def policy_spread(job: Job) -> float | None:
+    """Standard deviation of the final policy map's omegas: near 0 for a constant omega."""
+    path = job.path / "figures" / "policy_map_final.npy"
+    return float(np.load(path).std()) if path.exists() else None
 
 
 def _stats(values: list[float]) -> str:

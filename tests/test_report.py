@@ -42,6 +42,8 @@ def test_report_groups_jobs_by_overrides_but_seed(sweep):
     assert sorted(row["group"] for row in rows) == ["reward=inverse_cap10", "reward=tangential"]
     assert all(row["seeds"] == "2" for row in rows)
     assert all(re.match(r"[-\d.e+]+ \[", row["radius_error"]) for row in rows)
+    # Policy-map spread from each job's figures/policy_map_final.npy; a constant omega gives 0.
+    assert all(re.match(r"[\d.e+-]+ \[", row["policy map spread (std omega)"]) for row in rows)
 
 
 def test_report_html_has_the_table_and_all_its_images(sweep, tmp_path):
