@@ -64,9 +64,10 @@ def test_random_heading_follows_the_reset_seed():
 
 
 def test_torchrl_gymenv_can_use_it():
-    import circle_agent.gym_env  # noqa: F401  (registers the id)
     from torchrl.envs import GymEnv
     from torchrl.envs.utils import check_env_specs
+
+    import circle_agent.gym_env  # noqa: F401  (registers the id)
 
     env = GymEnv("circle_agent/TurtleBotCircle-v0")
     check_env_specs(env)
