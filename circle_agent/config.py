@@ -11,6 +11,7 @@ and raises :class:`ConfigError` with a one-line message naming the field.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -265,6 +266,10 @@ class EvalConfig:
     window_start: int = 500
     circling_max_radius_error: float = 0.25
     circling_min_laps: float = 1.0
+    video: bool = False
+    video_every: int = 10
+    video_width: int = 320
+    video_height: int = 240
 
 
 @dataclass
@@ -576,6 +581,16 @@ def _validate_loop(cfg: DictConfig) -> None:
         ev.circling_max_radius_error,
     )
     _require(cfg.train.num_threads >= 1, "train.num_threads", ">= 1", cfg.train.num_threads)
+    if ev.video:
+        _require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)
+        _require(
+            cfg.env.name != "maze", "eval.video", "false for a maze (nothing to render)", ev.video
+        )
+        if os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa", "glfw"):
+            raise ConfigError(
+                "eval.video=true needs MUJOCO_GL=osmesa (or egl on a GPU) set before the run "
+                f"starts (got MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r})"
+            )
     fig = cfg.figures
     _require(
         fig.policy_map_resolution >= 2,

@@ -36,6 +36,7 @@ from circle_agent.maze.evaluation import MazeMetrics, q_table, shortest_steps
 from circle_agent.maze.pictures import plot_q_table
 from circle_agent.metrics import CircleMetrics, circle_metrics
 from circle_agent.plots import plot_trajectory
+from circle_agent.video import render_rollout, save_gif
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,8 @@ class Evaluation:
     episode_return: float
     metrics: CircleMetrics | MazeMetrics
     trajectory: np.ndarray
+    headings: np.ndarray | None = None
+    """(cos, sin) of the heading per step, for rendering (the TurtleBot only)."""
 
     @property
     def success(self) -> bool:
@@ -131,6 +134,7 @@ def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Eva
         )
         return Evaluation(episode_return, metrics, states)
     positions = torch.cat([rollout["position"][:1], rollout["next", "position"]]).numpy()
+    headings = torch.cat([rollout["heading"][:1], rollout["next", "heading"]]).numpy()
     ev = cfg.eval
     metrics = circle_metrics(
         positions[1:],
@@ -139,7 +143,7 @@ def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Eva
         max_radius_error=ev.circling_max_radius_error,
         min_laps=ev.circling_min_laps,
     )
-    return Evaluation(episode_return, metrics, positions)
+    return Evaluation(episode_return, metrics, positions, headings)
 
 
 def save_evaluation_figure(
@@ -160,6 +164,12 @@ def save_evaluation_figure(
         window_start=cfg.eval.window_start,
         title=title,
     )
+
+
+def save_video(evaluation: Evaluation, cfg: DictConfig, path: Path) -> Path:
+    """A GIF of the rollout from the top camera (``eval.video``)."""
+    frames = render_rollout(cfg, evaluation.trajectory, evaluation.headings)
+    return save_gif(frames, path)
 
 
 def _parse_overrides(args: list[str]) -> tuple[str, list[str]]:
@@ -198,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
     metrics = result.as_dict()
     (path.parent / "eval.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if cfg.eval.video:
+        save_video(result, cfg, path.parent / "eval_rollout.gif")
     save_evaluation_figure(
         result,
         path.parent / "eval_trajectory.png",

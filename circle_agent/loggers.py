@@ -78,12 +78,26 @@ def log_images(logger: Logger | None, images: dict[str, Path], step: int | None 
         import wandb
 
         payload = {name: wandb.Image(str(path)) for name, path in images.items()}
-        logger.experiment.log(payload, step=step)
+        logger.experiment.log(_with_step(payload, step))
 
 
 def run_id(logger: Logger | None) -> str | None:
     """The wandb run id (to continue the same run after a resume), else ``None``."""
     return logger.experiment.id if isinstance(logger, WandbLogger) else None
+
+
+def log_video(logger: Logger | None, name: str, path: Path, step: int | None = None) -> None:
+    """Log a GIF/MP4 file as a wandb video (other loggers keep the file in the run dir)."""
+    if isinstance(logger, WandbLogger):
+        import wandb
+
+        logger.experiment.log(_with_step({name: wandb.Video(str(path))}, step))
+
+
+def _with_step(payload: dict, step: int | None) -> dict:
+    """Media carry the frame count as a ``media/step`` value, not as wandb's global
+    step, which torchrl's WandbLogger leaves to wandb (its scalars have step keys)."""
+    return payload if step is None else {**payload, "media/step": step}
 
 
 def close_logger(logger: Logger | None) -> None:

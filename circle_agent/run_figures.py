@@ -23,7 +23,7 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
 from circle_agent.envs.factory import make_reward
-from circle_agent.evaluate import Evaluation, save_evaluation_figure
+from circle_agent.evaluate import Evaluation, save_evaluation_figure, save_video
 from circle_agent.exploration import EPSILON_KEY
 from circle_agent.plots import (
     plot_episode_returns,
@@ -47,6 +47,7 @@ class RunFigures:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.csv = self.directory / EPISODES_CSV
         self.is_circle = cfg.env.name != "maze"
+        self.video: Path | None = None
         self._maps_done = {k for k in cfg.figures.policy_map_episodes if resumed_frames}
         if resumed_frames is not None and self.csv.exists():
             # Episodes logged after the checkpoint are collected again: drop them.
@@ -133,6 +134,8 @@ class RunFigures:
                 self.directory / "epsilon.png",
             ),
         }
+        if last_eval is not None and self.cfg.eval.video:
+            self.video = save_video(last_eval, self.cfg, self.directory / "rollout.gif")
         if last_eval is not None:
             drawn["figures/trajectory"] = save_evaluation_figure(
                 last_eval,

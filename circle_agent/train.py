@@ -58,6 +58,7 @@ from circle_agent.loggers import (
     append_scalars,
     close_logger,
     log_images,
+    log_video,
     make_logger,
     run_id,
 )
@@ -250,6 +251,8 @@ class Trainer:
                         break
             self.save_step_checkpoint()
             self._draw(self.figures.final(self.agent.q_network, self.last_eval))
+            if self.figures.video is not None:
+                log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
         finally:
             progress_bar.close()
             self.collector.shutdown()

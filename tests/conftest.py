@@ -47,10 +47,20 @@ def make_cfg() -> Callable[..., DictConfig]:
 
 
 def run_module(
-    module: str, args: list[str], cwd: Path, timeout: float = 300
+    module: str,
+    args: list[str],
+    cwd: Path,
+    timeout: float = 300,
+    env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess:
-    """Run ``python -m module args`` as a user would, from ``cwd``."""
-    env = dict(os.environ, RL_WARNINGS="False", WANDB_MODE="offline", WANDB_SILENT="true")
+    """Run ``python -m module args`` as a user would, from ``cwd`` (``env`` adds variables)."""
+    env = {
+        **os.environ,
+        "RL_WARNINGS": "False",
+        "WANDB_MODE": "offline",
+        "WANDB_SILENT": "true",
+        **(env or {}),
+    }
     return subprocess.run(
         [sys.executable, "-m", module, *args],
         cwd=cwd,

@@ -115,9 +115,8 @@ def get_model(radius: float = DEFAULT_RADIUS, num_robots: int = 1) -> mjcf.RootE
             material="target",
             size=[0.03, half_length],
             pos=[radius * math.cos(angle), radius * math.sin(angle), 0.003],
-            # Capsules lie along their local z; tilt it into the floor plane,
-            # tangent to the circle.
-            euler=[math.pi / 2, 0.0, angle],
+            # Capsules lie along their local z: point it along the circle.
+            zaxis=[-math.sin(angle), math.cos(angle), 0.0],
         )
     return model
 

@@ -62,6 +62,10 @@
       <geom name="chassis" type="box" size="0.069 0.062 0.085" pos="-0.032 0 0.062" mass="0.79" material="chassis"/>
       <geom name="deck" class="visual" type="cylinder" size="0.07 0.004" pos="-0.032 0 0.15" material="deck"/>
       <geom name="front_marker" class="visual" type="box" size="0.01 0.02 0.005" pos="0.03 0 0.15" material="front_marker"/>
+      <!-- Seen from the top camera 26 m up the robot is a few pixels wide; this
+           visual-only disc (no mass, no contacts) and arrow make it visible. -->
+      <geom name="top_marker" class="visual" type="cylinder" size="0.18 0.002" pos="-0.032 0 0.16" material="front_marker"/>
+      <geom name="top_arrow" class="visual" type="box" size="0.12 0.03 0.003" pos="0.12 0 0.162" material="chassis"/>
       <!-- Frictionless ball caster: condim 1 gives a normal force only; priority makes
            MuJoCo use this geom's condim rather than the floor's (the maximum). -->
       <geom name="caster" type="sphere" size="0.01" pos="-0.081 0 -0.023" mass="0.01" condim="1" priority="1" material="caster"/>
