@@ -57,6 +57,13 @@ class TargetUpdate(Enum):
     hard = "hard"
 
 
+class EvalRollout(Enum):
+    """How greedy evaluations are stepped (see ``circle_agent.evaluate.Evaluator``)."""
+
+    mujoco = "mujoco"
+    torchrl = "torchrl"
+
+
 class StopWhen(Enum):
     """``circling`` (or ``success``): stop at the first successful evaluation."""
 
@@ -263,6 +270,7 @@ class EvalConfig:
 
     interval: int = 5_000
     steps: int = 2_000
+    rollout: EvalRollout = EvalRollout.mujoco
     window_start: int = 500
     circling_max_radius_error: float = 0.25
     circling_min_laps: float = 1.0

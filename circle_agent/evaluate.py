@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+from torchrl.modules import QValueActor
 
 from circle_agent.checkpoint import (
     CheckpointLoadError,
@@ -32,6 +33,7 @@ from circle_agent.checkpoint import (
 from circle_agent.config import ConfigError, validate
 from circle_agent.envs import make_env
 from circle_agent.envs.factory import maze_layout
+from circle_agent.envs.greedy_rollout import GreedyRollout
 from circle_agent.maze.evaluation import MazeMetrics, q_table, shortest_steps
 from circle_agent.maze.pictures import plot_q_table
 from circle_agent.metrics import CircleMetrics, circle_metrics
@@ -115,12 +117,27 @@ class EvaluationHistory:
 
 
 def make_eval_env(cfg: DictConfig) -> EnvBase:
-    """The evaluation environment: from the start state, ``eval.steps`` long."""
+    """The TorchRL evaluation environment: from the start state, ``eval.steps`` long."""
     return make_env(cfg, evaluation=True)
 
 
+def _circle_evaluation(
+    episode_return: float, positions: np.ndarray, headings: np.ndarray, cfg: DictConfig
+) -> Evaluation:
+    ev = cfg.eval
+    metrics = circle_metrics(
+        positions[1:],
+        radius=cfg.env.radius,
+        window_start=ev.window_start,
+        max_radius_error=ev.circling_max_radius_error,
+        min_laps=ev.circling_min_laps,
+    )
+    return Evaluation(episode_return, metrics, positions, headings)
+
+
 def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Evaluation:
-    """Roll ``policy`` out greedily for ``cfg.eval.steps`` steps (or until the episode ends)."""
+    """Roll ``policy`` out greedily in the TorchRL ``env`` for ``cfg.eval.steps`` steps
+    (or until the episode ends)."""
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(cfg.eval.steps, policy, break_when_any_done=True)
     rollout = rollout.reshape(-1)  # one episode; batched envs give [1, T]
@@ -135,15 +152,36 @@ def evaluate(policy: TensorDictModuleBase, env: EnvBase, cfg: DictConfig) -> Eva
         return Evaluation(episode_return, metrics, states)
     positions = torch.cat([rollout["position"][:1], rollout["next", "position"]]).numpy()
     headings = torch.cat([rollout["heading"][:1], rollout["next", "heading"]]).numpy()
-    ev = cfg.eval
-    metrics = circle_metrics(
-        positions[1:],
-        radius=cfg.env.radius,
-        window_start=ev.window_start,
-        max_radius_error=ev.circling_max_radius_error,
-        min_laps=ev.circling_min_laps,
-    )
-    return Evaluation(episode_return, metrics, positions, headings)
+    return _circle_evaluation(episode_return, positions, headings, cfg)
+
+
+class Evaluator:
+    """Greedy evaluations of a policy, as ``eval.rollout`` chooses to step them.
+
+    ``mujoco`` (the TurtleBot's default): :class:`GreedyRollout` steps the
+    physics directly, about 8x faster than ``torchrl``, which rolls out
+    ``make_env(evaluation=True)`` with ``env.rollout``. Both drive the same
+    trajectory (``tests/test_greedy_rollout.py``). Mazes always use ``torchrl``.
+    """
+
+    def __init__(self, cfg: DictConfig) -> None:
+        self.cfg = cfg
+        direct = cfg.env.name != "maze" and cfg.eval.rollout.name == "mujoco"
+        self._direct = GreedyRollout(cfg) if direct else None
+        self._env = None if direct else make_eval_env(cfg)
+
+    def __call__(self, policy: QValueActor) -> Evaluation:
+        if self._direct is None:
+            return evaluate(policy, self._env, self.cfg)
+        path = self._direct(policy, self.cfg.eval.steps)
+        return _circle_evaluation(
+            float(path.rewards.sum()), path.positions, path.headings, self.cfg
+        )
+
+    def close(self) -> None:
+        for engine in (self._direct, self._env):
+            if engine is not None:
+                engine.close()
 
 
 def save_evaluation_figure(
@@ -201,11 +239,11 @@ def main(argv: list[str] | None = None) -> int:
     except OmegaConfBaseException as error:
         print(f"error: override {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
-    env = make_eval_env(cfg)
+    evaluator = Evaluator(cfg)
     try:
-        result = evaluate(policy, env, cfg)
+        result = evaluator(policy)
     finally:
-        env.close()
+        evaluator.close()
     metrics = result.as_dict()
     (path.parent / "eval.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if cfg.eval.video:

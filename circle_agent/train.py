@@ -48,8 +48,7 @@ from circle_agent.config import CONF_DIR, ConfigError, validate
 from circle_agent.evaluate import (
     Evaluation,
     EvaluationHistory,
-    evaluate,
-    make_eval_env,
+    Evaluator,
     save_evaluation_figure,
 )
 from circle_agent.exploration import make_exploration, make_exploration_policy
@@ -172,7 +171,7 @@ class Trainer:
         self.figures = RunFigures(cfg, self.run_dir, self.progress.frames if resume else None)
         self.stats = TrainingStats()
         self.last_eval: Evaluation | None = None
-        self.eval_env = make_eval_env(cfg)
+        self.evaluator = Evaluator(cfg)
         self.logger = make_logger(cfg, self.run_dir, run_name, run_id=self.progress.logger_run_id)
         self.progress.logger_run_id = run_id(self.logger)
         remaining = cfg.collector.total_frames - self.progress.frames
@@ -256,7 +255,7 @@ class Trainer:
         finally:
             progress_bar.close()
             self.collector.shutdown()
-            self.eval_env.close()
+            self.evaluator.close()
             close_logger(self.logger)
         summary = self._summary()
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -310,7 +309,7 @@ class Trainer:
         )
 
     def _evaluate(self) -> Evaluation:
-        evaluation = evaluate(self.agent.q_network, self.eval_env, self.cfg)
+        evaluation = self.evaluator(self.agent.q_network)
         progress = self.progress
         progress.evaluations += 1
         if evaluation.success and progress.first_success_frames is None:

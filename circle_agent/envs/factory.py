@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from omegaconf import DictConfig
 from torchrl.envs import (
     DMControlWrapper,
@@ -85,6 +87,26 @@ def make_maze_env(cfg: DictConfig, *, evaluation: bool = False, seed: int | None
     return env
 
 
+def task_kwargs(cfg: DictConfig, *, evaluation: bool = False) -> dict[str, Any]:
+    """Keyword arguments of the TurtleBot task (:func:`turtlebot.load`,
+    :class:`MultiRobotEnv`) for the training or the evaluation episodes.
+
+    Evaluation episodes start at the origin facing +x.
+    """
+    env_cfg = cfg.env
+    return dict(
+        linear_speed=env_cfg.linear_speed,
+        radius=env_cfg.radius,
+        arena_half_width=env_cfg.arena_half_width,
+        omega_range=(env_cfg.omega_min, env_cfg.omega_max),
+        control_timestep=env_cfg.control_timestep,
+        physics_timestep=env_cfg.physics_timestep,
+        random_heading=env_cfg.random_heading and not evaluation,
+        start_radius=0.0 if evaluation else env_cfg.start_radius,
+        reward=make_reward(cfg),
+    )
+
+
 def make_env(
     cfg: DictConfig,
     *,
@@ -112,32 +134,21 @@ def make_env(
     if cfg.env.name == "maze":
         return make_maze_env(cfg, evaluation=evaluation, seed=seed)
     env_cfg = cfg.env
-    reward = make_reward(cfg)
+    kwargs = task_kwargs(cfg, evaluation=evaluation)
     num_robots = 1 if evaluation else env_cfg.num_robots
-    task_kwargs = dict(
-        linear_speed=env_cfg.linear_speed,
-        radius=env_cfg.radius,
-        arena_half_width=env_cfg.arena_half_width,
-        omega_range=(env_cfg.omega_min, env_cfg.omega_max),
-        control_timestep=env_cfg.control_timestep,
-        physics_timestep=env_cfg.physics_timestep,
-        random_heading=env_cfg.random_heading and not evaluation,
-        start_radius=0.0 if evaluation else env_cfg.start_radius,
-        reward=reward,
-    )
     if max_steps is None:
         max_steps = cfg.eval.steps if evaluation else env_cfg.max_steps
     if num_robots == 1:
         # StepCounter truncates on the TorchRL side; one mechanism only.
-        base_env = DMControlWrapper(turtlebot.load(max_steps=None, **task_kwargs))
+        base_env = DMControlWrapper(turtlebot.load(max_steps=None, **kwargs))
     else:
-        base_env = MultiRobotEnv(num_robots, **task_kwargs)
+        base_env = MultiRobotEnv(num_robots, **kwargs)
     env = TransformedEnv(
         base_env,
         DiscreteOmegaAction(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions),
     )
     env.append_transform(DoubleToFloat())
-    env.append_transform(CircleRewardTransform(reward))
+    env.append_transform(CircleRewardTransform(kwargs["reward"]))
     env.append_transform(policy_observation(env_cfg.obs.name, env_cfg.position_scale))
     env.append_transform(StepCounter(max_steps))
     env.append_transform(RewardSum())

@@ -5,6 +5,7 @@ defaults:
 
 interval: 5000
 steps: 2000
+rollout: mujoco                   # mujoco: step the physics directly | torchrl: env.rollout (same path, slower)
 window_start: 500                 # metrics use steps 500..end
 circling_max_radius_error: 0.25   # circling: mean |r - R| <= 0.25 m ...
 circling_min_laps: 1.0            # ... and at least one lap around the origin
