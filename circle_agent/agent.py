@@ -96,6 +96,8 @@ class Agent:
     target_updater: TargetNetUpdater
     optimizer: torch.optim.Optimizer
     max_grad_norm: float | None = None
+    loss_fn: Callable[[TensorDictBase], torch.Tensor] | None = None
+    """The scalar loss of a batch; default: ``loss(batch)["loss"]``, eager."""
 
     def update(
         self, batch: TensorDictBase, on_non_finite: Callable[[str], None] | None = None
@@ -107,7 +109,7 @@ class Agent:
         infinite loss or gradient is never applied: ``on_non_finite(what)``
         is called instead (it is expected to raise).
         """
-        loss = self.loss(batch)["loss"]
+        loss = self.loss_fn(batch) if self.loss_fn else self.loss(batch)["loss"]
         if on_non_finite is not None and not torch.isfinite(loss):
             on_non_finite("the loss")
         self.optimizer.zero_grad(set_to_none=True)
@@ -121,6 +123,21 @@ class Agent:
         return loss.detach()
 
 
+def compiled_loss(loss: DQNLoss) -> Callable[[TensorDictBase], torch.Tensor]:
+    """``loss(batch)["loss"]`` through ``torch.compile`` (inductor, static shapes).
+
+    Dynamo traces the tensordict bookkeeping of ``DQNLoss`` away, and
+    AOTAutograd compiles the backward too: here fwd+bwd fell from 2.05 to
+    1.0 ms (batch 256). The first call compiles (about 20 s on this CPU,
+    about 5 s when inductor's on-disk cache already holds the graphs).
+    """
+
+    def scalar_loss(batch: TensorDictBase) -> torch.Tensor:
+        return loss(batch)["loss"]
+
+    return torch.compile(scalar_loss, dynamic=False)
+
+
 def make_agent(cfg: DictConfig) -> Agent:
     q_network = make_q_network(cfg)
     loss = make_loss(cfg, q_network)
@@ -130,4 +147,5 @@ def make_agent(cfg: DictConfig) -> Agent:
         target_updater=make_target_updater(cfg, loss),
         optimizer=make_optimizer(cfg, loss),
         max_grad_norm=cfg.optim.max_grad_norm,
+        loss_fn=compiled_loss(loss) if cfg.optim.compile else None,
     )

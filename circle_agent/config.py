@@ -246,6 +246,8 @@ class OptimConfig:
     weight_decay: float = 0.0
     max_grad_norm: float | None = 10.0
     updates_per_batch: int = 32
+    compile: bool = False
+    """``torch.compile`` the loss (forward and backward); pays off in long runs."""
 
 
 @dataclass

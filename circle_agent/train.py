@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import random
+import shutil
 import signal
 import sys
 import time
@@ -318,11 +319,17 @@ class Trainer:
         is_best = self.history.add(evaluation)
         self._sync_progress()
         title = f"{progress.frames} frames: {evaluation.metrics.label()}"
-        for name in [LATEST, BEST] if is_best else [LATEST]:
-            self.checkpoints.save(self.checkpoint, name, progress.frames)
-            picture = self.run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
-            save_evaluation_figure(evaluation, picture, self.cfg, self.agent.q_network, title)
+        latest = self._checkpoint_picture(LATEST)
+        self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
+        save_evaluation_figure(evaluation, latest, self.cfg, self.agent.q_network, title)
+        if is_best:
+            self.checkpoints.save(self.checkpoint, BEST, progress.frames)
+            shutil.copyfile(latest, self._checkpoint_picture(BEST))
         return evaluation
+
+    def _checkpoint_picture(self, name: str) -> Path:
+        """The trajectory picture kept beside a named checkpoint."""
+        return self.run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
 
     def _log(self, metrics: dict[str, float]) -> None:
         progress = self.progress

@@ -8,3 +8,4 @@ lr: 0.001
 weight_decay: 0.0
 max_grad_norm: 10.0
 updates_per_batch: 32
+compile: false          # true: torch.compile the loss (compiles once per process, then ~2x faster updates)
