@@ -16,7 +16,8 @@ Rows:
      epsilon-greedy DQN policy;
   6. the real training loop (``train``) without evaluations, frames/s;
   7. ms per optimisation step (sample, loss, backward, Adam, target update),
-     beside a plain-PyTorch double-DQN step of the same network and batch.
+     eager and with ``optim.compile=true`` (compiled before timing), beside a
+     plain-PyTorch double-DQN step of the same network and batch.
 """
 
 from __future__ import annotations
@@ -318,8 +319,12 @@ def main(argv: list[str] | None = None) -> int:
         median_rate(training_rate(cfg, options["train_frames"]), repeats),
     )
     update_ms = ms_per_call(project_update_step(cfg), 200, repeats)
+    compiled = cfg.copy()
+    compiled.optim.compile = True
+    compiled_ms = ms_per_call(project_update_step(compiled), 200, repeats)
     plain_ms = ms_per_call(plain_update_step(cfg), 200, repeats)
     results["update_ms"], results["plain_update_ms"] = update_ms, plain_ms
+    results["update_compiled_ms"] = compiled_ms
 
     facts = machine_facts()
     print("machine: " + ", ".join(f"{key} {value}" for key, value in facts.items()))
@@ -336,6 +341,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{'7 update step (project)':<40} {update_ms:>12.2f}  {'ms':<9} "
         f"{update_ms / plain_ms:>7.2f}x plain"
+    )
+    print(
+        f"{'7 update step (optim.compile=true)':<40} {compiled_ms:>12.2f}  {'ms':<9} "
+        f"{compiled_ms / plain_ms:>7.2f}x plain"
     )
     print(f"{'7 update step (plain PyTorch)':<40} {plain_ms:>12.2f}  {'ms':<9}")
     print(json.dumps({**{k: round(v, 3) for k, v in results.items()}, **facts}))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import random
+import resource
 import shutil
 import signal
 import sys
@@ -381,6 +382,8 @@ class Trainer:
         summary["final_eval"] = last.as_dict() if last else None
         summary["final_score"] = last.metrics.score if last else None
         summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
+        # Linux reports kilobytes: the process's peak resident memory so far.
+        summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         return summary
 
 

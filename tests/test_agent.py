@@ -132,3 +132,22 @@ def test_epsilon_anneals_linearly_in_frames():
     assert float(module.eps) == pytest.approx(0.55, abs=1e-4)
     module.step(5000)
     assert float(module.eps) == pytest.approx(0.1, abs=1e-6)
+
+
+def test_compiled_updates_follow_the_eager_ones():
+    """``optim.compile=true`` computes the same loss, TD errors and steps as eager mode."""
+    agents = []
+    for compiled in (False, True):
+        torch.manual_seed(0)
+        agents.append(make_agent(compose_config([f"optim.compile={str(compiled).lower()}"])))
+    eager, compiled = agents
+    assert eager.loss_fn is None and compiled.loss_fn is not None
+    for seed in range(3):
+        batches = [random_batch(256, 4, 21, seed=seed) for _ in agents]
+        losses = [agent.update(batch) for agent, batch in zip(agents, batches, strict=True)]
+        torch.testing.assert_close(losses[1], losses[0], rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(batches[1]["td_error"], batches[0]["td_error"])
+    for key, value in eager.loss.value_network_params.items(True, True):
+        torch.testing.assert_close(compiled.loss.value_network_params[key], value)
+    for key, value in eager.loss.target_value_network_params.items(True, True):
+        torch.testing.assert_close(compiled.loss.target_value_network_params[key], value)
