@@ -62,11 +62,12 @@ class Job:
 
 
 def find_jobs(path: Path) -> list[Job]:
-    """The run dirs at or below ``path`` (a run dir, or a sweep dir of run dirs)."""
+    """The run dirs at or below ``path``: a run dir, a sweep dir of run dirs, or a
+    folder of sweeps (e.g. ``outputs/multirun``, to compare sweeps in one report)."""
     candidates = (
         [path]
         if (path / "summary.json").is_file()
-        else sorted((p.parent for p in path.glob("*/summary.json")), key=lambda p: p.name)
+        else sorted(p.parent for p in path.rglob("summary.json"))
     )
     jobs = []
     for run_dir in candidates:

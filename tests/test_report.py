@@ -85,3 +85,22 @@ def test_report_cli_and_bad_path(sweep, tmp_path):
     assert result.returncode == 0 and result.stdout.strip().endswith("report.html")
     bad = run_module("circle_agent.report", [str(tmp_path)], REPO_ROOT)
     assert bad.returncode == 2 and str(tmp_path) in bad.stderr
+
+
+def test_report_finds_the_jobs_of_several_sweeps(tmp_path):
+    """A folder of sweeps (``outputs/multirun``) gives one report over all of them."""
+    for sweep, preset in (("a", "report_directional"), ("b", "report_uniform")):
+        for seed in (0, 1):
+            run_dir = tmp_path / sweep / f"seed{seed}"
+            (run_dir / ".hydra").mkdir(parents=True)
+            (run_dir / ".hydra" / "overrides.yaml").write_text(
+                f"- experiment={preset}\n- seed={seed}\n"
+            )
+            (run_dir / "summary.json").write_text('{"frames": 10}')
+    jobs = find_jobs(tmp_path)
+    assert len(jobs) == 4
+    assert sorted({job.group for job in jobs}) == [
+        "experiment=report_directional",
+        "experiment=report_uniform",
+    ]
+    assert sorted(job.seed for job in jobs) == ["0", "0", "1", "1"]
