@@ -18,12 +18,20 @@ _NOISE = ("Set the environment variable HYDRA_FULL_ERROR", "To append to your co
 
 
 def condense(message: str) -> str:
-    """Hydra's multi-line message as one line (option lists comma-joined)."""
+    """Hydra's multi-line message as one line (option lists comma-joined; of a
+    Python traceback, e.g. from a launcher plugin, only the exception line)."""
     parts: list[str] = []
+    in_traceback = False
     for raw in message.splitlines():
         line = raw.strip()
         if line.startswith("Config search path"):
             break
+        if line.startswith("Traceback (most recent call last)"):
+            in_traceback = True
+            continue
+        if in_traceback and raw.startswith(" "):
+            continue  # a frame of the traceback
+        in_traceback = False
         if not line or line.startswith(_NOISE):
             continue
         if raw.startswith("\t") and parts and not parts[-1].endswith(":"):

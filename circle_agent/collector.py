@@ -1,4 +1,5 @@
-"""Data collectors: torchrl ``Collector`` (``collector=sync``) or ``MultiSyncCollector``."""
+"""Data collectors: torchrl ``Collector`` (``collector=sync``), ``MultiSyncCollector``
+(``multi``) or ``RayCollector`` (``ray``)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.collectors.distributed import RayCollector
 from torchrl.envs import EnvBase
 
 from circle_agent.envs import make_env
@@ -52,4 +54,36 @@ def make_collector(
             functools.partial(_worker_env, cfg, seed + worker) for worker in range(col.num_workers)
         ]
         return MultiSyncCollector(env_fns, policy=policy, **common)
+    if col.kind == "ray":
+        return make_ray_collector(cfg, policy, seed, common)
     raise ValueError(f"collector.kind: unknown collector {col.kind!r}")
+
+
+def make_ray_collector(
+    cfg: DictConfig, policy: TensorDictModuleBase, seed: int, common: dict
+) -> RayCollector:
+    """``collector=ray``: one torchrl ``Collector`` per Ray actor, batches gathered in sync.
+
+    Each actor builds its environment (seed ``seed + i``) and gets a copy of
+    the policy; ``update_policy_weights_()`` sends the learner's weights
+    (epsilon included) to every actor.
+    """
+    col = cfg.collector
+    env_fns = [
+        functools.partial(_worker_env, cfg, seed + worker) for worker in range(col.num_workers)
+    ]
+    init = {"address": col.address} if col.address else {}
+    collector = RayCollector(
+        env_fns,
+        policy=policy,
+        sync=True,
+        num_collectors=col.num_workers,
+        # The actors' output stays in Ray's session logs (/tmp/ray/session_latest/logs):
+        # Ray prefixes every line with the collector's multi-line repr.
+        ray_init_config={"include_dashboard": False, "log_to_driver": False, **init},
+        remote_configs={"num_cpus": col.num_cpus_per_worker, "num_gpus": 0},
+        **common,
+    )
+    # Start the weight sync from the learner's policy before the first batch.
+    collector.update_policy_weights_(policy)
+    return collector

@@ -221,6 +221,17 @@ class CollectorConfig:
 
 
 @dataclass
+class RayCollectorConfig(CollectorConfig):
+    """``collector=ray``: torchrl ``RayCollector``, ``num_workers`` collectors as Ray actors."""
+
+    kind: str = "ray"
+    num_workers: int = 2
+    address: str | None = None
+    """Ray cluster to join (``auto``, ``HOST:PORT``); ``None``: ``RAY_ADDRESS`` or a local Ray."""
+    num_cpus_per_worker: float = 1.0
+
+
+@dataclass
 class ReplayBufferConfig:
     """``replay_buffer=uniform``: ``TensorDictReplayBuffer`` on ``LazyTensorStorage``."""
 
@@ -387,7 +398,7 @@ SCHEMAS: dict[str, dict[str, type]] = {
         "directional": DirectionalConfig,
         "perlin": PerlinExplorationConfig,
     },
-    "collector": {"collector": CollectorConfig},
+    "collector": {"sync": CollectorConfig, "ray": RayCollectorConfig},
     "replay_buffer": {
         "uniform": ReplayBufferConfig,
         "prioritized": PrioritizedReplayBufferConfig,
@@ -575,6 +586,13 @@ def _validate_loop(cfg: DictConfig) -> None:
         col.init_random_frames >= 0, "collector.init_random_frames", ">= 0", col.init_random_frames
     )
     _require(col.num_workers >= 1, "collector.num_workers", ">= 1", col.num_workers)
+    if col.kind == "ray":
+        _require(
+            col.frames_per_batch % col.num_workers == 0,
+            "collector.frames_per_batch",
+            f"a multiple of collector.num_workers = {col.num_workers}",
+            col.frames_per_batch,
+        )
     ev = cfg.eval
     _require(ev.interval > 0, "eval.interval", "> 0", ev.interval)
     _require(ev.steps >= 1, "eval.steps", ">= 1", ev.steps)

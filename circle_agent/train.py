@@ -295,7 +295,7 @@ class Trainer:
                 if cfg.replay_buffer.kind == "prioritized":
                     update_priorities(self.buffer, batch)
                 progress.updates += 1
-        if cfg.collector.kind == "multi":
+        if cfg.collector.kind in ("multi", "ray"):
             self.collector.update_policy_weights_()
 
     def _check_finite(self, values: torch.Tensor, what: str) -> None:

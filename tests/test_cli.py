@@ -163,3 +163,24 @@ def test_evaluate_cli_rejects_empty_and_foreign_files(tmp_path, content):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and str(path) in lines[0]
+
+
+def test_a_launcher_traceback_condenses_to_its_exception_line():
+    from circle_agent.cli import condense
+
+    hydra_output = (
+        "Traceback (most recent call last):\n"
+        '  File "/venv/hydra/_internal/utils.py", line 220, in run_and_report\n'
+        "    return func()\n"
+        "           ^^^^^^\n"
+        '  File "/venv/ray/_private/worker.py", line 1952, in init\n'
+        "    raise ValueError(\n"
+        "ValueError: When connecting to an existing cluster, object_store_memory must not be"
+        " provided.\n"
+        "\n"
+        "Set the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace.\n"
+    )
+    assert condense(hydra_output) == (
+        "ValueError: When connecting to an existing cluster, object_store_memory must not be"
+        " provided."
+    )

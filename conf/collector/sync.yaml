@@ -1,6 +1,6 @@
 # torchrl Collector stepping one environment in the training process.
 defaults:
-  - /schema/collector@_here_: collector
+  - /schema/collector@_here_: sync
   - _self_
 
 kind: sync

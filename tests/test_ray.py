@@ -1,0 +1,115 @@
+"""Ray over loopback: a local Ray head, the Ray sweep launcher and ``collector=ray``."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+from collections.abc import Iterator
+
+import pytest
+import ray
+import torch
+from torchrl.envs import ExplorationType, set_exploration_type
+
+from circle_agent.agent import make_q_network
+from circle_agent.collector import make_collector
+from circle_agent.exploration import make_exploration, make_exploration_policy
+
+from .conftest import REPO_ROOT, TINY_RUN, compose_config, run_module
+from .test_launchers import assert_complete_runs
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def ray_address() -> Iterator[str]:
+    """A Ray head on 127.0.0.1 with 2 CPUs, stopped after the module's tests."""
+    ray_cli = shutil.which("ray")
+    assert ray_cli, "the ray CLI is installed with the project"
+    address = f"127.0.0.1:{free_port()}"
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    subprocess.run(
+        [
+            ray_cli, "start", "--head", "--node-ip-address", "127.0.0.1",
+            "--port", address.split(":")[1], "--num-cpus", "2",
+            "--include-dashboard=false", "--disable-usage-stats",
+        ],
+        check=True, env=env, capture_output=True, timeout=120,
+    )  # fmt: skip
+    try:
+        yield address
+    finally:
+        subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True, timeout=120)
+
+
+def test_sweep_through_the_ray_launcher(tmp_path, ray_address):
+    sweep_dir = tmp_path / "sweep"
+    result = run_module(
+        "circle_agent.train",
+        ["-m", "hydra/launcher=ray_cluster", "seed=0,1", *TINY_RUN, f"hydra.sweep.dir={sweep_dir}"],
+        REPO_ROOT,
+        timeout=600,
+        env={"RAY_ADDRESS": ray_address},
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert_complete_runs(sweep_dir, [0, 1])
+
+
+def test_training_with_the_ray_collector(tmp_path, ray_address):
+    run_dir = tmp_path / "run"
+    result = run_module(
+        "circle_agent.train",
+        [
+            "collector=ray",
+            f"collector.address={ray_address}",
+            *TINY_RUN,
+            f"hydra.run.dir={run_dir}",
+        ],
+        REPO_ROOT,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["frames"] == 640 and summary["updates"] > 0
+    assert (run_dir / "checkpoints" / "latest.pt").is_file()
+    assert list((run_dir / "wandb").glob("offline-run-*"))
+
+
+def test_ray_collectors_act_with_the_learners_weights(ray_address):
+    """After ``update_policy_weights_`` the actors' policy is the learner's: with
+    epsilon annealed to 0 their actions are the learner's greedy actions."""
+    cfg = compose_config(
+        [
+            "collector=ray",
+            f"collector.address={ray_address}",
+            "collector.frames_per_batch=64",
+            "collector.total_frames=640",
+            "collector.init_random_frames=0",
+            "exploration.eps_end=0.0",
+            "exploration.annealing_frames=64",
+        ]
+    )
+    q_network = make_q_network(cfg)
+    exploration = make_exploration(cfg)
+    collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
+    try:
+        with torch.no_grad():  # a network unlike the one the actors were built with
+            for parameter in q_network.parameters():
+                parameter.normal_()
+        exploration.step(64)  # epsilon 1 -> 0
+        collector.update_policy_weights_()
+        data = next(iter(collector))
+    finally:
+        collector.shutdown()
+        ray.shutdown()
+    assert data.numel() == 64
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        greedy = q_network(data.select("observation").clone())["action"]
+    assert torch.equal(data["action"], greedy)
