@@ -49,6 +49,17 @@ def make_q_network(cfg: DictConfig) -> QValueActor:
     )
 
 
+def make_constant_q_network(cfg: DictConfig, action: int) -> QValueActor:
+    """A Q network whose greedy action is always ``action`` (for tests and benchmarks)."""
+    network = make_q_network(cfg)
+    last = network.module[0].module[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+        last.bias[action] = 1.0
+    return network
+
+
 def make_loss(cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
     """torchrl ``DQNLoss`` (optionally double DQN) with a TD(0) value estimator."""
     loss = DQNLoss(

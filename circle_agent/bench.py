@@ -17,7 +17,10 @@ Rows:
   6. the real training loop (``train``) without evaluations, frames/s;
   7. ms per optimisation step (sample, loss, backward, Adam, target update),
      eager and with ``optim.compile=true`` (compiled before timing), beside a
-     plain-PyTorch double-DQN step of the same network and batch.
+     plain-PyTorch double-DQN step of the same network and batch;
+  8. greedy evaluation rollouts through TorchRL and stepped on MuJoCo directly.
+
+Then the replay buffer's memory at capacity and the process's peak RSS.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import itertools
 import json
 import os
 import platform
+import resource
 import statistics
 import sys
 import tempfile
@@ -43,10 +47,12 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import DMControlWrapper
 
-from circle_agent.agent import make_agent
+from circle_agent.agent import make_agent, make_constant_q_network
 from circle_agent.config import CONF_DIR, validate
 from circle_agent.envs import make_env, turtlebot
 from circle_agent.envs.factory import observation_size
+from circle_agent.envs.transforms import omega_grid
+from circle_agent.evaluate import Evaluator
 from circle_agent.exploration import make_exploration, make_exploration_policy
 from circle_agent.replay_buffer import make_replay_buffer
 from circle_agent.train import train
@@ -185,6 +191,43 @@ def project_update_step(cfg: DictConfig) -> Callable[[], int]:
         agent.update(buffer.sample())
 
     return step
+
+
+def evaluation_rate(cfg: DictConfig, rollout: str) -> Callable[[], int]:
+    """Steps per second of greedy evaluations (``eval.rollout``), a circling policy."""
+    eval_cfg = cfg.copy()
+    eval_cfg.eval.rollout = rollout
+    evaluator = Evaluator(eval_cfg)
+    grid = omega_grid(cfg.env.omega_min, cfg.env.omega_max, cfg.env.n_actions)
+    # Always the omega closest to 0.1 rad/s: the robot circles, never leaves the arena.
+    network = make_constant_q_network(eval_cfg, int((grid - 0.1).abs().argmin()))
+
+    def run() -> int:
+        return len(evaluator(network).trajectory) - 1
+
+    return run
+
+
+def replay_buffer_mb(cfg: DictConfig) -> float:
+    """Memory of the replay buffer's storage at its capacity (``replay_buffer.size``)."""
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    dim = observation_size(cfg.env)
+    buffer.extend(
+        TensorDict(
+            {
+                "observation": torch.zeros(1, dim),
+                "action": torch.zeros(1, dtype=torch.long),
+                "next": {
+                    "observation": torch.zeros(1, dim),
+                    "reward": torch.zeros(1, 1),
+                    "done": torch.zeros(1, 1, dtype=torch.bool),
+                    "terminated": torch.zeros(1, 1, dtype=torch.bool),
+                },
+            },
+            batch_size=[1],
+        )
+    )
+    return buffer.storage._storage.bytes() / 2**20
 
 
 def ms_per_call(step: Callable[[], None], calls: int, repeats: int) -> float:
@@ -326,6 +369,21 @@ def main(argv: list[str] | None = None) -> int:
     results["update_ms"], results["plain_update_ms"] = update_ms, plain_ms
     results["update_compiled_ms"] = compiled_ms
 
+    measure(
+        "eval_torchrl_sps",
+        "8a evaluation, eval.rollout=torchrl",
+        "steps/s",
+        median_rate(evaluation_rate(cfg, "torchrl"), repeats),
+    )
+    measure(
+        "eval_mujoco_sps",
+        "8b evaluation, eval.rollout=mujoco",
+        "steps/s",
+        median_rate(evaluation_rate(cfg, "mujoco"), repeats),
+    )
+    results["replay_buffer_mb"] = replay_buffer_mb(cfg)
+    results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
     facts = machine_facts()
     print("machine: " + ", ".join(f"{key} {value}" for key, value in facts.items()))
     print(
@@ -347,6 +405,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{compiled_ms / plain_ms:>7.2f}x plain"
     )
     print(f"{'7 update step (plain PyTorch)':<40} {plain_ms:>12.2f}  {'ms':<9}")
+    print(
+        f"replay buffer at {cfg.replay_buffer.size:,} transitions: "
+        f"{results['replay_buffer_mb']:.1f} MB; this process peaked at "
+        f"{results['peak_rss_mb']:,.0f} MB resident"
+    )
     print(json.dumps({**{k: round(v, 3) for k, v in results.items()}, **facts}))
     return 0
 

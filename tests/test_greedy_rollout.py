@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from circle_agent.agent import make_q_network
-from circle_agent.envs.greedy_rollout import GreedyRollout, q_value_mlp
+from circle_agent.agent import make_constant_q_network, make_q_network
+from circle_agent.envs.greedy_rollout import GreedyRollout
 from circle_agent.evaluate import Evaluator
 from tests.conftest import compose_config
 
@@ -30,17 +30,6 @@ def both_evaluations(overrides: list[str], network=None):
     return evaluations
 
 
-def constant_action_network(cfg, action: int):
-    """A Q network whose greedy action is always ``action``."""
-    network = make_q_network(cfg)
-    last = q_value_mlp(network)[-1]
-    with torch.no_grad():
-        last.weight.zero_()
-        last.bias.zero_()
-        last.bias[action] = 1.0
-    return network
-
-
 @pytest.mark.parametrize("obs", ["xy_heading", "xy"])
 def test_same_trajectory_return_and_metrics(obs):
     direct, reference = both_evaluations([f"env.obs={obs}", "eval.steps=400"])
@@ -59,7 +48,7 @@ def test_same_trajectory_return_and_metrics(obs):
 def test_leaving_the_arena_ends_both_rollouts_at_the_same_step():
     cfg = compose_config(["eval.steps=600"])
     direct, reference = both_evaluations(
-        ["eval.steps=600"], network=constant_action_network(cfg, STRAIGHT_AHEAD)
+        ["eval.steps=600"], network=make_constant_q_network(cfg, STRAIGHT_AHEAD)
     )
     # 10 m at 0.3 m/s: 333 steps and a few until the robot is past x = 10.
     assert 330 < len(direct.trajectory) - 1 < 600
@@ -71,10 +60,10 @@ def test_direct_rollout_reports_leaving_the_arena():
     cfg = compose_config(["eval.steps=600"])
     rollout = GreedyRollout(cfg)
     try:
-        path = rollout(constant_action_network(cfg, STRAIGHT_AHEAD), 600)
+        path = rollout(make_constant_q_network(cfg, STRAIGHT_AHEAD), 600)
         assert path.left_arena
         assert len(path.rewards) == len(path.positions) - 1
-        turning = rollout(constant_action_network(cfg, 11), 600)  # omega 0.1: the R = 3 m circle
+        turning = rollout(make_constant_q_network(cfg, 11), 600)  # omega 0.1: the R = 3 m circle
     finally:
         rollout.close()
     assert not turning.left_arena
