@@ -9,6 +9,7 @@ project's own checks. Once the task runs, stderr is untouched.
 
 from __future__ import annotations
 
+import importlib
 import io
 import sys
 from collections.abc import Callable
@@ -51,6 +52,19 @@ def task_started() -> None:
         sys.stderr = real
         if isinstance(held, io.StringIO):
             real.write(held.getvalue())
+
+
+def run_by_name(module: str) -> None:
+    """Call ``module.main()`` with the module imported by its name.
+
+    ``python -m circle_agent.train`` executes the file as ``__main__``. Launcher
+    plugins (submitit, Ray) send the task to their workers with cloudpickle,
+    which copies whatever lives in ``__main__`` by value; a dataclass copied so
+    loses its fields under the cloudpickle 2.x that hydra-ray-launcher pins
+    (``dataclasses.asdict`` gives ``{}``). Imported by name, the task and its
+    classes travel by reference and are imported again on the worker.
+    """
+    importlib.import_module(module).main()
 
 
 def hydra_entry_point(hydra_main: Callable[[], object]) -> Callable[[], None]:

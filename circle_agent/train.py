@@ -44,7 +44,7 @@ from circle_agent.checkpoint import (
     RunCheckpoints,
     training_checkpoint,
 )
-from circle_agent.cli import hydra_entry_point, task_started
+from circle_agent.cli import hydra_entry_point, run_by_name, task_started
 from circle_agent.collector import make_collector
 from circle_agent.config import CONF_DIR, ConfigError, validate
 from circle_agent.evaluate import (
@@ -431,4 +431,4 @@ main = hydra_entry_point(hydra_main)
 
 
 if __name__ == "__main__":
-    main()
+    run_by_name("circle_agent.train")  # launchers pickle the task by reference

@@ -16,7 +16,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from circle_agent.cli import hydra_entry_point, task_started
+from circle_agent.cli import hydra_entry_point, run_by_name, task_started
 from circle_agent.config import CONF_DIR
 from circle_agent.loggers import close_logger, log_images, make_logger
 from circle_agent.maze.layouts import make_layout
@@ -58,4 +58,4 @@ main = hydra_entry_point(hydra_main)
 
 
 if __name__ == "__main__":
-    main()
+    run_by_name("circle_agent.maze.__main__")  # launchers pickle the task by reference
