@@ -46,6 +46,9 @@ def ray_address() -> Iterator[str]:
     try:
         yield address
     finally:
+        # A driver still connected when its raylet stops is killed by Ray, and
+        # pytest is the driver of the in-process tests: disconnect it first.
+        ray.shutdown()
         subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True, timeout=120)
 
 
@@ -98,8 +101,9 @@ def test_ray_collectors_act_with_the_learners_weights(ray_address):
     )
     q_network = make_q_network(cfg)
     exploration = make_exploration(cfg)
-    collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
+    collector = None
     try:
+        collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
         with torch.no_grad():  # a network unlike the one the actors were built with
             for parameter in q_network.parameters():
                 parameter.normal_()
@@ -107,7 +111,8 @@ def test_ray_collectors_act_with_the_learners_weights(ray_address):
         collector.update_policy_weights_()
         data = next(iter(collector))
     finally:
-        collector.shutdown()
+        if collector is not None:
+            collector.shutdown()
         ray.shutdown()
     assert data.numel() == 64
     with set_exploration_type(ExplorationType.DETERMINISTIC):
