@@ -9,11 +9,10 @@ from circle_agent.train import train
 from .conftest import compose_config
 
 SEED = 0
-FRAME_BUDGET = 200_000
-"""The default config's own budget. Seed 0 first circles after 125,184 frames on this
-machine with the pinned packages (BENCHMARKS.md, seeds 0-9 need 65k-125k); the run
-stops at that evaluation. The margin leaves room for floating-point differences on
-another CPU."""
+FRAME_BUDGET = 150_000
+"""Seed 0 of the default config first circles after 125,184 frames on this machine with
+the pinned packages (BENCHMARKS.md; seeds 0-9 need 65k-125k); the run stops at that
+evaluation. The budget leaves room for floating-point differences on another CPU."""
 
 
 def test_default_config_reaches_circling_within_the_budget(tmp_path):
