@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from circle_agent.workarounds import skip_missing_pandas_probe
+
+skip_missing_pandas_probe()
+
 __all__ = ["load_policy"]
 
 

@@ -19,8 +19,10 @@ from torchrl.modules import MLP, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 from torchrl.objectives.utils import TargetNetUpdater
 
+from circle_agent.dqn_loss import TensorDQNLoss
 from circle_agent.envs.factory import num_actions, observation_size
 from circle_agent.envs.transforms import POLICY_OBSERVATION_KEY
+from circle_agent.soft_update import ForeachSoftUpdate
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 
@@ -61,8 +63,13 @@ def make_constant_q_network(cfg: DictConfig, action: int) -> QValueActor:
 
 
 def make_loss(cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
-    """torchrl ``DQNLoss`` (optionally double DQN) with a TD(0) value estimator."""
-    loss = DQNLoss(
+    """torchrl ``DQNLoss`` (optionally double DQN) with a TD(0) value estimator.
+
+    ``loss.fast`` (default) gives ``TensorDQNLoss``, the same loss computed on
+    plain tensors.
+    """
+    loss_class = TensorDQNLoss if cfg.loss.fast else DQNLoss
+    loss = loss_class(
         value_network=q_network,
         loss_function=cfg.loss.loss_function.name,
         delay_value=True,
@@ -78,12 +85,15 @@ def make_loss(cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
 def make_target_updater(cfg: DictConfig, loss: DQNLoss) -> TargetNetUpdater:
     """``SoftUpdate`` (Polyak, ``tau`` per update) or ``HardUpdate`` (copy every N updates).
 
+    With ``loss.fast`` the soft update is ``ForeachSoftUpdate`` (same arithmetic, one fused op).
+
     torchrl's ``HardUpdate`` copies when its counter reaches the interval and
     then restarts from 0, i.e. every ``interval + 1`` steps; it is given
     ``N - 1`` so that the copy happens every ``loss.hard_update_interval`` updates.
     """
     if cfg.loss.target_update.name == "soft":
-        return SoftUpdate(loss, tau=cfg.loss.tau)
+        soft_update = ForeachSoftUpdate if cfg.loss.fast else SoftUpdate
+        return soft_update(loss, tau=cfg.loss.tau)
     return HardUpdate(loss, value_network_update_interval=cfg.loss.hard_update_interval - 1)
 
 

@@ -16,8 +16,10 @@ Rows:
      epsilon-greedy DQN policy;
   6. the real training loop (``train``) without evaluations, frames/s;
   7. ms per optimisation step (sample, loss, backward, Adam, target update),
-     eager and with ``optim.compile=true`` (compiled before timing), beside a
-     plain-PyTorch double-DQN step of the same network and batch;
+     eager, as torchrl's ``DQNLoss``/``SoftUpdate`` with one sample per update
+     (``loss.fast=false``, the reference) and with ``optim.compile=true``
+     (compiled before timing), beside a plain-PyTorch double-DQN step of the
+     same network and batch;
   8. greedy evaluation rollouts through TorchRL and stepped on MuJoCo directly.
 
 Then the replay buffer's memory at capacity and the process's peak RSS.
@@ -54,7 +56,7 @@ from circle_agent.envs.factory import observation_size
 from circle_agent.envs.transforms import omega_grid
 from circle_agent.evaluate import Evaluator
 from circle_agent.exploration import make_exploration, make_exploration_policy
-from circle_agent.replay_buffer import make_replay_buffer
+from circle_agent.replay_buffer import make_replay_buffer, replay_batches
 from circle_agent.train import train
 
 
@@ -166,31 +168,46 @@ def plain_update_step(cfg: DictConfig) -> Callable[[], int]:
     return step
 
 
-def project_update_step(cfg: DictConfig) -> Callable[[], int]:
-    """The training loop's update: replay sample + ``Agent.update``."""
+def project_update_step(cfg: DictConfig, reference: bool = False) -> Callable[[], None]:
+    """The training loop's updates of one collected batch: ``optim.updates_per_batch``
+    replay samples and ``Agent.update`` calls (time it, then divide by that count).
+
+    ``reference``: torchrl's ``DQNLoss`` and ``SoftUpdate`` as they are
+    (``loss.fast=false``) and one ``buffer.sample()`` per update, as before the
+    fast path existed.
+    """
+    cfg = cfg.copy()
+    cfg.loss.fast = cfg.loss.fast and not reference
     agent = make_agent(cfg)
     buffer = make_replay_buffer(cfg.replay_buffer)
-    size, dim, n = 50_000, observation_size(cfg.env), cfg.env.n_actions
-    buffer.extend(
-        TensorDict(
-            {
-                "observation": torch.randn(size, dim),
-                "action": torch.randint(n, (size,)),
-                "next": {
-                    "observation": torch.randn(size, dim),
-                    "reward": torch.rand(size, 1),
-                    "done": torch.zeros(size, 1, dtype=torch.bool),
-                    "terminated": torch.zeros(size, 1, dtype=torch.bool),
-                },
-            },
-            batch_size=[size],
-        )
-    )
+    buffer.extend(random_transitions(50_000, observation_size(cfg.env), cfg.env.n_actions))
+    count = cfg.optim.updates_per_batch
 
     def step() -> None:
-        agent.update(buffer.sample())
+        if reference:
+            for _ in range(count):
+                agent.update(buffer.sample())
+        else:
+            for batch in replay_batches(buffer, count):
+                agent.update(batch)
 
     return step
+
+
+def random_transitions(size: int, dim: int, n_actions: int) -> TensorDict:
+    return TensorDict(
+        {
+            "observation": torch.randn(size, dim),
+            "action": torch.randint(n_actions, (size,)),
+            "next": {
+                "observation": torch.randn(size, dim),
+                "reward": torch.rand(size, 1),
+                "done": torch.zeros(size, 1, dtype=torch.bool),
+                "terminated": torch.zeros(size, 1, dtype=torch.bool),
+            },
+        },
+        batch_size=[size],
+    )
 
 
 def evaluation_rate(cfg: DictConfig, rollout: str) -> Callable[[], int]:
@@ -211,33 +228,19 @@ def evaluation_rate(cfg: DictConfig, rollout: str) -> Callable[[], int]:
 def replay_buffer_mb(cfg: DictConfig) -> float:
     """Memory of the replay buffer's storage at its capacity (``replay_buffer.size``)."""
     buffer = make_replay_buffer(cfg.replay_buffer)
-    dim = observation_size(cfg.env)
-    buffer.extend(
-        TensorDict(
-            {
-                "observation": torch.zeros(1, dim),
-                "action": torch.zeros(1, dtype=torch.long),
-                "next": {
-                    "observation": torch.zeros(1, dim),
-                    "reward": torch.zeros(1, 1),
-                    "done": torch.zeros(1, 1, dtype=torch.bool),
-                    "terminated": torch.zeros(1, 1, dtype=torch.bool),
-                },
-            },
-            batch_size=[1],
-        )
-    )
+    buffer.extend(random_transitions(1, observation_size(cfg.env), cfg.env.n_actions))
     return buffer.storage._storage.bytes() / 2**20
 
 
-def ms_per_call(step: Callable[[], None], calls: int, repeats: int) -> float:
-    for _ in range(20):
+def ms_per_call(step: Callable[[], None], calls: int, repeats: int, per_call: int = 1) -> float:
+    """Median milliseconds per unit of work, ``step`` doing ``per_call`` units per call."""
+    for _ in range(max(20 // per_call, 2)):
         step()
 
     def run() -> int:
         for _ in range(calls):
             step()
-        return calls
+        return calls * per_call
 
     return 1000.0 / median_rate(run, repeats)
 
@@ -361,13 +364,18 @@ def main(argv: list[str] | None = None) -> int:
         "frames/s",
         median_rate(training_rate(cfg, options["train_frames"]), repeats),
     )
-    update_ms = ms_per_call(project_update_step(cfg), 200, repeats)
+    per_batch = cfg.optim.updates_per_batch
+    calls = max(200 // per_batch, 5)
     compiled = cfg.copy()
     compiled.optim.compile = True
-    compiled_ms = ms_per_call(project_update_step(compiled), 200, repeats)
-    plain_ms = ms_per_call(plain_update_step(cfg), 200, repeats)
-    results["update_ms"], results["plain_update_ms"] = update_ms, plain_ms
-    results["update_compiled_ms"] = compiled_ms
+    updates = {
+        "update_ms": project_update_step(cfg),
+        "update_reference_ms": project_update_step(cfg, reference=True),
+        "update_compiled_ms": project_update_step(compiled),
+    }
+    for key, step in updates.items():
+        results[key] = ms_per_call(step, calls, repeats, per_call=per_batch)
+    results["plain_update_ms"] = plain_ms = ms_per_call(plain_update_step(cfg), 200, repeats)
 
     measure(
         "eval_torchrl_sps",
@@ -396,14 +404,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'row':<40} {'rate':>12}  {'unit':<9} {'x row 1':>8}")
     for label, unit, rate in rows:
         print(f"{label:<40} {rate:>12,.0f}  {unit:<9} {rate / base:>8.2f}")
-    print(
-        f"{'7 update step (project)':<40} {update_ms:>12.2f}  {'ms':<9} "
-        f"{update_ms / plain_ms:>7.2f}x plain"
-    )
-    print(
-        f"{'7 update step (optim.compile=true)':<40} {compiled_ms:>12.2f}  {'ms':<9} "
-        f"{compiled_ms / plain_ms:>7.2f}x plain"
-    )
+    update_rows = {
+        "update_ms": "7 update step (project)",
+        "update_reference_ms": "7 update step (torchrl reference)",
+        "update_compiled_ms": "7 update step (optim.compile=true)",
+    }
+    for key, label in update_rows.items():
+        print(
+            f"{label:<40} {results[key]:>12.2f}  {'ms':<9} {results[key] / plain_ms:>7.2f}x plain"
+        )
     print(f"{'7 update step (plain PyTorch)':<40} {plain_ms:>12.2f}  {'ms':<9}")
     print(
         f"replay buffer at {cfg.replay_buffer.size:,} transitions: "

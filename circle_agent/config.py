@@ -157,6 +157,8 @@ class LossConfig:
     target_update: TargetUpdate = TargetUpdate.soft
     tau: float = 0.02
     hard_update_interval: int = 1000
+    fast: bool = True
+    """``TensorDQNLoss``, ``ForeachSoftUpdate``: torchrl's numbers on plain tensors, faster."""
 
 
 @dataclass

@@ -63,7 +63,12 @@ from circle_agent.loggers import (
     make_logger,
     run_id,
 )
-from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
+from circle_agent.replay_buffer import (
+    make_replay_buffer,
+    replay_batches,
+    transitions,
+    update_priorities,
+)
 from circle_agent.resume import ResumeError, prepare_resume
 from circle_agent.run_figures import RunFigures
 
@@ -288,8 +293,7 @@ class Trainer:
         self.buffer.extend(transitions(data))
         self.exploration.step(frames)
         if progress.frames >= cfg.collector.init_random_frames:
-            for _ in range(cfg.optim.updates_per_batch):
-                batch = self.buffer.sample()
+            for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
                 loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
                 self.stats.add("train/q_loss", loss)
                 if cfg.replay_buffer.kind == "prioritized":

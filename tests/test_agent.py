@@ -39,9 +39,11 @@ def test_q_network_layers(overrides, sizes):
     assert [linears[0].in_features] + [m.out_features for m in linears] == sizes
 
 
+@pytest.mark.parametrize("fast", [False, True])
 @pytest.mark.parametrize("double", [False, True])
-def test_dqn_loss_matches_a_hand_computation(double):
-    cfg = compose_config(["loss=double_dqn" if double else "loss=dqn", "loss.gamma=0.9"])
+def test_dqn_loss_matches_a_hand_computation(double, fast):
+    loss_group = "loss=double_dqn" if double else "loss=dqn"
+    cfg = compose_config([loss_group, "loss.gamma=0.9", f"loss.fast={str(fast).lower()}"])
     agent = make_agent(cfg)
     # Make the target net differ from the online net.
     with torch.no_grad():

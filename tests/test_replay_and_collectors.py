@@ -7,7 +7,12 @@ import torch
 
 from circle_agent.agent import make_agent
 from circle_agent.envs import make_env
-from circle_agent.replay_buffer import make_replay_buffer, transitions, update_priorities
+from circle_agent.replay_buffer import (
+    make_replay_buffer,
+    replay_batches,
+    transitions,
+    update_priorities,
+)
 from circle_agent.train import train
 
 from .conftest import TINY_RUN, compose_config
@@ -48,6 +53,34 @@ def test_prioritized_sampling_follows_the_priorities():
     weights = batch["priority_weight"]
     assert weights[batch["index"] == 3].max() == pytest.approx(2**-0.4, rel=1e-4)
     assert weights.max() == pytest.approx(1.0)
+
+
+def test_batches_drawn_at_once_are_the_batches_drawn_one_by_one():
+    cfg = compose_config(["replay_buffer.batch_size=64"])
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    buffer.extend(random_batch(1000, 4, 21))
+    torch.manual_seed(7)
+    one_by_one = [buffer.sample() for _ in range(5)]
+    torch.manual_seed(7)
+    at_once = list(replay_batches(buffer, 5))
+    assert len(at_once) == 5
+    for expected, batch in zip(one_by_one, at_once, strict=True):
+        assert batch.shape == (64,)
+        assert torch.equal(batch["index"], expected["index"])
+        assert (batch == expected).all()
+    assert not torch.equal(at_once[0]["index"], at_once[1]["index"])
+
+
+def test_prioritized_batches_are_drawn_after_each_priority_update():
+    cfg = compose_config(["replay_buffer=prioritized", "replay_buffer.batch_size=500"])
+    buffer = make_replay_buffer(cfg.replay_buffer)
+    buffer.extend(random_batch(2, 4, 21))
+    batches = replay_batches(buffer, 2)
+    first = next(batches)
+    assert (first["index"] == 1).float().mean() == pytest.approx(0.5, abs=0.1)
+    buffer.update_priority(torch.tensor([0, 1]), torch.tensor([1e-6, 1.0]))
+    second = next(batches)  # drawn with the new priorities: almost only index 1
+    assert (second["index"] == 1).float().mean() > 0.95
 
 
 def test_transitions_keep_only_what_dqn_needs():

@@ -9,3 +9,4 @@ gamma: 0.97
 target_update: soft      # soft: Polyak averaging with tau per update | hard: copy every hard_update_interval updates
 tau: 0.02
 hard_update_interval: 1000
+fast: true               # TensorDQNLoss + ForeachSoftUpdate: the same numbers on plain tensors | false: torchrl DQNLoss, SoftUpdate as they are

@@ -1,0 +1,35 @@
+"""torchrl's ``SoftUpdate`` with one fused in-place ``lerp`` per update (``loss.fast=true``)."""
+
+from __future__ import annotations
+
+import torch
+from torchrl.objectives.utils import SoftUpdate
+
+
+class ForeachSoftUpdate(SoftUpdate):
+    """``SoftUpdate`` (``target <- (1 - tau) target + tau online``) in one ``_foreach_lerp_``.
+
+    torchrl's ``SoftUpdate.step`` lerps TensorDicts through their ``.data``
+    views, which builds new TensorDicts on every call: 0.19 ms per update
+    here for six tensors, against 0.04 ms for one ``torch._foreach_lerp_``
+    over the same tensors. Same arithmetic (``tests/test_dqn_loss.py``
+    compares both over several updates); initialisation, state dict and
+    the loss's parameters are ``SoftUpdate``'s.
+    """
+
+    def __init__(self, loss_module, **kwargs):
+        super().__init__(loss_module, **kwargs)
+        for key, source in self._sources.items():
+            target = self._targets.get(f"target_{key}")
+            if list(source.keys(True, True)) != list(target.keys(True, True)):
+                raise ValueError(f"target_{key} does not mirror {key}")
+
+    def step(self) -> None:
+        if not self.initialized:
+            raise RuntimeError(f"{type(self).__name__} must be initialized (init_()) first")
+        with torch.no_grad():
+            for key, source in self._sources.items():
+                target = self._targets.get(f"target_{key}")
+                torch._foreach_lerp_(
+                    list(target.values(True, True)), list(source.values(True, True)), 1 - self.eps
+                )
