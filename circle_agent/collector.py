@@ -1,5 +1,5 @@
 """Data collectors: torchrl ``Collector`` (``collector=sync``), ``MultiSyncCollector``
-(``multi``) or ``RayCollector`` (``ray``)."""
+(``multi``), ``MultiAsyncCollector`` (``async``) or ``RayCollector`` (``ray``)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import functools
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictModuleBase
-from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.collectors.distributed import RayCollector
 from torchrl.envs import EnvBase
 
@@ -19,9 +19,19 @@ def _worker_env(cfg: DictConfig, seed: int) -> EnvBase:
     """Environment factory run inside a collector worker process.
 
     One torch thread per worker: with two cores, more threads only contend.
+    The worker's torch generator (epsilon-greedy draws) is seeded too.
     """
     torch.set_num_threads(1)
+    torch.manual_seed(seed)
     return make_env(cfg, seed=seed)
+
+
+def _worker_envs(cfg: DictConfig, seed: int) -> list[functools.partial]:
+    """One environment factory per worker, worker ``i`` seeded with ``seed + i``."""
+    return [
+        functools.partial(_worker_env, cfg, seed + worker)
+        for worker in range(cfg.collector.num_workers)
+    ]
 
 
 def make_collector(
@@ -50,10 +60,13 @@ def make_collector(
     if col.kind == "sync":
         return Collector(create_env_fn=make_env(cfg, seed=seed), policy=policy, **common)
     if col.kind == "multi":
-        env_fns = [
-            functools.partial(_worker_env, cfg, seed + worker) for worker in range(col.num_workers)
-        ]
-        return MultiSyncCollector(env_fns, policy=policy, **common)
+        return MultiSyncCollector(_worker_envs(cfg, seed), policy=policy, **common)
+    if col.kind == "async":
+        # The learner's weights go to the worker right before it starts a
+        # batch, never while it collects (see conf/collector/async.yaml).
+        return MultiAsyncCollector(
+            _worker_envs(cfg, seed), policy=policy, update_at_each_batch=True, **common
+        )
     if col.kind == "ray":
         return make_ray_collector(cfg, policy, seed, common)
     raise ValueError(f"collector.kind: unknown collector {col.kind!r}")
@@ -69,9 +82,7 @@ def make_ray_collector(
     (epsilon included) to every actor.
     """
     col = cfg.collector
-    env_fns = [
-        functools.partial(_worker_env, cfg, seed + worker) for worker in range(col.num_workers)
-    ]
+    env_fns = _worker_envs(cfg, seed)
     init = {"address": col.address} if col.address else {}
     collector = RayCollector(
         env_fns,

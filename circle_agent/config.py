@@ -588,6 +588,10 @@ def _validate_loop(cfg: DictConfig) -> None:
         col.init_random_frames >= 0, "collector.init_random_frames", ">= 0", col.init_random_frames
     )
     _require(col.num_workers >= 1, "collector.num_workers", ">= 1", col.num_workers)
+    if col.kind == "async":
+        _require(
+            col.num_workers == 1, "collector.num_workers", "1 for collector=async", col.num_workers
+        )
     if col.kind == "ray":
         _require(
             col.frames_per_batch % col.num_workers == 0,

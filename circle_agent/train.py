@@ -156,6 +156,9 @@ class Trainer:
     """One training run into ``run_dir``: the components and the loop that drives them."""
 
     def __init__(self, cfg: DictConfig, run_dir: Path, run_name: str, resume: bool = False):
+        # Wall clock counts from here: building the env, logger and collector
+        # (a worker process for collector=async) is part of a run's time.
+        started = time.perf_counter()
         self.cfg, self.run_dir = cfg, Path(run_dir)
         torch.set_num_threads(cfg.train.num_threads)
         seed_everything(cfg.seed)
@@ -185,7 +188,7 @@ class Trainer:
         self.collector = make_collector(
             cfg, self.policy, total_frames=remaining, start_frames=self.progress.frames
         )
-        self._start = time.perf_counter() - self.progress.wall_time_s
+        self._start = started - self.progress.wall_time_s
 
     # ------------------------------------------------------------ checkpoints
 
@@ -301,6 +304,7 @@ class Trainer:
                 progress.updates += 1
         if cfg.collector.kind in ("multi", "ray"):
             self.collector.update_policy_weights_()
+        # collector=async sends the weights itself, between two of its batches.
 
     def _check_finite(self, values: torch.Tensor, what: str) -> None:
         if not torch.isfinite(values).all():

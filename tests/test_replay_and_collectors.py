@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import pytest
 import torch
+from torchrl.envs import ExplorationType, set_exploration_type
 
-from circle_agent.agent import make_agent
+from circle_agent.agent import make_agent, make_q_network
+from circle_agent.checkpoint import load_policy
+from circle_agent.collector import make_collector
 from circle_agent.envs import make_env
+from circle_agent.exploration import make_exploration, make_exploration_policy
 from circle_agent.replay_buffer import (
     make_replay_buffer,
     replay_batches,
@@ -112,6 +116,50 @@ def test_multi_collector_and_prioritized_buffer_train(tmp_path):
     assert summary["frames"] >= cfg.collector.total_frames
     assert summary["updates"] > 0 and summary["evaluations"] >= 2
     assert (tmp_path / "checkpoints" / "best.pt").is_file()
+
+
+def test_async_collector_acts_with_the_learners_weights():
+    """The worker's policy is the learner's (weights and epsilon) from the next batch on."""
+    cfg = compose_config(
+        [
+            "collector=async",
+            "collector.frames_per_batch=64",
+            "collector.total_frames=640",
+            "collector.init_random_frames=0",
+            "exploration.eps_end=0.0",
+            "exploration.annealing_frames=64",
+        ]
+    )
+    q_network = make_q_network(cfg)
+    exploration = make_exploration(cfg)
+    collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
+    try:
+        with torch.no_grad():  # a network unlike the one the worker was built with
+            for parameter in q_network.parameters():
+                parameter.normal_()
+        exploration.step(64)  # epsilon 1 -> 0
+        data = next(iter(collector))
+    finally:
+        collector.shutdown()
+    assert data.numel() == 64
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        greedy = q_network(data.select("observation").clone())["action"]
+    assert torch.equal(data["action"], greedy)
+
+
+def test_async_collection_is_reproducible(tmp_path):
+    """Collection overlaps the updates, yet the same seed gives the same run."""
+    cfg = compose_config([*TINY_RUN, "collector=async", "logger=none", "env.num_robots=4"])
+    evaluations, networks = [], []
+    for run in ("a", "b"):
+        summary = train(cfg, tmp_path / run)
+        assert summary["frames"] >= cfg.collector.total_frames and summary["updates"] > 0
+        evaluations.append(summary["final_eval"])
+        networks.append(load_policy(tmp_path / run / "checkpoints" / "latest.pt")[0])
+    assert evaluations[0] == evaluations[1]
+    second = dict(networks[1].named_parameters())
+    for name, value in networks[0].named_parameters():
+        assert torch.equal(value, second[name]), name
 
 
 def test_replay_buffer_goes_into_the_checkpoint_when_asked(tmp_path):

@@ -1,0 +1,12 @@
+# torchrl MultiAsyncCollector, one worker process: the worker steps the robots
+# of the next batch while the learner updates on this one, so collection and
+# updates use one core each. Before each batch the learner's weights (epsilon
+# included) are copied to the worker, which is idle then: batch k + 1 is
+# collected with the weights after the updates on batch k - 1, one batch
+# later than with collector=sync, and runs are reproducible.
+defaults:
+  - sync
+  - _self_
+
+kind: async
+num_workers: 1
