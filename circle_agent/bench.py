@@ -14,7 +14,9 @@ Rows:
   4. the full env of ``make_env(cfg)`` (``env.num_robots`` robots), ``rollout``;
   5. the training ``Collector`` with a random policy, then with the
      epsilon-greedy DQN policy;
-  6. the real training loop (``train``) without evaluations, frames/s;
+  6. the real training loop (``train``) without evaluations, frames/s, with
+     the configured collector and with ``collector=async`` (collection in a
+     worker process, overlapping the updates);
   7. ms per optimisation step (sample, loss, backward, Adam, target update),
      eager, as torchrl's ``DQNLoss``/``SoftUpdate`` with one sample per update
      (``loss.fast=false``, the reference) and with ``optim.compile=true``
@@ -245,7 +247,8 @@ def ms_per_call(step: Callable[[], None], calls: int, repeats: int, per_call: in
     return 1000.0 / median_rate(run, repeats)
 
 
-def training_rate(cfg: DictConfig, frames: int) -> Callable[[], int]:
+def training_rate(cfg: DictConfig, frames: int) -> Callable[[], tuple[int, float]]:
+    """Frames and seconds of the training loop (the run's start-up not counted)."""
     run_cfg = cfg.copy()
     run_cfg.collector.total_frames = frames
     run_cfg.eval.interval = frames * 10  # only the final evaluation
@@ -253,10 +256,10 @@ def training_rate(cfg: DictConfig, frames: int) -> Callable[[], int]:
     run_cfg.logger = compose_default(["logger=none"]).logger
     run_cfg.train.progress_bar = False
 
-    def run() -> int:
+    def run() -> tuple[int, float]:
         with tempfile.TemporaryDirectory() as run_dir:
             summary = train(run_cfg, Path(run_dir))
-        return summary["frames"]
+        return summary["frames"], summary["wall_time_s"] - summary["startup_s"]
 
     return run
 
@@ -360,9 +363,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     measure(
         "train_fps",
-        "6 training loop (no evaluation)",
+        "6a training loop (no evaluation)",
         "frames/s",
-        median_rate(training_rate(cfg, options["train_frames"]), repeats),
+        median_timed_rate(training_rate(cfg, options["train_frames"]), repeats),
+    )
+    overlapped = compose_default([*overrides, "collector=async"])
+    measure(
+        "train_async_fps",
+        "6b the same, collector=async",
+        "frames/s",
+        median_timed_rate(training_rate(overlapped, options["train_frames"]), repeats),
     )
     per_batch = cfg.optim.updates_per_batch
     calls = max(200 // per_batch, 5)

@@ -189,6 +189,8 @@ class Trainer:
             cfg, self.policy, total_frames=remaining, start_frames=self.progress.frames
         )
         self._start = started - self.progress.wall_time_s
+        self.startup_s = time.perf_counter() - started
+        """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
 
     # ------------------------------------------------------------ checkpoints
 
@@ -265,6 +267,9 @@ class Trainer:
         finally:
             progress_bar.close()
             self.collector.shutdown()
+            # torchrl's multi-process collectors add their workers' threads back
+            # to this process on shutdown; the next job of a sweep gets train.num_threads.
+            torch.set_num_threads(cfg.train.num_threads)
             self.evaluator.close()
             close_logger(self.logger)
         summary = self._summary()
@@ -389,6 +394,7 @@ class Trainer:
         summary[f"{word}_rate"] = self.history.success_rate
         summary["final_eval"] = last.as_dict() if last else None
         summary["final_score"] = last.metrics.score if last else None
+        summary["startup_s"] = self.startup_s
         summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
         # Linux reports kilobytes: the process's peak resident memory so far.
         summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

@@ -69,3 +69,43 @@ def run_module(
         text=True,
         timeout=timeout,
     )
+
+
+def acts_with_the_learners_weights(collector_overrides: list[str]) -> bool:
+    """Whether a collector's first batch, after the learner changed its network and
+    annealed epsilon to 0, holds the learner's greedy actions (the weights reached
+    the collector's workers). The collector pushes weights itself or is asked to."""
+    import torch
+    from torchrl.envs import ExplorationType, set_exploration_type
+
+    from circle_agent.agent import make_q_network
+    from circle_agent.collector import make_collector
+    from circle_agent.exploration import make_exploration, make_exploration_policy
+
+    cfg = compose_config(
+        [
+            *collector_overrides,
+            "collector.frames_per_batch=64",
+            "collector.total_frames=640",
+            "collector.init_random_frames=0",
+            "exploration.eps_end=0.0",
+            "exploration.annealing_frames=64",
+        ]
+    )
+    q_network = make_q_network(cfg)
+    exploration = make_exploration(cfg)
+    collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
+    try:
+        with torch.no_grad():  # a network unlike the one the workers were built with
+            for parameter in q_network.parameters():
+                parameter.normal_()
+        exploration.step(64)  # epsilon 1 -> 0
+        if cfg.collector.kind != "async":  # async pushes the weights before each batch
+            collector.update_policy_weights_()
+        data = next(iter(collector))
+    finally:
+        collector.shutdown()
+    assert data.numel() == 64
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        greedy = q_network(data.select("observation").clone())["action"]
+    return torch.equal(data["action"], greedy)

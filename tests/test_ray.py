@@ -11,14 +11,13 @@ from collections.abc import Iterator
 
 import pytest
 import ray
-import torch
-from torchrl.envs import ExplorationType, set_exploration_type
 
-from circle_agent.agent import make_q_network
-from circle_agent.collector import make_collector
-from circle_agent.exploration import make_exploration, make_exploration_policy
-
-from .conftest import REPO_ROOT, TINY_RUN, compose_config, run_module
+from .conftest import (
+    REPO_ROOT,
+    TINY_RUN,
+    acts_with_the_learners_weights,
+    run_module,
+)
 from .test_launchers import assert_complete_runs
 
 
@@ -88,33 +87,7 @@ def test_training_with_the_ray_collector(tmp_path, ray_address):
 def test_ray_collectors_act_with_the_learners_weights(ray_address):
     """After ``update_policy_weights_`` the actors' policy is the learner's: with
     epsilon annealed to 0 their actions are the learner's greedy actions."""
-    cfg = compose_config(
-        [
-            "collector=ray",
-            f"collector.address={ray_address}",
-            "collector.frames_per_batch=64",
-            "collector.total_frames=640",
-            "collector.init_random_frames=0",
-            "exploration.eps_end=0.0",
-            "exploration.annealing_frames=64",
-        ]
-    )
-    q_network = make_q_network(cfg)
-    exploration = make_exploration(cfg)
-    collector = None
     try:
-        collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
-        with torch.no_grad():  # a network unlike the one the actors were built with
-            for parameter in q_network.parameters():
-                parameter.normal_()
-        exploration.step(64)  # epsilon 1 -> 0
-        collector.update_policy_weights_()
-        data = next(iter(collector))
+        assert acts_with_the_learners_weights(["collector=ray", f"collector.address={ray_address}"])
     finally:
-        if collector is not None:
-            collector.shutdown()
         ray.shutdown()
-    assert data.numel() == 64
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        greedy = q_network(data.select("observation").clone())["action"]
-    assert torch.equal(data["action"], greedy)

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import pytest
 import torch
-from torchrl.envs import ExplorationType, set_exploration_type
 
-from circle_agent.agent import make_agent, make_q_network
+from circle_agent.agent import make_agent
 from circle_agent.checkpoint import load_policy
-from circle_agent.collector import make_collector
 from circle_agent.envs import make_env
-from circle_agent.exploration import make_exploration, make_exploration_policy
+from circle_agent.exploration import make_exploration
 from circle_agent.replay_buffer import (
     make_replay_buffer,
     replay_batches,
@@ -19,7 +17,7 @@ from circle_agent.replay_buffer import (
 )
 from circle_agent.train import train
 
-from .conftest import TINY_RUN, compose_config
+from .conftest import TINY_RUN, acts_with_the_learners_weights, compose_config
 from .test_agent import random_batch
 
 
@@ -120,31 +118,7 @@ def test_multi_collector_and_prioritized_buffer_train(tmp_path):
 
 def test_async_collector_acts_with_the_learners_weights():
     """The worker's policy is the learner's (weights and epsilon) from the next batch on."""
-    cfg = compose_config(
-        [
-            "collector=async",
-            "collector.frames_per_batch=64",
-            "collector.total_frames=640",
-            "collector.init_random_frames=0",
-            "exploration.eps_end=0.0",
-            "exploration.annealing_frames=64",
-        ]
-    )
-    q_network = make_q_network(cfg)
-    exploration = make_exploration(cfg)
-    collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
-    try:
-        with torch.no_grad():  # a network unlike the one the worker was built with
-            for parameter in q_network.parameters():
-                parameter.normal_()
-        exploration.step(64)  # epsilon 1 -> 0
-        data = next(iter(collector))
-    finally:
-        collector.shutdown()
-    assert data.numel() == 64
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        greedy = q_network(data.select("observation").clone())["action"]
-    assert torch.equal(data["action"], greedy)
+    assert acts_with_the_learners_weights(["collector=async"])
 
 
 def test_async_collection_is_reproducible(tmp_path):
@@ -154,6 +128,7 @@ def test_async_collection_is_reproducible(tmp_path):
     for run in ("a", "b"):
         summary = train(cfg, tmp_path / run)
         assert summary["frames"] >= cfg.collector.total_frames and summary["updates"] > 0
+        assert torch.get_num_threads() == cfg.train.num_threads  # not the worker's thread too
         evaluations.append(summary["final_eval"])
         networks.append(load_policy(tmp_path / run / "checkpoints" / "latest.pt")[0])
     assert evaluations[0] == evaluations[1]
@@ -164,7 +139,6 @@ def test_async_collection_is_reproducible(tmp_path):
 
 def test_replay_buffer_goes_into_the_checkpoint_when_asked(tmp_path):
     from circle_agent.checkpoint import training_checkpoint
-    from circle_agent.exploration import make_exploration
 
     cfg = compose_config(["checkpoint.replay_buffer=true"])
     buffer = make_replay_buffer(cfg.replay_buffer)
