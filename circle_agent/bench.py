@@ -247,6 +247,28 @@ def ms_per_call(step: Callable[[], None], calls: int, repeats: int, per_call: in
     return 1000.0 / median_rate(run, repeats)
 
 
+def interleaved_ms(
+    steps: dict[str, tuple[Callable[[], None], int, int]], repeats: int
+) -> dict[str, float]:
+    """Median ms per unit of work of each ``name: (step, calls, units per call)``.
+
+    The steps take turns (one repeat of each, then the next round), so that a
+    slow patch of this shared machine slows all of them alike and their
+    ratios hold.
+    """
+    for step, _, per_call in steps.values():
+        for _ in range(max(20 // per_call, 2)):
+            step()
+    times: dict[str, list[float]] = {name: [] for name in steps}
+    for _ in range(repeats):
+        for name, (step, calls, per_call) in steps.items():
+            start = time.perf_counter()
+            for _ in range(calls):
+                step()
+            times[name].append(1000.0 * (time.perf_counter() - start) / (calls * per_call))
+    return {name: statistics.median(values) for name, values in times.items()}
+
+
 def training_rate(cfg: DictConfig, frames: int) -> Callable[[], tuple[int, float]]:
     """Frames and seconds of the training loop (the run's start-up not counted)."""
     run_cfg = cfg.copy()
@@ -361,6 +383,17 @@ def main(argv: list[str] | None = None) -> int:
         "frames/s",
         median_timed_rate(collector_rate(cfg, policy, batches), repeats),
     )
+    # Row 7 before the training rows and the compiled update last: a process that
+    # has run torch.compile or a worker process times eager updates less evenly.
+    per_batch = cfg.optim.updates_per_batch
+    calls = max(200 // per_batch, 5)
+    updates = {
+        "update_ms": (project_update_step(cfg), calls, per_batch),
+        "update_reference_ms": (project_update_step(cfg, reference=True), calls, per_batch),
+        "plain_update_ms": (plain_update_step(cfg), calls * per_batch, 1),
+    }
+    results.update(interleaved_ms(updates, max(repeats, 5)))
+    plain_ms = results["plain_update_ms"]
     measure(
         "train_fps",
         "6a training loop (no evaluation)",
@@ -374,19 +407,6 @@ def main(argv: list[str] | None = None) -> int:
         "frames/s",
         median_timed_rate(training_rate(overlapped, options["train_frames"]), repeats),
     )
-    per_batch = cfg.optim.updates_per_batch
-    calls = max(200 // per_batch, 5)
-    compiled = cfg.copy()
-    compiled.optim.compile = True
-    updates = {
-        "update_ms": project_update_step(cfg),
-        "update_reference_ms": project_update_step(cfg, reference=True),
-        "update_compiled_ms": project_update_step(compiled),
-    }
-    for key, step in updates.items():
-        results[key] = ms_per_call(step, calls, repeats, per_call=per_batch)
-    results["plain_update_ms"] = plain_ms = ms_per_call(plain_update_step(cfg), 200, repeats)
-
     measure(
         "eval_torchrl_sps",
         "8a evaluation, eval.rollout=torchrl",
@@ -398,6 +418,11 @@ def main(argv: list[str] | None = None) -> int:
         "8b evaluation, eval.rollout=mujoco",
         "steps/s",
         median_rate(evaluation_rate(cfg, "mujoco"), repeats),
+    )
+    compiled = cfg.copy()
+    compiled.optim.compile = True
+    results["update_compiled_ms"] = ms_per_call(
+        project_update_step(compiled), calls, repeats, per_call=per_batch
     )
     results["replay_buffer_mb"] = replay_buffer_mb(cfg)
     results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
