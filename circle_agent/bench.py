@@ -197,6 +197,7 @@ def project_update_step(cfg: DictConfig, reference: bool = False) -> Callable[[]
 
 
 def random_transitions(size: int, dim: int, n_actions: int) -> TensorDict:
+    """``size`` made-up transitions with the keys the replay buffer stores."""
     return TensorDict(
         {
             "observation": torch.randn(size, dim),
