@@ -235,19 +235,6 @@ def replay_buffer_mb(cfg: DictConfig) -> float:
     return buffer.storage._storage.bytes() / 2**20
 
 
-def ms_per_call(step: Callable[[], None], calls: int, repeats: int, per_call: int = 1) -> float:
-    """Median milliseconds per unit of work, ``step`` doing ``per_call`` units per call."""
-    for _ in range(max(20 // per_call, 2)):
-        step()
-
-    def run() -> int:
-        for _ in range(calls):
-            step()
-        return calls * per_call
-
-    return 1000.0 / median_rate(run, repeats)
-
-
 def interleaved_ms(
     steps: dict[str, tuple[Callable[[], None], int, int]], repeats: int
 ) -> dict[str, float]:
@@ -422,9 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     compiled = cfg.copy()
     compiled.optim.compile = True
-    results["update_compiled_ms"] = ms_per_call(
-        project_update_step(compiled), calls, repeats, per_call=per_batch
-    )
+    compiled_step = (project_update_step(compiled), calls, per_batch)
+    results.update(interleaved_ms({"update_compiled_ms": compiled_step}, repeats))
     results["replay_buffer_mb"] = replay_buffer_mb(cfg)
     results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+from tensordict import TensorDictBase
 from torchrl.objectives.utils import SoftUpdate
 
 
@@ -13,8 +14,9 @@ class ForeachSoftUpdate(SoftUpdate):
     views, which builds new TensorDicts on every call: 0.19 ms per update
     here for six tensors, against 0.04 ms for one ``torch._foreach_lerp_``
     over the same tensors. Same arithmetic (``tests/test_dqn_loss.py``
-    compares both over several updates); initialisation, state dict and
-    the loss's parameters are ``SoftUpdate``'s.
+    compares both over several updates). Only the per-tensor step is
+    replaced: ``SoftUpdate.step`` (its checks included), initialisation,
+    state dict and the loss's parameters are torchrl's.
     """
 
     def __init__(self, loss_module, **kwargs):
@@ -24,12 +26,8 @@ class ForeachSoftUpdate(SoftUpdate):
             if list(source.keys(True, True)) != list(target.keys(True, True)):
                 raise ValueError(f"target_{key} does not mirror {key}")
 
-    def step(self) -> None:
-        if not self.initialized:
-            raise RuntimeError(f"{type(self).__name__} must be initialized (init_()) first")
+    def _step(self, p_source: TensorDictBase, p_target: TensorDictBase) -> None:
         with torch.no_grad():
-            for key, source in self._sources.items():
-                target = self._targets.get(f"target_{key}")
-                torch._foreach_lerp_(
-                    list(target.values(True, True)), list(source.values(True, True)), 1 - self.eps
-                )
+            torch._foreach_lerp_(
+                list(p_target.values(True, True)), list(p_source.values(True, True)), 1 - self.eps
+            )
