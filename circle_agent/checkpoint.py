@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import uuid
 import zipfile
 from pathlib import Path
@@ -101,6 +102,27 @@ class RunCheckpoints:
         try:
             checkpoint.save(staging, metadata={"frames": frames})
             _fsync(staging)
+            os.replace(staging, target)
+        finally:
+            staging.unlink(missing_ok=True)
+        _fsync(self.directory)
+        return target
+
+    def keep_as(self, source: Path, name: str) -> Path:
+        """``source`` (a file just saved) also under ``name``, atomically, written once.
+
+        A hard link: ``latest.pt`` and ``best.pt`` of the same evaluation share
+        one file until the next save replaces ``latest.pt`` with a new one.
+        Where the filesystem has no hard links, the file is copied.
+        """
+        target = self.directory / name
+        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
+        try:
+            try:
+                os.link(source, staging)
+            except OSError:
+                shutil.copyfile(source, staging)
+                _fsync(staging)
             os.replace(staging, target)
         finally:
             staging.unlink(missing_ok=True)

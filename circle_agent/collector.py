@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import multiprocessing
+from collections.abc import Iterator
 
 import torch
 from omegaconf import DictConfig
@@ -34,6 +37,23 @@ def _worker_envs(cfg: DictConfig, seed: int) -> list[functools.partial]:
     ]
 
 
+@contextlib.contextmanager
+def start_method(method: str) -> Iterator[None]:
+    """``multiprocessing``'s start method set to ``method`` for the block, then restored.
+
+    torchrl's multi-process collectors take the global start method when one
+    is set and ``spawn`` otherwise, and they read it only while starting
+    their workers, so setting it around their construction is enough and
+    leaves the rest of the process (other libraries, later collectors) as it was.
+    """
+    previous = multiprocessing.get_start_method(allow_none=True)
+    multiprocessing.set_start_method(method, force=True)
+    try:
+        yield
+    finally:
+        multiprocessing.set_start_method(previous, force=True)
+
+
 def make_collector(
     cfg: DictConfig,
     policy: TensorDictModuleBase,
@@ -60,13 +80,15 @@ def make_collector(
     if col.kind == "sync":
         return Collector(create_env_fn=make_env(cfg, seed=seed), policy=policy, **common)
     if col.kind == "multi":
-        return MultiSyncCollector(_worker_envs(cfg, seed), policy=policy, **common)
+        with start_method(col.start_method.name):
+            return MultiSyncCollector(_worker_envs(cfg, seed), policy=policy, **common)
     if col.kind == "async":
         # The learner's weights go to the worker right before it starts a
         # batch, never while it collects (see conf/collector/async.yaml).
-        return MultiAsyncCollector(
-            _worker_envs(cfg, seed), policy=policy, update_at_each_batch=True, **common
-        )
+        with start_method(col.start_method.name):
+            return MultiAsyncCollector(
+                _worker_envs(cfg, seed), policy=policy, update_at_each_batch=True, **common
+            )
     if col.kind == "ray":
         return make_ray_collector(cfg, policy, seed, common)
     raise ValueError(f"collector.kind: unknown collector {col.kind!r}")

@@ -64,6 +64,14 @@ class EvalRollout(Enum):
     torchrl = "torchrl"
 
 
+class StartMethod(Enum):
+    """How ``collector=multi|async`` start their worker processes (``multiprocessing``)."""
+
+    fork = "fork"
+    spawn = "spawn"
+    forkserver = "forkserver"
+
+
 class StopWhen(Enum):
     """``circling`` (or ``success``): stop at the first successful evaluation."""
 
@@ -220,6 +228,17 @@ class CollectorConfig:
     total_frames: int = 200_000
     init_random_frames: int = 1_024
     num_workers: int = 1
+
+
+@dataclass
+class WorkerCollectorConfig(CollectorConfig):
+    """``collector=multi|async``: torchrl ``MultiSyncCollector``/``MultiAsyncCollector``."""
+
+    kind: str = "multi"
+    num_workers: int = 2
+    start_method: StartMethod = StartMethod.fork
+    """``fork``: a worker starts in a fraction of a second; ``spawn`` re-imports torch,
+    torchrl and dm_control in every worker (seconds); torchrl's own default is ``spawn``."""
 
 
 @dataclass
@@ -400,7 +419,12 @@ SCHEMAS: dict[str, dict[str, type]] = {
         "directional": DirectionalConfig,
         "perlin": PerlinExplorationConfig,
     },
-    "collector": {"sync": CollectorConfig, "ray": RayCollectorConfig},
+    "collector": {
+        "sync": CollectorConfig,
+        "multi": WorkerCollectorConfig,
+        "async": WorkerCollectorConfig,
+        "ray": RayCollectorConfig,
+    },
     "replay_buffer": {
         "uniform": ReplayBufferConfig,
         "prioritized": PrioritizedReplayBufferConfig,

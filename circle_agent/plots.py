@@ -60,14 +60,19 @@ def plot_trajectory(
     ax.legend(loc="upper right", fontsize=8)
     if title:
         ax.set_title(textwrap.fill(title, 60), fontsize=9)
-    return save_figure(fig, path)
+    # Fixed margins: drawn after every evaluation, and tight_layout would
+    # double the time of this picture (it draws the figure once more).
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.1, top=0.88)
+    return save_figure(fig, path, tight=False)
 
 
-def save_figure(fig: plt.Figure, path: str | Path) -> Path:
-    """Write ``fig`` to ``path`` (folders made as needed) and close it."""
+def save_figure(fig: plt.Figure, path: str | Path, tight: bool = True) -> Path:
+    """Write ``fig`` to ``path`` (folders made as needed, ``tight_layout`` unless
+    ``tight=False``) and close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    if tight:
+        fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
     return path

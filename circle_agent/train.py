@@ -333,12 +333,12 @@ class Trainer:
         is_best = self.history.add(evaluation)
         self._sync_progress()
         title = f"{progress.frames} frames: {evaluation.metrics.label()}"
-        latest = self._checkpoint_picture(LATEST)
-        self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
-        save_evaluation_figure(evaluation, latest, self.cfg, self.agent.q_network, title)
+        picture = self._checkpoint_picture(LATEST)
+        latest = self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
+        save_evaluation_figure(evaluation, picture, self.cfg, self.agent.q_network, title)
         if is_best:
-            self.checkpoints.save(self.checkpoint, BEST, progress.frames)
-            shutil.copyfile(latest, self._checkpoint_picture(BEST))
+            self.checkpoints.keep_as(latest, BEST)
+            shutil.copyfile(picture, self._checkpoint_picture(BEST))
         return evaluation
 
     def _checkpoint_picture(self, name: str) -> Path:

@@ -63,3 +63,23 @@ def test_missing_and_corrupt_checkpoints_raise_one_line_errors(saved, tmp_path):
     text.write_text("hello")
     with pytest.raises(CheckpointLoadError):
         load_policy(text)
+
+
+def test_best_stays_the_best_evaluations_weights_when_latest_moves_on(tmp_path):
+    """best.pt is kept from latest.pt's file; the next save of latest.pt leaves it alone."""
+    from circle_agent.checkpoint import LATEST, RunCheckpoints
+
+    cfg = compose_config(["network.num_cells=[16]"])
+    agent = make_agent(cfg)
+    checkpoint = training_checkpoint(agent, make_exploration(cfg), {"frames": 1}, cfg)
+    checkpoints = RunCheckpoints(tmp_path)
+    best = checkpoints.keep_as(checkpoints.save(checkpoint, LATEST, 1), BEST)
+    kept = best.read_bytes()
+    with torch.no_grad():
+        for parameter in agent.q_network.parameters():
+            parameter.add_(1.0)
+    checkpoints.save(checkpoint, LATEST, 2)
+    assert best.read_bytes() == kept != (tmp_path / CHECKPOINT_DIR / LATEST).read_bytes()
+    weight = next(load_policy(best)[0].parameters())
+    assert torch.equal(weight + 1.0, next(agent.q_network.parameters()))
+    assert not list((tmp_path / CHECKPOINT_DIR).glob(".*.tmp"))

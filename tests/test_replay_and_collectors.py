@@ -121,6 +121,28 @@ def test_async_collector_acts_with_the_learners_weights():
     assert acts_with_the_learners_weights(["collector=async"])
 
 
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_workers_start_with_the_configured_method(method):
+    """collector.start_method picks how the worker starts; the process's own setting stays."""
+    import multiprocessing
+
+    from circle_agent.collector import make_collector
+    from circle_agent.exploration import make_exploration_policy
+
+    before = multiprocessing.get_start_method(allow_none=True)
+    cfg = compose_config(["collector=async", f"collector.start_method={method}"])
+    agent = make_agent(cfg)
+    policy = make_exploration_policy(agent.q_network, make_exploration(cfg))
+    collector = make_collector(cfg, policy, total_frames=cfg.collector.frames_per_batch)
+    try:
+        assert multiprocessing.get_start_method(allow_none=True) == before
+        popen = {type(proc._popen).__module__ for proc in collector.procs}
+        assert popen == {f"multiprocessing.popen_{method}" + ("_posix" if method != "fork" else "")}
+        assert next(iter(collector)).numel() == cfg.collector.frames_per_batch
+    finally:
+        collector.shutdown()
+
+
 def test_async_collection_is_reproducible(tmp_path):
     """Collection overlaps the updates, yet the same seed gives the same run."""
     cfg = compose_config([*TINY_RUN, "collector=async", "logger=none", "env.num_robots=4"])

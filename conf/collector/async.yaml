@@ -5,7 +5,7 @@
 # collected with the weights after the updates on batch k - 1, one batch
 # later than with collector=sync, and runs are reproducible.
 defaults:
-  - sync
+  - multi
   - _self_
 
 kind: async
