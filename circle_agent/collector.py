@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import contextlib
+import copy
 import functools
 import multiprocessing
 from collections.abc import Iterator
 
 import torch
 from omegaconf import DictConfig
+from tensordict import TensorDict
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.collectors.distributed import RayCollector
@@ -54,6 +56,33 @@ def start_method(method: str) -> Iterator[None]:
         multiprocessing.set_start_method(previous, force=True)
 
 
+class SnapshotAsyncCollector(MultiAsyncCollector):
+    """``MultiAsyncCollector`` whose worker acts with a snapshot of the learner's weights.
+
+    torchrl moves the policy it is given into shared memory and its worker
+    reads those weights while it collects: handed the learner's own policy,
+    the worker would see each Adam step the moment it lands, part-way through
+    a batch, and a run would depend on the timing of the two processes. This
+    collector hands torchrl a copy of the policy and writes the learner's
+    weights (epsilon included) into it only in ``update_policy_weights_()``,
+    which torchrl's iterator calls between two batches, while the worker
+    waits (``update_at_each_batch``): every batch is collected with one set
+    of weights, and the same seed gives the same run.
+    """
+
+    def __init__(self, create_env_fn: list, policy: TensorDictModuleBase, **kwargs) -> None:
+        self._learner_weights = TensorDict.from_module(policy)
+        snapshot = copy.deepcopy(policy)
+        self._snapshot_weights = TensorDict.from_module(snapshot)
+        super().__init__(create_env_fn, policy=snapshot, update_at_each_batch=True, **kwargs)
+
+    def update_policy_weights_(self, *args, **kwargs) -> None:
+        if not args and not kwargs:
+            with torch.no_grad():
+                self._snapshot_weights.update_(self._learner_weights)
+        super().update_policy_weights_(*args, **kwargs)
+
+
 def make_collector(
     cfg: DictConfig,
     policy: TensorDictModuleBase,
@@ -86,9 +115,7 @@ def make_collector(
         # The learner's weights go to the worker right before it starts a
         # batch, never while it collects (see conf/collector/async.yaml).
         with start_method(col.start_method.name):
-            return MultiAsyncCollector(
-                _worker_envs(cfg, seed), policy=policy, update_at_each_batch=True, **common
-            )
+            return SnapshotAsyncCollector(_worker_envs(cfg, seed), policy=policy, **common)
     if col.kind == "ray":
         return make_ray_collector(cfg, policy, seed, common)
     raise ValueError(f"collector.kind: unknown collector {col.kind!r}")

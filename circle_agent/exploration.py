@@ -169,6 +169,18 @@ def make_exploration(cfg: DictConfig) -> TensorDictModuleBase:
     )
 
 
+def follow_collected_epsilon(exploration: TensorDictModuleBase, data: TensorDictBase) -> None:
+    """Episode-driven modules: ``eps`` as the batch's last step left it (its mean epsilon).
+
+    Their forward sets ``eps`` where the robots drive; with a collector worker
+    (``collector=async``) that is the worker's copy of the module, and the
+    learner's copy, which is logged and checkpointed, follows the data instead.
+    """
+    epsilon = data.get(EPSILON_KEY, None)
+    if epsilon is not None:
+        exploration.eps.copy_(epsilon[..., -1, :].mean())
+
+
 def make_exploration_policy(
     q_network: QValueActor, exploration: TensorDictModuleBase
 ) -> TensorDictSequential:

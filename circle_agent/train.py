@@ -53,7 +53,11 @@ from circle_agent.evaluate import (
     Evaluator,
     save_evaluation_figure,
 )
-from circle_agent.exploration import make_exploration, make_exploration_policy
+from circle_agent.exploration import (
+    follow_collected_epsilon,
+    make_exploration,
+    make_exploration_policy,
+)
 from circle_agent.loggers import (
     SCALARS_CSV,
     append_scalars,
@@ -297,6 +301,7 @@ class Trainer:
             q_values = data["chosen_action_value"]
             self._check_finite(q_values, "a Q-value")
             self.stats.add("train/q_value", q_values)
+        follow_collected_epsilon(self.exploration, data)
         self.figures.record(data, progress.frames, float(self.exploration.eps))
         self.buffer.extend(transitions(data))
         self.exploration.step(frames)

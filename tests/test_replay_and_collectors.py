@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 
@@ -121,6 +123,49 @@ def test_async_collector_acts_with_the_learners_weights():
     assert acts_with_the_learners_weights(["collector=async"])
 
 
+def test_async_worker_collects_each_batch_with_one_set_of_weights():
+    """Weights changed while the worker collects a batch reach the next batch only."""
+    from torchrl.envs import ExplorationType, set_exploration_type
+
+    from circle_agent.agent import make_q_network
+    from circle_agent.collector import make_collector
+    from circle_agent.exploration import make_exploration_policy
+
+    cfg = compose_config(
+        [
+            "collector=async",
+            "collector.frames_per_batch=2048",  # long enough to be under way during the change
+            "collector.total_frames=6144",
+            "collector.init_random_frames=0",
+            "exploration.eps_init=0.0",
+            "exploration.eps_end=0.0",
+        ]
+    )
+    q_network = make_q_network(cfg)
+    collector = make_collector(cfg, make_exploration_policy(q_network, make_exploration(cfg)))
+
+    def greedy(data):
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            return q_network(data.select("observation").clone())["action"]
+
+    try:
+        batches = iter(collector)
+        first = next(batches)  # the worker now collects the second batch
+        assert torch.equal(first["action"], greedy(first))
+        before = [p.detach().clone() for p in q_network.parameters()]
+        with torch.no_grad():
+            for parameter in q_network.parameters():
+                parameter.normal_()
+        second, third = next(batches), next(batches)
+    finally:
+        collector.shutdown()
+    assert torch.equal(third["action"], greedy(third))  # the change, from the next batch on
+    with torch.no_grad():
+        for parameter, value in zip(q_network.parameters(), before, strict=True):
+            parameter.copy_(value)
+    assert torch.equal(second["action"], greedy(second))  # all of it with the old weights
+
+
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_workers_start_with_the_configured_method(method):
     """collector.start_method picks how the worker starts; the process's own setting stays."""
@@ -174,3 +219,25 @@ def test_replay_buffer_goes_into_the_checkpoint_when_asked(tmp_path):
     assert torch.equal(restored[:3000]["observation"], buffer[:3000]["observation"])
     index = restored.extend(random_batch(5, 4, 21))
     assert index.tolist() == [3000, 3001, 3002, 3003, 3004]  # the writer goes on where it was
+
+
+@pytest.mark.parametrize("collector", ["sync", "async"])
+def test_logged_epsilon_follows_the_episodes_whichever_process_collects(tmp_path, collector):
+    """Episode-driven epsilon is computed where the robots drive; the learner logs it."""
+    from circle_agent.loggers import SCALARS_CSV, read_scalars
+
+    cfg = compose_config(
+        [
+            *TINY_RUN,
+            f"collector={collector}",
+            "logger=none",
+            "exploration=egreedy_episodes",
+            "exploration.episodes=1",
+            "collector.init_random_frames=0",
+        ]
+    )
+    train(cfg, tmp_path)
+    epsilon = [value for _, value in read_scalars(tmp_path / SCALARS_CSV)["train/epsilon"]]
+    # 16 robots, 30-step episodes, 640 frames: every robot is in its second
+    # episode at the end, where epsilon is 0.05 + 0.95 exp(-5).
+    assert epsilon[-1] == pytest.approx(0.05 + 0.95 * math.exp(-5.0), rel=1e-5)
