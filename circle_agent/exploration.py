@@ -1,6 +1,7 @@
 """Exploration modules appended to the greedy Q-value actor.
 
-* ``egreedy_frames``: torchrl's ``EGreedyModule``, epsilon linear in frames.
+* ``egreedy_frames``: torchrl's ``EGreedyModule``, epsilon linear in frames
+  (:class:`FrameEGreedyModule`: the same, annealed faster).
 * ``egreedy_episodes``: epsilon a function of each environment's episode
   index (the report's Fig. 4), read from the ``episode`` key that
   :class:`~circle_agent.envs.transforms.EpisodeCounter` puts in the data.
@@ -20,6 +21,7 @@ epsilon per frame, which cannot follow each environment's own episodes.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
@@ -51,6 +53,27 @@ def episode_epsilon(
     else:
         value = eps_end + (eps_init - eps_end) * torch.exp(-5.0 * progress)
     return value.float()
+
+
+class FrameEGreedyModule(EGreedyModule):
+    """torchrl's ``EGreedyModule`` whose ``step(frames)`` takes microseconds.
+
+    torchrl anneals with a few tensor operations per frame, about 6 ms per
+    256-frame batch here, and goes on doing so once epsilon has reached
+    ``eps_end``. This ``step`` does the same float32 arithmetic on numpy
+    scalars, so epsilon is the same bit for bit, and stops at ``eps_end``.
+    """
+
+    def step(self, frames: int = 1) -> None:
+        decrement = ((self.eps_init - self.eps_end) / self.annealing_num_steps).item()
+        decrement, end, eps = (
+            np.float32(value) for value in (decrement, self.eps_end.item(), self.eps.item())
+        )
+        for _ in range(frames):
+            eps = max(end, eps - decrement)
+            if eps == end:
+                break
+        self.eps.data.fill_(float(eps))
 
 
 class EpisodeEGreedyModule(TensorDictModuleBase):
@@ -141,7 +164,7 @@ def make_exploration(cfg: DictConfig) -> TensorDictModuleBase:
     """The configured exploration module (``cfg.exploration``)."""
     exploration = cfg.exploration
     if exploration.kind == "egreedy_frames":
-        return EGreedyModule(
+        return FrameEGreedyModule(
             spec=action_spec(cfg.env),
             eps_init=float(exploration.eps_init),
             eps_end=float(exploration.eps_end),

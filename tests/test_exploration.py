@@ -137,3 +137,27 @@ def test_policy_map_shows_the_greedy_omega_with_the_tangent_heading():
     # The counter-clockwise tangent has sin > 0 where x > 0: omega 0.5 there, else index 0.
     assert omega.shape == (21, 21)
     assert (omega[:, 11:] == 0.5).all() and (omega[:, :10] == -1.0).all()
+
+
+@pytest.mark.parametrize(
+    ("eps_init", "eps_end", "annealing"), [(1.0, 0.05, 50_000), (0.9, 0.1, 333)]
+)
+def test_frame_annealing_is_torchrls_bit_for_bit(eps_init, eps_end, annealing):
+    """FrameEGreedyModule.step gives torchrl's epsilon exactly, up to and past the end."""
+    from torchrl.modules import EGreedyModule
+
+    from circle_agent.agent import action_spec
+    from circle_agent.exploration import FrameEGreedyModule
+
+    spec = action_spec(compose_config([]).env)
+    ours, torchrls = (
+        module(spec=spec, eps_init=eps_init, eps_end=eps_end, annealing_num_steps=annealing)
+        for module in (FrameEGreedyModule, EGreedyModule)
+    )
+    values = []
+    for frames in [1, 255, 0, 7, *[256] * 200]:
+        ours.step(frames)
+        torchrls.step(frames)
+        assert ours.eps.item() == torchrls.eps.item(), frames
+        values.append(ours.eps.item())
+    assert values[0] < eps_init and values[-1] == pytest.approx(eps_end)  # it did anneal
