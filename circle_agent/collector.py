@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import ctypes
 import functools
 import multiprocessing
+import os
+import signal
+import sys
 from collections.abc import Iterator
 
 import torch
@@ -19,22 +23,43 @@ from torchrl.envs import EnvBase
 
 from circle_agent.envs import make_env
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
-def _worker_env(cfg: DictConfig, seed: int) -> EnvBase:
+
+def _worker_env(cfg: DictConfig, seed: int, parent: int | None = None) -> EnvBase:
     """Environment factory run inside a collector worker process.
 
     One torch thread per worker: with two cores, more threads only contend.
     The worker's torch generator (epsilon-greedy draws) is seeded too.
+    ``parent``: the pid of the training process that starts the worker.
     """
     torch.set_num_threads(1)
     torch.manual_seed(seed)
+    if parent is not None and parent != os.getpid():
+        _exit_with(parent)
     return make_env(cfg, seed=seed)
 
 
-def _worker_envs(cfg: DictConfig, seed: int) -> list[functools.partial]:
+def _exit_with(parent: int) -> None:
+    """Have Linux kill this process when ``parent``, the process that started it, dies.
+
+    A training process killed with SIGKILL cannot stop its collector workers,
+    and torchrl's workers would go on waiting for it, holding its stdout,
+    stderr and memory. Nothing to do on other systems.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    if os.getppid() != parent:  # it died before the call
+        os._exit(1)
+
+
+def _worker_envs(cfg: DictConfig, seed: int, parent: int | None = None) -> list:
     """One environment factory per worker, worker ``i`` seeded with ``seed + i``."""
     return [
-        functools.partial(_worker_env, cfg, seed + worker)
+        functools.partial(_worker_env, cfg, seed + worker, parent)
         for worker in range(cfg.collector.num_workers)
     ]
 
@@ -110,12 +135,14 @@ def make_collector(
         return Collector(create_env_fn=make_env(cfg, seed=seed), policy=policy, **common)
     if col.kind == "multi":
         with start_method(col.start_method.name):
-            return MultiSyncCollector(_worker_envs(cfg, seed), policy=policy, **common)
+            return MultiSyncCollector(_worker_envs(cfg, seed, os.getpid()), policy=policy, **common)
     if col.kind == "async":
         # The learner's weights go to the worker right before it starts a
         # batch, never while it collects (see conf/collector/async.yaml).
         with start_method(col.start_method.name):
-            return SnapshotAsyncCollector(_worker_envs(cfg, seed), policy=policy, **common)
+            return SnapshotAsyncCollector(
+                _worker_envs(cfg, seed, os.getpid()), policy=policy, **common
+            )
     if col.kind == "ray":
         return make_ray_collector(cfg, policy, seed, common)
     raise ValueError(f"collector.kind: unknown collector {col.kind!r}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import torch
@@ -19,7 +20,7 @@ from circle_agent.replay_buffer import (
 )
 from circle_agent.train import train
 
-from .conftest import TINY_RUN, acts_with_the_learners_weights, compose_config
+from .conftest import REPO_ROOT, TINY_RUN, acts_with_the_learners_weights, compose_config
 from .test_agent import random_batch
 
 
@@ -241,3 +242,48 @@ def test_logged_epsilon_follows_the_episodes_whichever_process_collects(tmp_path
     # 16 robots, 30-step episodes, 640 frames: every robot is in its second
     # episode at the end, where epsilon is 0.05 + 0.95 exp(-5).
     assert epsilon[-1] == pytest.approx(0.05 + 0.95 * math.exp(-5.0), rel=1e-5)
+
+
+def test_async_worker_dies_with_a_killed_training_process():
+    """SIGKILL leaves the trainer no chance to stop its worker: the kernel does it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import sys; sys.path.insert(0, 'tests')\n"
+        "from conftest import compose_config\n"
+        "from circle_agent.agent import make_q_network\n"
+        "from circle_agent.collector import make_collector\n"
+        "from circle_agent.exploration import make_exploration, make_exploration_policy\n"
+        "cfg = compose_config(['collector=async'])\n"
+        "policy = make_exploration_policy(make_q_network(cfg), make_exploration(cfg))\n"
+        "collector = make_collector(cfg, policy)\n"
+        "print(*(proc.pid for proc in collector.procs), flush=True)\n"
+        "import time; time.sleep(600)\n"
+    )
+    trainer = subprocess.Popen(
+        [sys.executable, "-c", script], cwd=REPO_ROOT, stdout=subprocess.PIPE, text=True
+    )
+    workers = [int(pid) for pid in trainer.stdout.readline().split()]
+    assert workers and all(_running(pid) for pid in workers)
+    trainer.send_signal(signal.SIGKILL)
+    trainer.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while any(_running(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    survivors = [pid for pid in workers if _running(pid)]
+    for pid in survivors:  # no orphan outlives a failed test
+        os.kill(pid, signal.SIGKILL)
+    assert not survivors
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie waiting to be reaped."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rpartition(")")[2].split()[0] != "Z"
