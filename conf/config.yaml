@@ -8,7 +8,7 @@ defaults:
   - network: mlp
   - loss: double_dqn
   - exploration: egreedy_frames
-  - collector: sync
+  - collector: async
   - replay_buffer: uniform
   - optim: adam
   - logger: wandb

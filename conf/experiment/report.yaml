@@ -6,6 +6,7 @@
 defaults:
   - override /reward: inverse_cap2_floor
   - override /loss: dqn
+  - override /collector: sync   # one robot: nothing to overlap
 
 env:
   obs: xy

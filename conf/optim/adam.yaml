@@ -4,7 +4,7 @@ defaults:
   - /schema/optim@_here_: adam
   - _self_
 
-lr: 0.001
+lr: 0.005               # seeds 0-9 of the default config circle after 50k-75k frames (BENCHMARKS.md)
 weight_decay: 0.0
 max_grad_norm: 10.0
 updates_per_batch: 32
