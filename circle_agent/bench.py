@@ -15,8 +15,9 @@ Rows:
   5. the training ``Collector`` with a random policy, then with the
      epsilon-greedy DQN policy;
   6. the real training loop (``train``) without evaluations, frames/s, with
-     the configured collector and with ``collector=async`` (collection in a
-     worker process, overlapping the updates);
+     the configured collector (by default ``async``: collection in a worker
+     process, overlapping the updates) and with ``collector=sync`` (collection
+     in the training process, between the updates);
   7. ms per optimisation step (sample, loss, backward, Adam, target update),
      eager, as torchrl's ``DQNLoss``/``SoftUpdate`` with one sample per update
      (``loss.fast=false``, the reference) and with ``optim.compile=true``
@@ -46,13 +47,16 @@ import mujoco
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
 from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import DMControlWrapper
 
 from circle_agent.agent import make_agent, make_constant_q_network
-from circle_agent.config import CONF_DIR, validate
+from circle_agent.cli import condense
+from circle_agent.config import CONF_DIR, ConfigError, validate
 from circle_agent.envs import make_env, turtlebot
 from circle_agent.envs.factory import observation_size
 from circle_agent.envs.transforms import omega_grid
@@ -304,15 +308,24 @@ def machine_facts() -> dict[str, object]:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if {"-h", "--help"} & set(args):
+        print(__doc__)
+        return 0
     options = {"repeats": 3, "steps": 2000, "train_frames": 20_480}
     overrides = []
-    for arg in args:
-        key, _, value = arg.partition("=")
-        if key in options:
-            options[key] = int(value)
-        else:
-            overrides.append(arg)
-    cfg = validate(compose_default(overrides))
+    try:
+        for arg in args:
+            key, _, value = arg.partition("=")
+            if key in options and not value.isdigit():
+                raise ValueError(f"{key}: expected a whole number, got {value!r}")
+            if key in options:
+                options[key] = int(value)
+            else:
+                overrides.append(arg)
+        cfg = validate(compose_default(overrides))
+    except (HydraException, OmegaConfBaseException, ConfigError, ValueError) as error:
+        print(f"error: {condense(str(error))}", file=sys.stderr)
+        return 2
     torch.set_num_threads(cfg.train.num_threads)
     repeats, steps = options["repeats"], options["steps"]
     robots = cfg.env.num_robots
@@ -388,12 +401,12 @@ def main(argv: list[str] | None = None) -> int:
         "frames/s",
         median_timed_rate(training_rate(cfg, options["train_frames"]), repeats),
     )
-    overlapped = compose_default([*overrides, "collector=async"])
+    in_process = compose_default([*overrides, "collector=sync"])
     measure(
-        "train_async_fps",
-        "6b the same, collector=async",
+        "train_sync_fps",
+        "6b the same, collector=sync",
         "frames/s",
-        median_timed_rate(training_rate(overlapped, options["train_frames"]), repeats),
+        median_timed_rate(training_rate(in_process, options["train_frames"]), repeats),
     )
     measure(
         "eval_torchrl_sps",
