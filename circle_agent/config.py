@@ -274,7 +274,7 @@ class PrioritizedReplayBufferConfig(ReplayBufferConfig):
 class OptimConfig:
     """Adam and the number of gradient updates per collected batch."""
 
-    lr: float = 1e-3
+    lr: float = 5e-3
     weight_decay: float = 0.0
     max_grad_norm: float | None = 10.0
     updates_per_batch: int = 32
