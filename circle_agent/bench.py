@@ -25,7 +25,9 @@ Rows:
      same network and batch;
   8. greedy evaluation rollouts through TorchRL and stepped on MuJoCo directly.
 
-Then the replay buffer's memory at capacity and the process's peak RSS.
+Rows 1-5 take turns, one repeat of each per round, so that their ratios to row 1
+hold through the speed swings of a shared machine. Then the replay buffer's
+memory at capacity and the process's peak RSS.
 """
 
 from __future__ import annotations
@@ -74,6 +76,31 @@ def median_rate(run: Callable[[], int], repeats: int) -> float:
         count = run()
         rates.append(count / (time.perf_counter() - start))
     return statistics.median(rates)
+
+
+def timed(run: Callable[[], int]) -> Callable[[], tuple[int, float]]:
+    """``run`` (which returns a count) as one that returns ``(count, seconds)``."""
+
+    def timed_run() -> tuple[int, float]:
+        start = time.perf_counter()
+        count = run()
+        return count, time.perf_counter() - start
+
+    return timed_run
+
+
+def interleaved_rates(
+    runs: dict[str, Callable[[], tuple[int, float]]], repeats: int
+) -> dict[str, float]:
+    """Median ``count / seconds`` of each run, the runs taking turns (one repeat
+    of each, then the next round) as in :func:`interleaved_ms`: their ratios to
+    row 1 then hold through a slow patch of the machine."""
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(repeats):
+        for name, run in runs.items():
+            count, seconds = run()
+            rates[name].append(count / seconds)
+    return {name: statistics.median(values) for name, values in rates.items()}
 
 
 def median_timed_rate(run: Callable[[], tuple[int, float]], repeats: int) -> float:
@@ -337,53 +364,51 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((label, unit, rate))
         results[key] = rate
 
-    measure(
-        "raw_dm_control_sps",
-        "1 raw dm_control env.step loop",
-        "steps/s",
-        median_rate(raw_dm_control(cfg, steps), repeats),
-    )
-    measure(
-        "mujoco_floor_sps",
-        "2 raw mj_step, same substeps",
-        "steps/s",
-        median_rate(raw_mujoco(cfg, steps), repeats),
-    )
-    wrapper = DMControlWrapper(turtlebot.load(max_steps=None))
-    measure(
-        "dmcontrol_wrapper_sps",
-        "3 DMControlWrapper rollout",
-        "steps/s",
-        median_rate(rollout_rate(wrapper, steps), repeats),
-    )
     single = compose_default([*overrides, "env.num_robots=1"])
-    measure(
-        "make_env_single_fps",
-        "4a make_env, 1 robot, rollout",
-        "frames/s",
-        median_rate(rollout_rate(make_env(single), steps), repeats),
-    )
-    measure(
-        "make_env_fps",
-        f"4b make_env, {robots} robots, rollout",
-        "frames/s",
-        median_rate(rollout_rate(make_env(cfg), max(steps // robots, 50)), repeats),
-    )
     batches = max(4000 // cfg.collector.frames_per_batch, 10)
-    measure(
-        "collector_random_fps",
-        "5a Collector, random policy",
-        "frames/s",
-        median_timed_rate(collector_rate(cfg, None, batches), repeats),
-    )
     agent = make_agent(cfg)
     policy = make_exploration_policy(agent.q_network, make_exploration(cfg))
-    measure(
-        "collector_policy_fps",
-        "5b Collector, epsilon-greedy DQN",
-        "frames/s",
-        median_timed_rate(collector_rate(cfg, policy, batches), repeats),
-    )
+    wrapper = DMControlWrapper(turtlebot.load(max_steps=None))
+    pipeline = {
+        "raw_dm_control_sps": (
+            "1 raw dm_control env.step loop",
+            "steps/s",
+            timed(raw_dm_control(cfg, steps)),
+        ),
+        "mujoco_floor_sps": (
+            "2 raw mj_step, same substeps",
+            "steps/s",
+            timed(raw_mujoco(cfg, steps)),
+        ),
+        "dmcontrol_wrapper_sps": (
+            "3 DMControlWrapper rollout",
+            "steps/s",
+            timed(rollout_rate(wrapper, steps)),
+        ),
+        "make_env_single_fps": (
+            "4a make_env, 1 robot, rollout",
+            "frames/s",
+            timed(rollout_rate(make_env(single), steps)),
+        ),
+        "make_env_fps": (
+            f"4b make_env, {robots} robots, rollout",
+            "frames/s",
+            timed(rollout_rate(make_env(cfg), max(steps // robots, 50))),
+        ),
+        "collector_random_fps": (
+            "5a Collector, random policy",
+            "frames/s",
+            collector_rate(cfg, None, batches),
+        ),
+        "collector_policy_fps": (
+            "5b Collector, epsilon-greedy DQN",
+            "frames/s",
+            collector_rate(cfg, policy, batches),
+        ),
+    }
+    rates = interleaved_rates({key: run for key, (_, _, run) in pipeline.items()}, repeats)
+    for key, (label, unit, _) in pipeline.items():
+        measure(key, label, unit, rates[key])
     # Row 7 before the training rows and the compiled update last: a process that
     # has run torch.compile or a worker process times eager updates less evenly.
     per_batch = cfg.optim.updates_per_batch

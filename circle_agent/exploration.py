@@ -30,6 +30,7 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 
 from circle_agent.agent import action_spec
+from circle_agent.egreedy_policy import EGreedyQPolicy
 from circle_agent.envs.transforms import EPISODE_KEY, omega_grid
 from circle_agent.noise import PerlinNoise
 
@@ -207,5 +208,11 @@ def follow_collected_epsilon(exploration: TensorDictModuleBase, data: TensorDict
 def make_exploration_policy(
     q_network: QValueActor, exploration: TensorDictModuleBase
 ) -> TensorDictSequential:
-    """Greedy actor followed by the exploration module: the collector's policy."""
+    """Greedy actor followed by the exploration module: the collector's policy.
+
+    Epsilon-greedy over frames gets :class:`~circle_agent.egreedy_policy.EGreedyQPolicy`,
+    the same composition in one module.
+    """
+    if isinstance(exploration, EGreedyModule) and type(q_network) is QValueActor:
+        return EGreedyQPolicy(q_network, exploration)
     return TensorDictSequential(q_network, exploration)
