@@ -32,6 +32,9 @@ class EGreedyQPolicy(TensorDictModuleBase):
 
     def __init__(self, q_network: QValueActor, exploration: EGreedyModule) -> None:
         super().__init__()
+        action_space = q_network.module[-1].action_space
+        if action_space != "categorical":
+            raise ValueError(f"EGreedyQPolicy: categorical actions only (got {action_space!r})")
         self.q_network, self.exploration = q_network, exploration
         self.in_keys = list(q_network.in_keys)
         self.out_keys = ["action", "action_value", "chosen_action_value"]

@@ -59,7 +59,7 @@ def episode_epsilon(
 class FrameEGreedyModule(EGreedyModule):
     """torchrl's ``EGreedyModule`` whose ``step(frames)`` takes microseconds.
 
-    torchrl anneals with a few tensor operations per frame, about 6 ms per
+    torchrl anneals with a few tensor operations per frame, 2.7-5 ms per
     256-frame batch here, and goes on doing so once epsilon has reached
     ``eps_end``. This ``step`` does the same float32 arithmetic on numpy
     scalars, so epsilon is the same bit for bit, and stops at ``eps_end``.
