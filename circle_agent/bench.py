@@ -343,8 +343,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for arg in args:
             key, _, value = arg.partition("=")
-            if key in options and not value.isdigit():
-                raise ValueError(f"{key}: expected a whole number, got {value!r}")
+            if key in options and not (value.isdigit() and int(value) >= 1):
+                raise ValueError(f"{key}: expected a whole number >= 1, got {value!r}")
             if key in options:
                 options[key] = int(value)
             else:
