@@ -131,17 +131,22 @@ def make_collector(
         device="cpu",
         storing_device="cpu",
     )
+    # torchrl's worker collectors otherwise set this process to its thread
+    # count minus one per worker (train.num_threads=2 with one worker: 1).
+    workers = dict(num_threads=torch.get_num_threads())
     if col.kind == "sync":
         return Collector(create_env_fn=make_env(cfg, seed=seed), policy=policy, **common)
     if col.kind == "multi":
         with start_method(col.start_method.name):
-            return MultiSyncCollector(_worker_envs(cfg, seed, os.getpid()), policy=policy, **common)
+            return MultiSyncCollector(
+                _worker_envs(cfg, seed, os.getpid()), policy=policy, **workers, **common
+            )
     if col.kind == "async":
         # The learner's weights go to the worker right before it starts a
         # batch, never while it collects (see conf/collector/async.yaml).
         with start_method(col.start_method.name):
             return SnapshotAsyncCollector(
-                _worker_envs(cfg, seed, os.getpid()), policy=policy, **common
+                _worker_envs(cfg, seed, os.getpid()), policy=policy, **workers, **common
             )
     if col.kind == "ray":
         return make_ray_collector(cfg, policy, seed, common)

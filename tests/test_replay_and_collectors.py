@@ -287,3 +287,24 @@ def _running(pid: int) -> bool:
     except FileNotFoundError:
         return False
     return stat.rpartition(")")[2].split()[0] != "Z"
+
+
+@pytest.mark.parametrize("collector", ["async", "multi"])
+def test_worker_collectors_keep_the_training_process_threads(collector):
+    """train.num_threads stays the learner's: the workers do not take one of them."""
+    from circle_agent.agent import make_q_network
+    from circle_agent.collector import make_collector
+    from circle_agent.exploration import make_exploration_policy
+
+    cfg = compose_config([f"collector={collector}"])
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        policy = make_exploration_policy(make_q_network(cfg), make_exploration(cfg))
+        collector = make_collector(cfg, policy, total_frames=cfg.collector.frames_per_batch)
+        try:
+            assert torch.get_num_threads() == 2
+        finally:
+            collector.shutdown()
+    finally:
+        torch.set_num_threads(before)
