@@ -24,6 +24,7 @@ import os
 import shutil
 import uuid
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -96,17 +97,9 @@ class RunCheckpoints:
         self.keep = keep
 
     def save(self, checkpoint: Checkpoint, name: str, frames: int) -> Path:
-        self.directory.mkdir(parents=True, exist_ok=True)
-        target = self.directory / name
-        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
-        try:
-            checkpoint.save(staging, metadata={"frames": frames})
-            _fsync(staging)
-            os.replace(staging, target)
-        finally:
-            staging.unlink(missing_ok=True)
-        _fsync(self.directory)
-        return target
+        return self._publish(
+            name, lambda staging: checkpoint.save(staging, metadata={"frames": frames})
+        )
 
     def keep_as(self, source: Path, name: str) -> Path:
         """``source`` (a file just saved) also under ``name``, atomically, written once.
@@ -115,14 +108,23 @@ class RunCheckpoints:
         one file until the next save replaces ``latest.pt`` with a new one.
         Where the filesystem has no hard links, the file is copied.
         """
-        target = self.directory / name
-        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
-        try:
+
+        def link_or_copy(staging: Path) -> None:
             try:
                 os.link(source, staging)
             except OSError:
                 shutil.copyfile(source, staging)
-                _fsync(staging)
+
+        return self._publish(name, link_or_copy)
+
+    def _publish(self, name: str, write: Callable[[Path], object]) -> Path:
+        """``write`` a staging file, fsync it, rename it to ``name``, fsync the folder."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        target = self.directory / name
+        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
+        try:
+            write(staging)
+            _fsync(staging)
             os.replace(staging, target)
         finally:
             staging.unlink(missing_ok=True)
