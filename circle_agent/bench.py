@@ -70,12 +70,7 @@ from circle_agent.train import train
 
 def median_rate(run: Callable[[], int], repeats: int) -> float:
     """Median of ``count / seconds`` over ``repeats`` calls of ``run`` (returns the count)."""
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        count = run()
-        rates.append(count / (time.perf_counter() - start))
-    return statistics.median(rates)
+    return median_timed_rate(timed(run), repeats)
 
 
 def timed(run: Callable[[], int]) -> Callable[[], tuple[int, float]]:
@@ -105,7 +100,7 @@ def interleaved_rates(
 
 def median_timed_rate(run: Callable[[], tuple[int, float]], repeats: int) -> float:
     """Median rate where ``run`` times itself and returns ``(count, seconds)``."""
-    return statistics.median(count / seconds for count, seconds in (run() for _ in range(repeats)))
+    return interleaved_rates({"run": run}, repeats)["run"]
 
 
 def raw_dm_control(cfg: DictConfig, steps: int) -> Callable[[], int]:
