@@ -53,11 +53,11 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 from tensordict import TensorDict
-from torchrl.collectors import Collector
 from torchrl.envs import DMControlWrapper
 
 from circle_agent.agent import make_agent, make_constant_q_network
 from circle_agent.cli import condense
+from circle_agent.collector import make_collector
 from circle_agent.config import CONF_DIR, ConfigError, validate
 from circle_agent.envs import make_env, turtlebot
 from circle_agent.envs.factory import observation_size
@@ -142,15 +142,15 @@ def rollout_rate(env, steps: int) -> Callable[[], int]:
 
 
 def collector_rate(cfg: DictConfig, policy, batches: int) -> Callable[[], tuple[int, float]]:
-    """Frames and seconds of iterating a fresh collector (construction not timed)."""
+    """Frames and seconds of iterating a fresh collector of a ``collector=sync``
+    config, built as training builds it (construction not timed); ``policy``
+    acts from the first frame (no random warm-up), ``None``: uniform random actions."""
+    cfg = cfg.copy()
+    cfg.collector.init_random_frames = 0
 
     def run() -> tuple[int, float]:
-        collector = Collector(
-            make_env(cfg, seed=cfg.seed),
-            policy,
-            frames_per_batch=cfg.collector.frames_per_batch,
-            total_frames=cfg.collector.frames_per_batch * batches,
-        )
+        total = cfg.collector.frames_per_batch * batches
+        collector = make_collector(cfg, policy, total_frames=total)
         start = time.perf_counter()
         frames = sum(data.numel() for data in collector)
         elapsed = time.perf_counter() - start
@@ -360,6 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         results[key] = rate
 
     single = compose_default([*overrides, "env.num_robots=1"])
+    in_process = compose_default([*overrides, "collector=sync"])
     batches = max(4000 // cfg.collector.frames_per_batch, 10)
     agent = make_agent(cfg)
     policy = make_exploration_policy(agent.q_network, make_exploration(cfg))
@@ -393,12 +394,12 @@ def main(argv: list[str] | None = None) -> int:
         "collector_random_fps": (
             "5a Collector, random policy",
             "frames/s",
-            collector_rate(cfg, None, batches),
+            collector_rate(in_process, None, batches),
         ),
         "collector_policy_fps": (
             "5b Collector, epsilon-greedy DQN",
             "frames/s",
-            collector_rate(cfg, policy, batches),
+            collector_rate(in_process, policy, batches),
         ),
     }
     rates = interleaved_rates({key: run for key, (_, _, run) in pipeline.items()}, repeats)
@@ -421,7 +422,6 @@ def main(argv: list[str] | None = None) -> int:
         "frames/s",
         median_timed_rate(training_rate(cfg, options["train_frames"]), repeats),
     )
-    in_process = compose_default([*overrides, "collector=sync"])
     measure(
         "train_sync_fps",
         "6b the same, collector=sync",

@@ -74,3 +74,36 @@ def test_make_env_with_several_robots(robots):
     step_count = td["next", "step_count"]
     assert step_count[0, 29].item() == 30 and step_count[0, 30].item() == 1
     assert td["next", "truncated"][:, 29].all()
+
+
+def stepped_keys(env, actions: torch.Tensor, keys: list[str]) -> dict[str, torch.Tensor]:
+    """``keys`` of every step's ``next`` when ``env`` takes ``actions``, stacked on time."""
+    td, steps = env.reset(), []
+    for action in actions:
+        td["action"] = action
+        out, td = env.step_and_maybe_reset(td)
+        steps.append(out["next"].select(*keys).clone())
+    return torch.stack(steps).to_dict()
+
+
+@pytest.mark.parametrize("reward", ["tangential", "inverse_cap2_floor"])
+def test_batched_make_env_gives_each_robot_the_single_robot_numbers(reward):
+    # MultiRobotEnv makes its float32 state and reward itself; the one-robot
+    # env gets them from DoubleToFloat and CircleRewardTransform.
+    start = ["env.random_heading=false", "env.start_radius=0", f"reward={reward}"]
+    keys = ["observation", "position", "heading", "velocity", "reward", "done"]
+    actions = torch.from_numpy(np.random.default_rng(1).integers(0, 21, size=(200, 3)))
+    batched = make_env(compose_config([*start, "env.num_robots=3"]))
+    assert batched.base_env.float_dtype == torch.float32
+    # On the env's device, so that torchrl's collector need not move it each step.
+    assert batched.base_env.reset().device == batched.device == torch.device("cpu")
+    batched_steps = stepped_keys(batched, actions, keys)
+    assert batched_steps["reward"].dtype == torch.float32
+    assert batched_steps["reward"].abs().sum() > 0
+    for robot in range(3):
+        single = make_env(compose_config([*start, "env.num_robots=1"]))
+        single_steps = stepped_keys(single, actions[:, robot], keys)
+        for key in keys:
+            torch.testing.assert_close(
+                batched_steps[key][:, robot], single_steps[key], rtol=0, atol=0
+            )

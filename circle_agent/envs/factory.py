@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import torch
 from omegaconf import DictConfig
 from torchrl.envs import (
     DMControlWrapper,
@@ -124,12 +125,13 @@ def make_env(
     episode length. Transforms, innermost first:
 
     1. ``DiscreteOmegaAction``: ``Categorical(n_actions)`` -> omega grid;
-    2. ``DoubleToFloat``: dm_control's float64 observations -> float32;
-    3. ``CircleRewardTransform``: the configured reward variant;
-    4. ``ObservationNorm`` + ``CatTensors``: the policy ``observation``;
-    5. ``StepCounter(max_steps)``: truncates episodes, counts ``step_count``;
-    6. ``RewardSum``: ``episode_reward``; 7. ``InitTracker``: ``is_init``;
-    8. ``EpisodeCounter``: each environment's ``episode`` index.
+    2. one robot only: ``DoubleToFloat`` (dm_control's float64 observations
+       -> float32) and ``CircleRewardTransform`` (the configured reward of the
+       float32 state); ``MultiRobotEnv`` gives both itself;
+    3. ``ObservationNorm`` + ``CatTensors``: the policy ``observation``;
+    4. ``StepCounter(max_steps)``: truncates episodes, counts ``step_count``;
+    5. ``RewardSum``: ``episode_reward``; 6. ``InitTracker``: ``is_init``;
+    7. ``EpisodeCounter``: each environment's ``episode`` index.
     """
     if cfg.env.name == "maze":
         return make_maze_env(cfg, evaluation=evaluation, seed=seed)
@@ -138,17 +140,16 @@ def make_env(
     num_robots = 1 if evaluation else env_cfg.num_robots
     if max_steps is None:
         max_steps = cfg.eval.steps if evaluation else env_cfg.max_steps
+    action = DiscreteOmegaAction(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
     if num_robots == 1:
         # StepCounter truncates on the TorchRL side; one mechanism only.
-        base_env = DMControlWrapper(turtlebot.load(max_steps=None, **kwargs))
+        env = TransformedEnv(DMControlWrapper(turtlebot.load(max_steps=None, **kwargs)), action)
+        env.append_transform(DoubleToFloat())
+        env.append_transform(CircleRewardTransform(kwargs["reward"]))
     else:
-        base_env = MultiRobotEnv(num_robots, **kwargs)
-    env = TransformedEnv(
-        base_env,
-        DiscreteOmegaAction(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions),
-    )
-    env.append_transform(DoubleToFloat())
-    env.append_transform(CircleRewardTransform(kwargs["reward"]))
+        # float32 and the reward of the float32 state from the env itself:
+        # the same values as the two transforms above, without their cost.
+        env = TransformedEnv(MultiRobotEnv(num_robots, dtype=torch.float32, **kwargs), action)
     env.append_transform(policy_observation(env_cfg.obs.name, env_cfg.position_scale))
     env.append_transform(StepCounter(max_steps))
     env.append_transform(RewardSum())

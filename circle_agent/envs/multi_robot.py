@@ -37,8 +37,12 @@ _OBSERVATION_SIZES = {"position": 2, "heading": 2, "velocity": 3}
 class MultiRobotEnv(EnvBase):
     """``num_robots`` TurtleBots driving at once; batch size ``[num_robots]``.
 
-    Keys per robot: ``position`` (2), ``heading`` (2), ``velocity`` (3), float64
-    as dm_control gives them; ``action`` is omega, ``Bounded`` of shape ``(1,)``.
+    Keys per robot: ``position`` (2), ``heading`` (2), ``velocity`` (3), and
+    ``reward``, in ``dtype``: float64 as dm_control gives them, or float32,
+    the dtype the policy and the replay buffer use, so that no
+    ``DoubleToFloat`` is needed. The reward is the task's reward of the
+    position and velocity the step returns, computed once, in that dtype.
+    ``action`` is omega, ``Bounded`` of shape ``(1,)`` in float64.
     ``terminated`` marks a robot that left the workspace; this env never
     truncates (``StepCounter`` does).
     """
@@ -56,6 +60,7 @@ class MultiRobotEnv(EnvBase):
         start_radius: float = 0.0,
         reward: CircleReward | None = None,
         seed: int | None = None,
+        dtype: torch.dtype = torch.float64,
     ) -> None:
         super().__init__(batch_size=torch.Size([num_robots]), device="cpu")
         self.physics = make_physics(radius, num_robots, physics_timestep)
@@ -73,18 +78,21 @@ class MultiRobotEnv(EnvBase):
             random=seed,
         )
         self.n_sub_steps = control.compute_n_steps(control_timestep, physics_timestep)
+        self.float_dtype = dtype
         self._make_specs(num_robots, omega_range)
         self._all_robots = np.arange(num_robots)
 
     def _make_specs(self, num_robots: int, omega_range: tuple[float, float]) -> None:
-        shape = (num_robots,)
-        f64 = torch.float64
+        shape, dtype = (num_robots,), self.float_dtype
         self.observation_spec = Composite(
-            {key: Unbounded((*shape, size), dtype=f64) for key, size in _OBSERVATION_SIZES.items()},
+            {
+                key: Unbounded((*shape, size), dtype=dtype)
+                for key, size in _OBSERVATION_SIZES.items()
+            },
             shape=shape,
         )
-        self.action_spec = Bounded(omega_range[0], omega_range[1], (*shape, 1), dtype=f64)
-        self.reward_spec = Unbounded((*shape, 1), dtype=f64)
+        self.action_spec = Bounded(omega_range[0], omega_range[1], (*shape, 1), dtype=torch.float64)
+        self.reward_spec = Unbounded((*shape, 1), dtype=dtype)
         self.done_spec = Composite(
             {
                 key: Categorical(2, (*shape, 1), dtype=torch.bool)
@@ -96,8 +104,9 @@ class MultiRobotEnv(EnvBase):
     def _observation(self) -> TensorDict:
         obs = self.task.get_observation(self.physics)
         return TensorDict(
-            {key: torch.from_numpy(value) for key, value in obs.items()},
+            {key: torch.from_numpy(value).to(self.float_dtype) for key, value in obs.items()},
             batch_size=self.batch_size,
+            device=self.device,
         )
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -120,11 +129,11 @@ class MultiRobotEnv(EnvBase):
         self.physics.step(self.n_sub_steps)
         self.task.after_step(self.physics)
         out = self._observation()
-        reward = self.task.get_reward(self.physics)
+        reward = self.task.reward(out.get("position"), out.get("velocity"))
         terminated = torch.from_numpy(self.task.outside(self.physics)).unsqueeze(-1)
         out.update(
             {
-                "reward": torch.from_numpy(np.asarray(reward, dtype=np.float64)).unsqueeze(-1),
+                "reward": reward.unsqueeze(-1),
                 "done": terminated,
                 "terminated": terminated.clone(),
                 "truncated": torch.zeros_like(terminated),

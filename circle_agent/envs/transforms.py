@@ -8,8 +8,11 @@ Only what torchrl 0.14.1 lacks is written here:
   ``QValueActor`` rejects. This transform exposes a ``Categorical(n)`` action
   and maps index ``i`` to exactly ``linspace(low, high, n)[i]``.
 * :class:`CircleRewardTransform` -- replaces the reward with a
-  :class:`~circle_agent.rewards.CircleReward` evaluated on the next position,
-  so every reward variant runs vectorised on the TorchRL side.
+  :class:`~circle_agent.rewards.CircleReward` evaluated on the next float32
+  position and velocity. The single-robot env needs it: dm_control's float64
+  reward, cast to float32, can differ in the last bit from the float32
+  reward that ``MultiRobotEnv`` computes, and one robot must learn from the
+  same numbers in both.
 
 The policy observation is built from torchrl's ``ObservationNorm`` and
 ``CatTensors`` (see :func:`policy_observation`).

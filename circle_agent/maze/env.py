@@ -57,7 +57,11 @@ class MazeEnv(EnvBase):
 
     def _observation(self) -> TensorDict:
         one_hot = torch.nn.functional.one_hot(self._state, self.layout.n_states).float()
-        return TensorDict({"observation": one_hot, "state": self._state.clone()}, self.batch_size)
+        return TensorDict(
+            {"observation": one_hot, "state": self._state.clone()},
+            self.batch_size,
+            device=self.device,
+        )
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
