@@ -106,7 +106,7 @@ class TurtleBotEnvConfig(EnvConfig):
     max_steps: int = 500
     random_heading: bool = True
     start_radius: float = 6.0
-    num_robots: int = 16
+    num_robots: int = 32
     obs: Observation = Observation.xy_heading
     position_scale: float = 3.0
 

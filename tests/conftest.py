@@ -24,6 +24,7 @@ TINY_RUN = [
     "eval.steps=60",
     "eval.window_start=20",
     "env.max_steps=30",
+    "env.num_robots=16",
     "replay_buffer.batch_size=32",
     "optim.updates_per_batch=2",
     "train.progress_bar=false",

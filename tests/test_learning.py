@@ -9,9 +9,9 @@ from circle_agent.train import train
 from .conftest import compose_config
 
 SEED = 0
-FRAME_BUDGET = 100_000
-"""Seed 0 of the default config first circles after 65,024 frames on this machine with
-the pinned packages (BENCHMARKS.md; seeds 0-9 need 50k-75k); the run stops at that
+FRAME_BUDGET = 150_000
+"""Seed 0 of the default config first circles after 90,112 frames on this machine with
+the pinned packages (BENCHMARKS.md; seeds 0-9 need 50k-95k); the run stops at that
 evaluation. The budget leaves room for floating-point differences on another CPU."""
 
 

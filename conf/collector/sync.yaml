@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 kind: sync
-frames_per_batch: 256      # 16 steps of the 16 robots
+frames_per_batch: 256      # 8 steps of the 32 robots
 total_frames: 200000
 init_random_frames: 1024   # uniform random actions before the policy acts
 num_workers: 1
