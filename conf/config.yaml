@@ -1,6 +1,6 @@
 # circle_agent: DQN drives a simulated TurtleBot around a circle.
 # Every group below is a folder of options in conf/; each option is checked
-# against its schema in circle_agent/config.py.
+# against its schema, which lives beside the code it builds (docs/architecture.md).
 defaults:
   - config_schema
   - env: turtlebot
@@ -37,9 +37,10 @@ hydra:
   output_subdir: ${output_subdir:${resume},${now:%Y-%m-%d_%H-%M-%S}}
   callbacks:
     sweep_failures:
-      _target_: circle_agent.sweeps.SweepFailures
+      _target_: circle_agent.run.sweeps.SweepFailures
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: train          # the log file's name (train.log), as for circle_agent/train.py
     chdir: false

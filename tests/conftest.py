@@ -12,7 +12,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-from circle_agent.config import CONF_DIR
+from circle_agent.run.config import CONF_DIR
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,6 +40,58 @@ def compose_config(overrides: list[str] | None = None) -> DictConfig:
     """The config ``python -m circle_agent.train`` would see for these overrides."""
     with initialize_config_dir(str(CONF_DIR), version_base=None):
         return compose("config", overrides=overrides or [])
+
+
+# Components built from a whole config, as a run builds them (``run/trainer.py``).
+
+
+def task_for(cfg: DictConfig):
+    from circle_agent.tasks.registry import make_task
+
+    return make_task(cfg)
+
+
+def env_for(cfg: DictConfig, **kwargs):
+    """The task's training env (``evaluation=``, ``max_steps=``, ``seed=`` as the task takes)."""
+    return task_for(cfg).make_env(**kwargs)
+
+
+def q_network_for(cfg: DictConfig):
+    from circle_agent.dqn.network import make_q_network
+
+    task = task_for(cfg)
+    return make_q_network(cfg.network, task.observation_size, task.n_actions)
+
+
+def constant_q_network_for(cfg: DictConfig, action: int):
+    from circle_agent.dqn.network import make_constant_q_network
+
+    return make_constant_q_network(q_network_for(cfg), action)
+
+
+def agent_for(cfg: DictConfig):
+    from circle_agent.run.build import build_agent
+
+    return build_agent(cfg, task_for(cfg))
+
+
+def exploration_for(cfg: DictConfig):
+    from circle_agent.run.build import build_exploration
+
+    return build_exploration(cfg, task_for(cfg))
+
+
+def collector_for(cfg: DictConfig, policy, **kwargs):
+    from circle_agent.dqn.collector import make_collector
+
+    return make_collector(cfg.collector, task_for(cfg).make_env, policy, cfg.seed, **kwargs)
+
+
+def checkpoint_for(agent, exploration, progress: dict, cfg: DictConfig, replay_buffer=None):
+    from circle_agent.run.checkpoint import training_checkpoint
+    from circle_agent.run.config import to_container
+
+    return training_checkpoint(agent, exploration, progress, to_container(cfg), replay_buffer)
 
 
 @pytest.fixture
@@ -79,9 +131,7 @@ def acts_with_the_learners_weights(collector_overrides: list[str]) -> bool:
     import torch
     from torchrl.envs import ExplorationType, set_exploration_type
 
-    from circle_agent.agent import make_q_network
-    from circle_agent.collector import make_collector
-    from circle_agent.exploration import make_exploration, make_exploration_policy
+    from circle_agent.dqn.exploration import make_exploration_policy
 
     cfg = compose_config(
         [
@@ -93,9 +143,9 @@ def acts_with_the_learners_weights(collector_overrides: list[str]) -> bool:
             "exploration.annealing_frames=64",
         ]
     )
-    q_network = make_q_network(cfg)
-    exploration = make_exploration(cfg)
-    collector = make_collector(cfg, make_exploration_policy(q_network, exploration))
+    q_network = q_network_for(cfg)
+    exploration = exploration_for(cfg)
+    collector = collector_for(cfg, make_exploration_policy(q_network, exploration))
     try:
         with torch.no_grad():  # a network unlike the one the workers were built with
             for parameter in q_network.parameters():

@@ -16,12 +16,13 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from circle_agent.cli import hydra_entry_point, run_by_name, task_started
-from circle_agent.config import CONF_DIR
-from circle_agent.loggers import close_logger, log_images, make_logger
-from circle_agent.maze.layouts import make_layout
-from circle_agent.maze.pictures import plot_q_table, plot_state_values
+from circle_agent.maze.pictures import plot_state_values
 from circle_agent.maze.tabular import learn_q_table
+from circle_agent.run.cli import hydra_entry_point, run_by_name, task_started
+from circle_agent.run.config import CONF_DIR, to_container
+from circle_agent.run.loggers import close_logger, log_images, make_logger
+from circle_agent.tasks.maze.layouts import make_layout
+from circle_agent.tasks.maze.pictures import plot_q_table
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="maze")
@@ -41,7 +42,7 @@ def hydra_main(cfg: DictConfig) -> None:
     images = {"maze/q_table": plot_q_table(layout, q, run_dir / "q_table.png")}
     if layout.height > 1:
         images["maze/values"] = plot_state_values(layout, q, run_dir / "state_values.png")
-    logger = make_logger(cfg, run_dir, f"maze-{layout.name}")
+    logger = make_logger(cfg.logger, run_dir, f"maze-{layout.name}", config=to_container(cfg))
     log_images(logger, images)
     close_logger(logger)
     table = {

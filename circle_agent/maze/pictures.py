@@ -1,5 +1,5 @@
-"""Pictures of a maze's Q table: the annotated table (actions x states, like
-the talk's seaborn heatmap) and V = max_a Q on the grid with barriers and targets."""
+"""The talk's picture of a maze's Q table: V = max_a Q on the grid with barriers
+and targets (the annotated table itself is the task's, ``tasks/maze/pictures.py``)."""
 
 from __future__ import annotations
 
@@ -9,23 +9,8 @@ import numpy as np
 import torch
 from matplotlib.patheffects import withStroke
 
-from circle_agent.maze.layouts import MazeLayout
-from circle_agent.plots import plt, save_figure
-
-
-def plot_q_table(layout: MazeLayout, q: torch.Tensor, path: Path) -> Path:
-    values = q.numpy()
-    width = max(6.0, 0.55 * layout.n_states + 1.5)
-    fig, ax = plt.subplots(figsize=(width, 0.6 * len(layout.actions) + 1.6), dpi=110)
-    image = ax.imshow(values, cmap="coolwarm", aspect="auto")
-    for (row, column), value in np.ndenumerate(values):
-        ax.text(column, row, f"{value:.2f}", ha="center", va="center", fontsize=7)
-    ax.set_xticks(range(layout.n_states))
-    ax.set_yticks(range(len(layout.actions)), layout.action_names)
-    ax.set_xlabel("state (x + width * y)")
-    ax.set_title(f"Q table, {layout.name} maze")
-    fig.colorbar(image, ax=ax)
-    return save_figure(fig, path)
+from circle_agent.reporting.plots import plt, save_figure
+from circle_agent.tasks.maze.layouts import MazeLayout
 
 
 def plot_state_values(layout: MazeLayout, q: torch.Tensor, path: Path) -> Path:

@@ -12,7 +12,7 @@ import random
 
 import torch
 
-from circle_agent.maze.layouts import MazeLayout
+from circle_agent.tasks.maze.layouts import MazeLayout
 
 
 def learn_q_table(

@@ -15,10 +15,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from circle_agent.cli import hydra_entry_point, run_by_name, task_started
-from circle_agent.config import CONF_DIR
-from circle_agent.loggers import close_logger, log_images, make_logger
 from circle_agent.noise import pictures
+from circle_agent.run.cli import hydra_entry_point, run_by_name, task_started
+from circle_agent.run.config import CONF_DIR, to_container
+from circle_agent.run.loggers import close_logger, log_images, make_logger
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="noise")
@@ -39,7 +39,7 @@ def hydra_main(cfg: DictConfig) -> None:
     }
     if ants.gif:
         pictures.animate_ants(paths, run_dir / "ants.gif")
-    logger = make_logger(cfg, run_dir, "noise")
+    logger = make_logger(cfg.logger, run_dir, "noise", config=to_container(cfg))
     log_images(logger, images)
     close_logger(logger)
     for path in images.values():

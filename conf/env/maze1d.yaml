@@ -1,4 +1,4 @@
-# The talk's 1-D maze (circle_agent/maze) through the DQN pipeline: one-hot
+# The talk's 1-D maze (circle_agent/tasks/maze) through the DQN pipeline: one-hot
 # states, actions left/right, reward 1 on reaching the target.
 defaults:
   - /schema/env@_here_: maze

@@ -1,4 +1,4 @@
-# The dm_control TurtleBot3-sized robot (circle_agent/envs/turtlebot.py).
+# The dm_control TurtleBot3-sized robot (circle_agent/tasks/turtlebot/).
 defaults:
   - /schema/env@_here_: turtlebot
   - _self_

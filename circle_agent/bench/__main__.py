@@ -1,0 +1,255 @@
+"""Throughput benchmark: ``python -m circle_agent.bench [key=value ...]``.
+
+Measures, in one process, the pipeline from raw physics to the training loop
+and prints one table (steps or frames per second, and the ratio to row 1)
+followed by one JSON line. Every number is the median of ``repeats`` runs.
+Overrides are config keys (e.g. ``env.num_robots=32``) applied to the default
+config, plus ``repeats=N``, ``steps=N`` (row 1-4 length) and
+``train_frames=N`` (row 6 length).
+
+Rows:
+  1. raw dm_control: ``turtlebot.load()``, ``env.step`` in a Python loop;
+  2. raw MuJoCo: ``mujoco.mj_step`` for the same physics substeps (the floor);
+  3. TorchRL ``DMControlWrapper`` alone, ``rollout``;
+  4. the task's full training env (``make_task(cfg).make_env()``, ``env.num_robots``
+     robots), ``rollout``;
+  5. the training ``Collector`` with a random policy, then with the
+     epsilon-greedy DQN policy;
+  6. the real training loop (``train``) without evaluations, frames/s, with
+     the configured collector (by default ``async``: collection in a worker
+     process, overlapping the updates) and with ``collector=sync`` (collection
+     in the training process, between the updates);
+  7. ms per optimisation step (sample, loss, backward, Adam, target update),
+     eager, as torchrl's ``DQNLoss``/``SoftUpdate`` with one sample per update
+     (``loss.fast=false``, the reference) and with ``optim.compile=true``
+     (compiled before timing), beside a plain-PyTorch double-DQN step of the
+     same network and batch;
+  8. greedy evaluation rollouts through TorchRL and stepped on MuJoCo directly.
+
+Rows 1-5 take turns, one repeat of each per round, so that their ratios to row 1
+hold through the speed swings of a shared machine. Then the replay buffer's
+memory at capacity and the process's peak RSS.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import sys
+from pathlib import Path
+
+import mujoco
+import torch
+from hydra.errors import HydraException
+from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
+from torchrl.envs import DMControlWrapper
+
+from circle_agent.bench.env_rows import (
+    collector_rate,
+    raw_dm_control,
+    raw_mujoco,
+    rollout_rate,
+)
+from circle_agent.bench.loop_rows import compose_default, evaluation_rate, training_rate
+from circle_agent.bench.timing import (
+    interleaved_ms,
+    interleaved_rates,
+    median_rate,
+    median_timed_rate,
+    timed,
+)
+from circle_agent.bench.update_rows import plain_update_step, project_update_step, replay_buffer_mb
+from circle_agent.dqn.exploration import make_exploration_policy
+from circle_agent.run.build import build_agent, build_exploration
+from circle_agent.run.cli import condense
+from circle_agent.run.config import ConfigError, validate
+from circle_agent.run.workarounds import pandas_probe_skipped
+from circle_agent.tasks.registry import make_task
+from circle_agent.tasks.turtlebot import domain
+
+
+def machine_facts() -> dict[str, object]:
+    cpu = platform.processor() or platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    import tensordict
+    import torchrl
+
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "torchrl": torchrl.__version__,
+        "tensordict": tensordict.__version__,
+        "mujoco": mujoco.__version__,
+        "torch_threads": torch.get_num_threads(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the options, time every row and print the table; returns the exit code."""
+    args = sys.argv[1:] if argv is None else argv
+    if {"-h", "--help"} & set(args):
+        print(__doc__)
+        return 0
+    options = {"repeats": 3, "steps": 2000, "train_frames": 20_480}
+    overrides = []
+    try:
+        for arg in args:
+            key, _, value = arg.partition("=")
+            if key in options and not (value.isdigit() and int(value) >= 1):
+                raise ValueError(f"{key}: expected a whole number >= 1, got {value!r}")
+            if key in options:
+                options[key] = int(value)
+            else:
+                overrides.append(arg)
+        cfg = validate(compose_default(overrides))
+    except (HydraException, OmegaConfBaseException, ConfigError, ValueError) as error:
+        print(f"error: {condense(str(error))}", file=sys.stderr)
+        return 2
+    torch.set_num_threads(cfg.train.num_threads)
+    with pandas_probe_skipped():
+        return _measure(cfg, overrides, options)
+
+
+def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> int:
+    repeats, steps = options["repeats"], options["steps"]
+    robots = cfg.env.num_robots
+
+    rows: list[tuple[str, str, float]] = []
+    results: dict[str, float] = {}
+
+    def measure(key: str, label: str, unit: str, rate: float) -> None:
+        rows.append((label, unit, rate))
+        results[key] = rate
+
+    single = compose_default([*overrides, "env.num_robots=1"])
+    in_process = compose_default([*overrides, "collector=sync"])
+    batches = max(4000 // cfg.collector.frames_per_batch, 10)
+    task = make_task(cfg)
+    agent = build_agent(cfg, task)
+    policy = make_exploration_policy(agent.q_network, build_exploration(cfg, task))
+    wrapper = DMControlWrapper(domain.load(max_steps=None))
+    pipeline = {
+        "raw_dm_control_sps": (
+            "1 raw dm_control env.step loop",
+            "steps/s",
+            timed(raw_dm_control(cfg, steps)),
+        ),
+        "mujoco_floor_sps": (
+            "2 raw mj_step, same substeps",
+            "steps/s",
+            timed(raw_mujoco(cfg, steps)),
+        ),
+        "dmcontrol_wrapper_sps": (
+            "3 DMControlWrapper rollout",
+            "steps/s",
+            timed(rollout_rate(wrapper, steps)),
+        ),
+        "make_env_single_fps": (
+            "4a make_env, 1 robot, rollout",
+            "frames/s",
+            timed(rollout_rate(make_task(single).make_env(), steps)),
+        ),
+        "make_env_fps": (
+            f"4b make_env, {robots} robots, rollout",
+            "frames/s",
+            timed(rollout_rate(task.make_env(), max(steps // robots, 50))),
+        ),
+        "collector_random_fps": (
+            "5a Collector, random policy",
+            "frames/s",
+            collector_rate(in_process, None, batches),
+        ),
+        "collector_policy_fps": (
+            "5b Collector, epsilon-greedy DQN",
+            "frames/s",
+            collector_rate(in_process, policy, batches),
+        ),
+    }
+    rates = interleaved_rates({key: run for key, (_, _, run) in pipeline.items()}, repeats)
+    for key, (label, unit, _) in pipeline.items():
+        measure(key, label, unit, rates[key])
+    # Row 7 before the training rows and the compiled update last: a process that
+    # has run torch.compile or a worker process times eager updates less evenly.
+    per_batch = cfg.optim.updates_per_batch
+    calls = max(200 // per_batch, 5)
+    updates = {
+        "update_ms": (project_update_step(cfg), calls, per_batch),
+        "update_reference_ms": (project_update_step(cfg, reference=True), calls, per_batch),
+        "plain_update_ms": (plain_update_step(cfg), calls * per_batch, 1),
+    }
+    results.update(interleaved_ms(updates, max(repeats, 5)))
+    plain_ms = results["plain_update_ms"]
+    measure(
+        "train_fps",
+        "6a training loop (no evaluation)",
+        "frames/s",
+        median_timed_rate(training_rate(cfg, options["train_frames"]), repeats),
+    )
+    measure(
+        "train_sync_fps",
+        "6b the same, collector=sync",
+        "frames/s",
+        median_timed_rate(training_rate(in_process, options["train_frames"]), repeats),
+    )
+    measure(
+        "eval_torchrl_sps",
+        "8a evaluation, eval.rollout=torchrl",
+        "steps/s",
+        median_rate(evaluation_rate(cfg, "torchrl"), repeats),
+    )
+    measure(
+        "eval_mujoco_sps",
+        "8b evaluation, eval.rollout=mujoco",
+        "steps/s",
+        median_rate(evaluation_rate(cfg, "mujoco"), repeats),
+    )
+    compiled = cfg.copy()
+    compiled.optim.compile = True
+    compiled_step = (project_update_step(compiled), calls, per_batch)
+    results.update(interleaved_ms({"update_compiled_ms": compiled_step}, repeats))
+    results["replay_buffer_mb"] = replay_buffer_mb(cfg)
+    results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+    facts = machine_facts()
+    print("machine: " + ", ".join(f"{key} {value}" for key, value in facts.items()))
+    print(
+        f"config: env.num_robots={robots}, collector.frames_per_batch="
+        f"{cfg.collector.frames_per_batch}, optim.updates_per_batch="
+        f"{cfg.optim.updates_per_batch}, replay_buffer.batch_size="
+        f"{cfg.replay_buffer.batch_size}; medians of {repeats} repeats"
+    )
+    base = rows[0][2]
+    print(f"{'row':<40} {'rate':>12}  {'unit':<9} {'x row 1':>8}")
+    for label, unit, rate in rows:
+        print(f"{label:<40} {rate:>12,.0f}  {unit:<9} {rate / base:>8.2f}")
+    update_rows = {
+        "update_ms": "7 update step (project)",
+        "update_reference_ms": "7 update step (torchrl reference)",
+        "update_compiled_ms": "7 update step (optim.compile=true)",
+    }
+    for key, label in update_rows.items():
+        print(
+            f"{label:<40} {results[key]:>12.2f}  {'ms':<9} {results[key] / plain_ms:>7.2f}x plain"
+        )
+    print(f"{'7 update step (plain PyTorch)':<40} {plain_ms:>12.2f}  {'ms':<9}")
+    print(
+        f"replay buffer at {cfg.replay_buffer.size:,} transitions: "
+        f"{results['replay_buffer_mb']:.1f} MB; this process peaked at "
+        f"{results['peak_rss_mb']:,.0f} MB resident"
+    )
+    print(json.dumps({**{k: round(v, 3) for k, v in results.items()}, **facts}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""DQN from torchrl parts: Q network, loss, target update, exploration, replay, collectors."""

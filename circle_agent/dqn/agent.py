@@ -1,0 +1,198 @@
+"""The DQN agent from torchrl parts: loss, target updater, optimiser around a Q network.
+
+Factories in the style of TorchRL's ``sota-implementations/dqn/utils_*.py``:
+each takes its config group (``loss``, ``optim``: :data:`LOSSES`,
+:data:`OPTIMS`) and what it works on, and returns a torchrl/torch object;
+the training loop only wires them together.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import Enum
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torch import nn
+from torchrl.modules import QValueActor
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+from torchrl.objectives.utils import TargetNetUpdater
+
+from circle_agent.common.options import Option, OptionGroup, require
+from circle_agent.dqn.loss import TensorDQNLoss
+from circle_agent.dqn.network import action_spec
+from circle_agent.dqn.soft_update import ForeachSoftUpdate
+
+
+class LossFunction(Enum):
+    l2 = "l2"
+    smooth_l1 = "smooth_l1"
+    l1 = "l1"
+
+
+class TargetUpdate(Enum):
+    soft = "soft"
+    hard = "hard"
+
+
+@dataclass
+class LossConfig:
+    """DQN loss, its value estimator and the target network update."""
+
+    double_dqn: bool = True
+    loss_function: LossFunction = LossFunction.l2
+    gamma: float = 0.97
+    target_update: TargetUpdate = TargetUpdate.soft
+    tau: float = 0.02
+    hard_update_interval: int = 1000
+    fast: bool = True
+    """``TensorDQNLoss``, ``ForeachSoftUpdate``: torchrl's numbers on plain tensors, faster."""
+
+
+def _check_loss(loss: DictConfig) -> None:
+    require(0 <= loss.gamma < 1, "loss.gamma", "in [0, 1)", loss.gamma)
+    require(0 < loss.tau <= 1, "loss.tau", "in (0, 1]", loss.tau)
+    require(
+        loss.hard_update_interval >= 1,
+        "loss.hard_update_interval",
+        ">= 1",
+        loss.hard_update_interval,
+    )
+
+
+@dataclass
+class OptimConfig:
+    """Adam and the number of gradient updates per collected batch."""
+
+    lr: float = 5e-3
+    weight_decay: float = 0.0
+    max_grad_norm: float | None = 10.0
+    updates_per_batch: int = 32
+    compile: bool = False
+    """``torch.compile`` the loss (forward and backward); pays off in long runs."""
+
+
+def _check_optim(optim: DictConfig) -> None:
+    require(optim.lr > 0 and math.isfinite(optim.lr), "optim.lr", "> 0", optim.lr)
+    require(optim.weight_decay >= 0, "optim.weight_decay", ">= 0", optim.weight_decay)
+    if optim.max_grad_norm is not None:
+        require(optim.max_grad_norm > 0, "optim.max_grad_norm", "> 0 or null", optim.max_grad_norm)
+    require(
+        optim.updates_per_batch >= 1, "optim.updates_per_batch", ">= 1", optim.updates_per_batch
+    )
+
+
+def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
+    """torchrl ``DQNLoss`` (optionally double DQN) with a TD(0) value estimator.
+
+    ``loss.fast`` (default) gives ``TensorDQNLoss``, the same loss computed on
+    plain tensors.
+    """
+    loss_class = TensorDQNLoss if loss_cfg.fast else DQNLoss
+    loss = loss_class(
+        value_network=q_network,
+        loss_function=loss_cfg.loss_function.name,
+        delay_value=True,
+        double_dqn=loss_cfg.double_dqn,
+        # A categorical spec: with the default one-hot handling the loss would
+        # silently compute (q * action).sum(-1) on an index.
+        action_space=action_spec(q_network.spec["action"].space.n),
+    )
+    loss.make_value_estimator(gamma=loss_cfg.gamma)
+    return loss
+
+
+def make_target_updater(loss_cfg: DictConfig, loss: DQNLoss) -> TargetNetUpdater:
+    """``SoftUpdate`` (Polyak, ``tau`` per update) or ``HardUpdate`` (copy every N updates).
+
+    With ``loss.fast`` the soft update is ``ForeachSoftUpdate`` (same arithmetic, one fused op).
+
+    torchrl's ``HardUpdate`` copies when its counter reaches the interval and
+    then restarts from 0, i.e. every ``interval + 1`` steps; it is given
+    ``N - 1`` so that the copy happens every ``loss.hard_update_interval`` updates.
+    """
+    if loss_cfg.target_update.name == "soft":
+        soft_update = ForeachSoftUpdate if loss_cfg.fast else SoftUpdate
+        return soft_update(loss, tau=loss_cfg.tau)
+    return HardUpdate(loss, value_network_update_interval=loss_cfg.hard_update_interval - 1)
+
+
+def make_optimizer(optim_cfg: DictConfig, loss: DQNLoss) -> torch.optim.Adam:
+    """Adam over the loss's trainable parameters (the online Q network).
+
+    ``fused=True``: one kernel for all parameters, several times faster than
+    the default per-tensor loop for this small network (BENCHMARKS.md).
+    """
+    return torch.optim.Adam(
+        loss.parameters(), lr=optim_cfg.lr, weight_decay=optim_cfg.weight_decay, fused=True
+    )
+
+
+@dataclass
+class Agent:
+    """Everything the update step needs, built together from one config."""
+
+    q_network: QValueActor
+    loss: DQNLoss
+    target_updater: TargetNetUpdater
+    optimizer: torch.optim.Optimizer
+    max_grad_norm: float | None = None
+    loss_fn: Callable[[TensorDictBase], torch.Tensor] | None = None
+    """The scalar loss of a batch; default: ``loss(batch)["loss"]``, eager."""
+
+    def update(
+        self, batch: TensorDictBase, on_non_finite: Callable[[str], None] | None = None
+    ) -> torch.Tensor:
+        """One gradient step on a sampled ``batch``; returns the (detached) loss.
+
+        The loss writes each sample's TD error into ``batch["td_error"]``, which
+        a prioritized buffer reads back as the new priorities. A NaN or
+        infinite loss or gradient is never applied: ``on_non_finite(what)``
+        is called instead (it is expected to raise).
+        """
+        loss = self.loss_fn(batch) if self.loss_fn else self.loss(batch)["loss"]
+        if on_non_finite is not None and not torch.isfinite(loss):
+            on_non_finite("the loss")
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        norm = nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm or float("inf"))
+        if on_non_finite is not None and not torch.isfinite(norm):
+            self.optimizer.zero_grad(set_to_none=True)
+            on_non_finite("a gradient")
+        self.optimizer.step()
+        self.target_updater.step()
+        return loss.detach()
+
+
+def compiled_loss(loss: DQNLoss) -> Callable[[TensorDictBase], torch.Tensor]:
+    """``loss(batch)["loss"]`` through ``torch.compile`` (inductor, static shapes).
+
+    Dynamo traces the tensordict bookkeeping of ``DQNLoss`` away, and
+    AOTAutograd compiles the backward too (BENCHMARKS.md has the timings).
+    The first call compiles, which takes seconds.
+    """
+
+    def scalar_loss(batch: TensorDictBase) -> torch.Tensor:
+        return loss(batch)["loss"]
+
+    return torch.compile(scalar_loss, dynamic=False)
+
+
+def make_agent(loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueActor) -> Agent:
+    """The agent that trains ``q_network``: loss, target updater and optimiser."""
+    loss = make_loss(loss_cfg, q_network)
+    return Agent(
+        q_network=q_network,
+        loss=loss,
+        target_updater=make_target_updater(loss_cfg, loss),
+        optimizer=make_optimizer(optim_cfg, loss),
+        max_grad_norm=optim_cfg.max_grad_norm,
+        loss_fn=compiled_loss(loss) if optim_cfg.compile else None,
+    )
+
+
+LOSSES = OptionGroup("loss", {"dqn": Option(LossConfig, make_loss, _check_loss)}, tag=None)
+OPTIMS = OptionGroup("optim", {"adam": Option(OptimConfig, make_optimizer, _check_optim)}, tag=None)

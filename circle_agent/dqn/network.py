@@ -1,0 +1,91 @@
+"""The Q network: a torchrl ``MLP`` inside a ``QValueActor``, and the one way into it.
+
+``network`` config group: :data:`NETWORKS`. The network is built from the
+task's specs alone (observation size, number of actions), so a checkpoint
+can be turned back into a policy without starting MuJoCo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import torch
+from omegaconf import DictConfig
+from torch import nn
+from torchrl.data import Categorical, Composite
+from torchrl.modules import MLP, QValueActor
+
+from circle_agent.common.options import Option, OptionGroup, require
+
+POLICY_OBSERVATION_KEY = "observation"
+"""What the Q network reads (every task's env writes it)."""
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+
+
+class Activation(Enum):
+    relu = "relu"
+    tanh = "tanh"
+    elu = "elu"
+
+
+@dataclass
+class NetworkConfig:
+    """The Q network: an MLP from the observation to one value per action."""
+
+    num_cells: list[int] = field(default_factory=lambda: [100, 100])
+    activation: Activation = Activation.relu
+
+
+def _check_network(network: DictConfig) -> None:
+    for index, width in enumerate(network.num_cells):
+        require(width >= 1, f"network.num_cells[{index}]", ">= 1", width)
+
+
+def action_spec(n_actions: int) -> Categorical:
+    """The discrete action spec of one env (one index per action)."""
+    return Categorical(n_actions, shape=(), dtype=torch.int64)
+
+
+def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -> QValueActor:
+    """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax."""
+    mlp = MLP(
+        in_features=observation_size,
+        out_features=n_actions,
+        num_cells=list(network.num_cells),
+        activation_class=ACTIVATIONS[network.activation.name],
+    )
+    return QValueActor(
+        module=mlp, in_keys=[POLICY_OBSERVATION_KEY], spec=Composite(action=action_spec(n_actions))
+    )
+
+
+NETWORKS = OptionGroup(
+    "network", {"mlp": Option(NetworkConfig, make_q_network, _check_network)}, tag=None
+)
+
+
+def q_value_net(q_network: QValueActor | nn.Module) -> nn.Module:
+    """The ``observation -> Q values`` module inside a ``QValueActor`` (plain tensors in
+    and out); any other module is returned as it is.
+
+    The one place that knows where torchrl keeps it (``module[0].module``).
+    """
+    if isinstance(q_network, QValueActor):
+        return q_network.module[0].module
+    return q_network
+
+
+QNET_PREFIX = ("module", "0", "module")
+"""Where a ``QValueActor``'s parameters hold :func:`q_value_net`'s parameters."""
+
+
+def make_constant_q_network(q_network: QValueActor, action: int) -> QValueActor:
+    """``q_network`` changed so that its greedy action is always ``action`` (tests, benchmarks)."""
+    last = q_value_net(q_network)[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+        last.bias[action] = 1.0
+    return q_network

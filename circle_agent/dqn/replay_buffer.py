@@ -1,0 +1,207 @@
+"""Replay buffers: torchrl ``TensorDictReplayBuffer`` with uniform or prioritized sampling.
+
+The ``replay_buffer`` config group (schemas, checks, builders) is :data:`REPLAY_BUFFERS`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import RandomSampler, Sampler
+from torchrl.data.replay_buffers.storages import Storage
+
+from circle_agent.common.options import Option, OptionGroup, require
+
+TRANSITION_KEYS = (
+    "observation",
+    "action",
+    ("next", "observation"),
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+)
+"""What DQN needs of a step; the rest of the collected data is not stored."""
+
+PRIORITY_KEY = "td_error"
+"""Where ``DQNLoss`` writes each sample's (squared) TD error."""
+
+
+class ProportionalPrioritizedSampler(Sampler):
+    """Proportional prioritized replay (Schaul et al. 2016) in plain torch.
+
+    Sample ``i`` is drawn with probability ``p_i / sum p``, ``p_i = (priority_i +
+    eps) ** alpha``; new samples get the largest priority seen so far. Each
+    batch carries ``priority_weight = (N P(i)) ** -beta``, normalised by the
+    largest weight in the buffer, which ``DQNLoss`` applies to the loss.
+
+    Written here because torchrl's ``PrioritizedSampler`` keeps its sum tree
+    in torchrl's C++ extension, and the torchrl 0.14.1 wheel cannot load that
+    extension beside torch 2.13 (undefined symbol): it raises
+    "SumSegmentTreeFp32 is not available". This sampler keeps priorities in a
+    tensor and draws with ``torch.multinomial``: O(N) per batch, fast enough at the
+    default 100k transitions (BENCHMARKS.md).
+    """
+
+    def __init__(self, max_capacity: int, alpha: float, beta: float, eps: float = 1e-8):
+        self.alpha, self.beta, self.eps = float(alpha), float(beta), float(eps)
+        self._priorities = torch.zeros(max_capacity, dtype=torch.float64)
+        self._max_priority = 1.0
+
+    def extend(self, index: torch.Tensor) -> None:
+        self._priorities[torch.as_tensor(index, dtype=torch.long)] = self._max_priority
+
+    def add(self, index: int) -> None:
+        self.extend(torch.as_tensor([index]))
+
+    def sample(self, storage: Storage, batch_size: int) -> tuple[torch.Tensor, dict]:
+        count = len(storage)
+        if count == 0:
+            raise RuntimeError("Cannot sample from an empty storage.")
+        priorities = self._priorities[:count]
+        probabilities = priorities / priorities.sum()
+        index = torch.multinomial(probabilities, batch_size, replacement=True, generator=self._rng)
+        # Importance weights, normalised by the largest one (the rarest sample).
+        smallest = probabilities[probabilities > 0].min()
+        weight = (probabilities[index] / smallest) ** -self.beta
+        return index, {"priority_weight": weight.to(torch.float32)}
+
+    def update_priority(
+        self,
+        index: torch.Tensor,
+        priority: torch.Tensor,
+        *,
+        storage: Storage | None = None,
+    ) -> None:
+        index = torch.as_tensor(index, dtype=torch.long).reshape(-1)
+        priority = torch.as_tensor(priority, dtype=torch.float64).detach().reshape(-1)
+        value = (priority + self.eps) ** self.alpha
+        self._priorities[index] = value
+        self._max_priority = max(self._max_priority, float(value.max()))
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"priorities": self._priorities.clone(), "max_priority": self._max_priority}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self._priorities.copy_(state_dict["priorities"])
+        self._max_priority = float(state_dict["max_priority"])
+
+    def _empty(self) -> None:
+        self._priorities.zero_()
+        self._max_priority = 1.0
+
+    def dumps(self, path: str | Path) -> None:
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        torch.save(self.state_dict(), path / "sampler.pt")
+
+    def loads(self, path: str | Path) -> None:
+        self.load_state_dict(torch.load(Path(path) / "sampler.pt", weights_only=True))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(alpha={self.alpha}, beta={self.beta})"
+
+
+def replay_batches(buffer: TensorDictReplayBuffer, count: int) -> Iterator[TensorDictBase]:
+    """``count`` batches of ``buffer.batch_size`` transitions, one after the other.
+
+    Uniform sampling (torchrl's ``RandomSampler``) draws each batch's indices
+    with one ``torch.randint``; one draw of ``count`` batches gives the same
+    indices in the same order (``tests/dqn/test_replay_and_collectors.py``), and
+    gathers them from the storage once, several times faster than ``count``
+    samples (BENCHMARKS.md). Other samplers (prioritized replay, whose priorities
+    change after every update) draw each batch when it is needed.
+    """
+    size = buffer.batch_size
+    if type(buffer.sampler) is not RandomSampler:
+        for _ in range(count):
+            yield buffer.sample()
+        return
+    with warnings.catch_warnings():
+        # One sample of count * batch_size differs from the buffer's batch size, on purpose.
+        warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
+        batches = buffer.sample(size * count)
+    yield from batches.split(size)
+
+
+def update_priorities(buffer: TensorDictReplayBuffer, batch: TensorDictBase) -> None:
+    """New priorities for a sampled ``batch`` from the TD errors the loss wrote into it
+    (nothing to do for a buffer without priorities)."""
+    if isinstance(buffer.sampler, ProportionalPrioritizedSampler):
+        buffer.update_priority(batch["index"], batch[PRIORITY_KEY])
+
+
+def transitions(data: TensorDictBase) -> TensorDictBase:
+    """The collected ``data`` flattened to one transition per row, DQN keys only."""
+    return data.reshape(-1).select(*TRANSITION_KEYS)
+
+
+# ---------------------------------------------------------------- the replay_buffer group
+
+
+@dataclass
+class ReplayBufferConfig:
+    """``replay_buffer=uniform``: ``TensorDictReplayBuffer`` on ``LazyTensorStorage``."""
+
+    kind: str = "uniform"
+    size: int = 100_000
+    batch_size: int = 256
+
+
+@dataclass
+class PrioritizedReplayBufferConfig(ReplayBufferConfig):
+    """``replay_buffer=prioritized``: ``TensorDictPrioritizedReplayBuffer``."""
+
+    kind: str = "prioritized"
+    alpha: float = 0.6
+    beta: float = 0.4
+
+
+def _check_sizes(rb: DictConfig) -> None:
+    require(rb.batch_size >= 1, "replay_buffer.batch_size", ">= 1", rb.batch_size)
+    require(
+        rb.size >= rb.batch_size,
+        "replay_buffer.batch_size",
+        f"<= replay_buffer.size = {rb.size}",
+        rb.batch_size,
+    )
+
+
+def _check_prioritized(rb: DictConfig) -> None:
+    require(rb.alpha >= 0, "replay_buffer.alpha", ">= 0", rb.alpha)
+    require(0 <= rb.beta <= 1, "replay_buffer.beta", "in [0, 1]", rb.beta)
+
+
+def _buffer(rb_cfg: DictConfig, sampler: Sampler | None = None) -> TensorDictReplayBuffer:
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(max_size=rb_cfg.size),
+        sampler=sampler,
+        batch_size=rb_cfg.batch_size,
+        priority_key=PRIORITY_KEY,
+    )
+
+
+def _prioritized(rb_cfg: DictConfig) -> TensorDictReplayBuffer:
+    return _buffer(rb_cfg, ProportionalPrioritizedSampler(rb_cfg.size, rb_cfg.alpha, rb_cfg.beta))
+
+
+REPLAY_BUFFERS = OptionGroup(
+    "replay_buffer",
+    {
+        "uniform": Option(ReplayBufferConfig, _buffer),
+        "prioritized": Option(PrioritizedReplayBufferConfig, _prioritized, _check_prioritized),
+    },
+    check=_check_sizes,
+)
+
+
+def make_replay_buffer(rb_cfg: DictConfig) -> TensorDictReplayBuffer:
+    """``replay_buffer=uniform`` or ``replay_buffer=prioritized`` on a lazy tensor storage."""
+    return REPLAY_BUFFERS.build(rb_cfg)

@@ -1,0 +1,1 @@
+"""Pictures and reports: drawing primitives, run figures, policy maps, video, dashboard."""

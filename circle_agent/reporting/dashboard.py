@@ -1,0 +1,273 @@
+"""Offline dashboard of a run dir or a sweep: ``python -m circle_agent.report PATH``.
+
+Reads what every job left in its run dir -- ``.hydra/overrides.yaml``,
+``scalars.csv`` (every logged scalar), ``summary.json`` and
+``figures/trajectory.png`` -- without re-running anything. Jobs are grouped
+by their overrides except ``seed``. Writes ``PATH/report/report.html`` with
+the PNGs it shows beside it: learning curves as mean and min-max band over
+the seeds of each group, a table of the final evaluation per group (median,
+min, max), every job's greedy trajectory, and each job's offline wandb
+folders with the ``wandb sync`` command that uploads them.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import shutil
+import statistics
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from circle_agent.reporting.plots import plt, save_figure
+from circle_agent.run.loggers import SCALARS_CSV, read_scalars
+
+REPORT_DIR = "report"
+CURVES = {
+    "eval/radius_error": "radius error of the greedy rollout (m)",
+    "eval/return": "return of the greedy rollout",
+    "train/episode_return": "training episode return",
+}
+TABLE = ["return", "radius_error", "center_offset", "laps", "circling"]
+
+
+@dataclass
+class Job:
+    """What one run dir holds."""
+
+    path: Path
+    overrides: list[str]
+    scalars: dict[str, list[tuple[int, float]]]
+    summary: dict
+    wandb_runs: list[Path] = field(default_factory=list)
+    shared: frozenset[str] = frozenset()
+    """Overrides every job of the report has; left out of group names."""
+
+    @property
+    def group(self) -> str:
+        kept = [
+            o
+            for o in self.overrides
+            if o.split("=")[0].lstrip("+~") != "seed" and o not in self.shared
+        ]
+        return " ".join(sorted(kept)) or "(defaults)"
+
+    @property
+    def seed(self) -> str:
+        return next((o.split("=", 1)[1] for o in self.overrides if o.startswith("seed=")), "0")
+
+
+def find_jobs(path: Path) -> list[Job]:
+    """The run dirs at or below ``path``: a run dir, a sweep dir of run dirs, or a
+    folder of sweeps (e.g. ``outputs/multirun``, to compare sweeps in one report)."""
+    candidates = (
+        [path]
+        if (path / "summary.json").is_file()
+        else sorted(p.parent for p in path.rglob("summary.json"))
+    )
+    jobs = []
+    for run_dir in candidates:
+        overrides_file = run_dir / ".hydra" / "overrides.yaml"
+        overrides = (
+            OmegaConf.to_container(OmegaConf.load(overrides_file))
+            if overrides_file.exists()
+            else []
+        )
+        overrides = [o for o in overrides if not o.startswith("hydra.")]
+        scalars_file = run_dir / SCALARS_CSV
+        jobs.append(
+            Job(
+                path=run_dir,
+                overrides=overrides,
+                scalars=read_scalars(scalars_file) if scalars_file.exists() else {},
+                summary=json.loads((run_dir / "summary.json").read_text()),
+                wandb_runs=sorted((run_dir / "wandb").glob("offline-run-*")),
+            )
+        )
+    if len(jobs) > 1:
+        shared = frozenset.intersection(*(frozenset(job.overrides) for job in jobs))
+        for job in jobs:
+            job.shared = shared
+    return jobs
+
+
+def group_jobs(jobs: list[Job]) -> dict[str, list[Job]]:
+    groups: dict[str, list[Job]] = {}
+    for job in jobs:
+        groups.setdefault(job.group, []).append(job)
+    return groups
+
+
+def plot_curves(groups: dict[str, list[Job]], name: str, label: str, path: Path) -> Path | None:
+    """Mean over the seeds of each group and the min-max band, on a common step grid."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=110)
+    drawn = False
+    for group, jobs in groups.items():
+        series = [np.array(job.scalars[name]) for job in jobs if job.scalars.get(name)]
+        if not series:
+            continue
+        end = min(s[-1, 0] for s in series)
+        steps = np.linspace(min(s[0, 0] for s in series), end, 100)
+        values = np.stack([np.interp(steps, s[:, 0], s[:, 1]) for s in series])
+        (line,) = ax.plot(steps, values.mean(0), lw=1.5, label=f"{group} ({len(series)} seeds)")
+        ax.fill_between(steps, values.min(0), values.max(0), color=line.get_color(), alpha=0.2)
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("frames")
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def group_table(groups: dict[str, list[Job]]) -> list[dict[str, str]]:
+    """One row per group: median [min, max] of each final evaluation metric."""
+    rows = []
+    for group, jobs in groups.items():
+        row = {"group": group, "seeds": str(len(jobs))}
+        for metric in TABLE:
+            values = [
+                float(job.summary["final_eval"][metric])
+                for job in jobs
+                if job.summary.get("final_eval") and metric in job.summary["final_eval"]
+            ]
+            row[metric] = _stats(values)
+        first = [
+            job.summary.get("first_circling_frames")
+            for job in jobs
+            if job.summary.get("first_circling_frames") is not None
+        ]
+        row["first circling (frames)"] = f"{len(first)}/{len(jobs)} " + (
+            _stats(first) if first else ""
+        )
+        episodes = [e for e in (episodes_to_first_circling(job) for job in jobs) if e is not None]
+        row["first circling (episodes)"] = _stats(episodes)
+        spreads = [s for s in (policy_spread(job) for job in jobs) if s is not None]
+        row["policy map spread (std omega)"] = _stats(spreads)
+        rows.append(row)
+    return rows
+
+
+def episodes_to_first_circling(job: Job) -> int | None:
+    """Training episodes finished before the first circling evaluation (all robots)."""
+    frames = job.summary.get("first_circling_frames")
+    episodes_csv = job.path / "figures" / "episodes.csv"
+    if frames is None or not episodes_csv.exists():
+        return None
+    rows = episodes_csv.read_text().splitlines()[1:]
+    return sum(1 for row in rows if int(row.split(",")[0]) <= frames)
+
+
+def policy_spread(job: Job) -> float | None:
+    """Standard deviation of the final policy map's omegas: near 0 for a constant omega."""
+    path = job.path / "figures" / "policy_map_final.npy"
+    return float(np.load(path).std()) if path.exists() else None
+
+
+def _stats(values: list[float]) -> str:
+    if not values:
+        return "-"
+    return f"{statistics.median(values):.3g} [{min(values):.3g}, {max(values):.3g}]"
+
+
+def write_report(path: Path) -> Path:
+    """Build ``path/report/report.html``; returns its path."""
+    jobs = find_jobs(path)
+    if not jobs:
+        raise FileNotFoundError(f"{path}: no run dir (no summary.json) at or below it")
+    out = path / REPORT_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    groups = group_jobs(jobs)
+    curves = [
+        plot_curves(groups, name, label, out / f"curve_{name.replace('/', '_')}.png")
+        for name, label in CURVES.items()
+    ]
+    trajectories = []
+    for index, job in enumerate(jobs):
+        source = job.path / "figures" / "trajectory.png"
+        if source.exists():
+            target = out / f"trajectory_{index}.png"
+            shutil.copyfile(source, target)
+            trajectories.append((job, target))
+    html_path = out / "report.html"
+    html_path.write_text(_html(path, groups, [c for c in curves if c], trajectories, jobs))
+    return html_path
+
+
+def _html(path, groups, curves, trajectories, jobs) -> str:
+    rows = group_table(groups)
+    columns = list(rows[0])
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(row[c])}</td>" for c in columns) + "</tr>"
+        for row in rows
+    )
+    curve_html = "".join(f'<img src="{c.name}" alt="{c.stem}">' for c in curves)
+    trajectory_html = "".join(
+        f'<figure><img src="{t.name}" alt="trajectory"><figcaption>'
+        f"{html.escape(job.group)}, seed {html.escape(job.seed)}</figcaption></figure>"
+        for job, t in trajectories
+    )
+    shared = html.escape(" ".join(sorted(jobs[0].shared)) or "none")
+    links = "".join(
+        f"<li><code>{html.escape(str(run))}</code><br><code>wandb sync {html.escape(str(run))}"
+        "</code></li>"
+        for job in jobs
+        for run in job.wandb_runs
+    )
+    return f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>circle_agent report: {html.escape(str(path))}</title>
+<style>
+body {{ font-family: sans-serif; margin: 2em; max-width: 1400px; }}
+table {{ border-collapse: collapse; font-size: 0.9em; }}
+th, td {{ border: 1px solid #ccc; padding: 4px 8px; text-align: left; }}
+img {{ max-width: 640px; margin: 4px; }} figure {{ display: inline-block; margin: 4px; }}
+figure img {{ max-width: 360px; }}
+</style></head>
+<body>
+<h1>circle_agent report</h1>
+<p>{len(jobs)} jobs in {len(groups)} groups under <code>{html.escape(str(path))}</code>.
+Values: median [min, max] over the seeds of a group, final evaluation.</p>
+<p>Overrides shared by all jobs: <code>{shared}</code></p>
+<h2>Final evaluation</h2>
+<table id="groups"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>
+<h2>Learning curves (mean, min-max band)</h2>
+{curve_html}
+<h2>Greedy trajectories after training</h2>
+{trajectory_html}
+<h2>Offline wandb runs</h2>
+<ul>{links or "<li>none (logger=csv or none)</li>"}</ul>
+<script>
+window.addEventListener("load", () => {{
+  const images = [...document.images];
+  const loaded = images.filter((image) => image.complete && image.naturalWidth > 0).length;
+  document.body.dataset.images = loaded + "/" + images.length;
+}});
+</script>
+</body></html>
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("error: usage: python -m circle_agent.report RUN_OR_SWEEP_DIR", file=sys.stderr)
+        return 2
+    path = Path(args[0]).expanduser()
+    try:
+        report = write_report(path)
+    except (FileNotFoundError, NotADirectoryError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(report)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

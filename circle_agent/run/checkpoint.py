@@ -1,0 +1,279 @@
+"""Checkpoints of a run, written and read with ``torchrl.checkpoint``.
+
+A checkpoint is one ``torchrl.checkpoint`` archive (a ZIP with a JSON
+manifest, TensorDict tensor payloads, JSON values and CRC-32 checksums);
+reading one never unpickles objects. A run dir's ``checkpoints/`` holds
+
+* ``step-<frames>.pt`` every ``checkpoint.interval`` frames, on SIGINT/SIGTERM
+  and at the end; the newest ``checkpoint.keep`` are kept;
+* ``latest.pt`` after every evaluation and ``best.pt`` for the best one
+  (success first, then the task's score), each beside the PNG of its
+  evaluation.
+
+Components: ``q_network`` (the greedy policy), ``loss`` (online and target
+networks), ``target_updater`` (its counter), ``optimizer``, ``exploration``,
+``progress`` (counters, evaluation history, logger run id), ``config`` (the
+resolved config), ``rng`` (Python, NumPy and torch generators) and, with
+``checkpoint.replay_buffer=true``, ``replay_buffer``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import uuid
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
+from torchrl.checkpoint import Checkpoint, CheckpointError, GlobalRNGState
+from torchrl.modules import QValueActor
+
+from circle_agent.common.options import Option, OptionGroup, require
+from circle_agent.dqn.agent import Agent
+from circle_agent.dqn.network import make_q_network
+from circle_agent.tasks.registry import make_task
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_DIR = "checkpoints"
+LATEST = "latest.pt"
+BEST = "best.pt"
+STEP_PREFIX = "step-"
+LOGGED = "last_logged_step"
+
+_READ_ERRORS = (CheckpointError, OSError, ValueError, KeyError, RuntimeError, zipfile.BadZipFile)
+
+
+class CheckpointLoadError(ValueError):
+    """A checkpoint path that is missing, unreadable or not ours; names the path."""
+
+
+@dataclass
+class CheckpointConfig:
+    """Periodic checkpoints for resuming (``checkpoints/step-<frames>.pt``)."""
+
+    interval: int = 20_000
+    keep: int = 3
+    replay_buffer: bool = False
+
+
+def _check_checkpoint(ck: DictConfig) -> None:
+    require(ck.interval > 0, "checkpoint.interval", "> 0", ck.interval)
+    require(ck.keep >= 1, "checkpoint.keep", ">= 1", ck.keep)
+
+
+CHECKPOINTS = OptionGroup(
+    "checkpoint", {"checkpoint": Option(CheckpointConfig, check=_check_checkpoint)}, tag=None
+)
+
+
+def training_checkpoint(
+    agent: Agent,
+    exploration: Any,
+    progress: dict[str, Any],
+    config: dict[str, Any],
+    replay_buffer: Any | None = None,
+) -> Checkpoint:
+    """The set of components that make up a training checkpoint (``config``: the
+    resolved config as plain data, ``run.config.to_container``)."""
+    components = dict(
+        q_network=agent.q_network,
+        loss=agent.loss,
+        target_updater=agent.target_updater,
+        optimizer=agent.optimizer,
+        exploration=exploration,
+        progress=progress,
+        config=config,
+        rng=GlobalRNGState(),
+    )
+    if replay_buffer is not None:
+        components["replay_buffer"] = replay_buffer
+    return Checkpoint(format="archive", **components)
+
+
+def _fsync(path: Path) -> None:
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+class RunCheckpoints:
+    """The ``checkpoints/`` folder of a run dir: atomic saves, rotation, fallback loads.
+
+    A save goes to a temporary file in the same folder, is fsync'ed, then
+    renamed over the target (and the folder fsync'ed), so a reader sees the
+    old file or the new one, never half of one. torchrl's
+    ``CheckpointRotation`` does the rotation but renames without an fsync,
+    which a power cut can turn into a truncated file under the final name.
+    """
+
+    def __init__(self, run_dir: Path, keep: int = 3):
+        self.directory = Path(run_dir) / CHECKPOINT_DIR
+        self.keep = keep
+
+    def save(self, checkpoint: Checkpoint, name: str, frames: int) -> Path:
+        return self._publish(
+            name, lambda staging: checkpoint.save(staging, metadata={"frames": frames})
+        )
+
+    def keep_as(self, source: Path, name: str) -> Path:
+        """``source`` (a file just saved) also under ``name``, atomically, written once.
+
+        A hard link: ``latest.pt`` and ``best.pt`` of the same evaluation share
+        one file until the next save replaces ``latest.pt`` with a new one.
+        Where the filesystem has no hard links, the file is copied.
+        """
+
+        def link_or_copy(staging: Path) -> None:
+            try:
+                os.link(source, staging)
+            except OSError:
+                shutil.copyfile(source, staging)
+
+        return self._publish(name, link_or_copy)
+
+    def _publish(self, name: str, write: Callable[[Path], object]) -> Path:
+        """``write`` a staging file, fsync it, rename it to ``name``, fsync the folder."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        target = self.directory / name
+        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
+        try:
+            write(staging)
+            _fsync(staging)
+            os.replace(staging, target)
+        finally:
+            staging.unlink(missing_ok=True)
+        _fsync(self.directory)
+        return target
+
+    def save_step(self, checkpoint: Checkpoint, frames: int) -> Path:
+        """``step-<frames>.pt``, then drop all but the newest ``keep`` of them."""
+        path = self.save(checkpoint, f"{STEP_PREFIX}{frames:010d}.pt", frames)
+        for old in self.step_files()[self.keep :]:
+            old.unlink(missing_ok=True)
+        return path
+
+    def record_logged(self, frames: int) -> None:
+        """Note the last logged step outside the checkpoints (it survives ``kill -9``)."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        staging = self.directory / f".{LOGGED}.tmp"
+        staging.write_text(str(frames))
+        os.replace(staging, self.directory / LOGGED)
+
+    def last_logged(self) -> int:
+        try:
+            return int((self.directory / LOGGED).read_text())
+        except (OSError, ValueError):
+            return 0
+
+    def step_files(self) -> list[Path]:
+        """The periodic checkpoints, newest first."""
+        return sorted(self.directory.glob(f"{STEP_PREFIX}*.pt"), reverse=True)
+
+    def resume_candidates(self) -> list[Path]:
+        """Checkpoints to resume from, newest first (periodic ones by their name)."""
+        paths = [*self.step_files(), self.directory / LATEST]
+        return sorted((p for p in paths if p.is_file()), key=_frames_of, reverse=True)
+
+    def load_newest(self, checkpoint: Checkpoint, components: list[str]) -> Path:
+        """Load the newest checkpoint that reads cleanly; warn about each that does not."""
+        for path in self.resume_candidates():
+            try:
+                checkpoint.load(path, components=components)
+            except _READ_ERRORS as error:
+                log.warning("skipping unreadable checkpoint %s (%s)", path, _reason(error))
+                continue
+            return path
+        raise CheckpointLoadError(f"{self.directory}: no readable checkpoint to resume from")
+
+
+def _frames_of(path: Path) -> int:
+    """Frames of a checkpoint: from a ``step-<frames>.pt`` name, else from its manifest.
+
+    Names are trusted over contents, so a damaged newest file is still tried
+    first -- and reported -- before an older one is used.
+    """
+    if path.name.startswith(STEP_PREFIX):
+        return int(path.stem.removeprefix(STEP_PREFIX))
+    try:
+        return int(Checkpoint.manifest(path).get("metadata", {}).get("frames", -1))
+    except _READ_ERRORS:
+        return -1
+
+
+def _reason(error: BaseException) -> str:
+    """The informative line of a load error (a shape mismatch names both shapes)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    for line in lines:
+        if line.startswith(("size mismatch", "Missing key", "Unexpected key")):
+            return line
+    return lines[0] if lines else type(error).__name__
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """A checkpoint file from a file path or a run dir (its ``best.pt``)."""
+    path = Path(path).expanduser()
+    if path.is_dir():
+        for candidate in (path / CHECKPOINT_DIR / BEST, path / BEST):
+            if candidate.is_file():
+                return candidate
+        raise CheckpointLoadError(f"{path}: directory holds no {CHECKPOINT_DIR}/{BEST}")
+    if not path.exists():
+        raise CheckpointLoadError(f"{path}: no such checkpoint file")
+    if path.stat().st_size == 0:
+        raise CheckpointLoadError(f"{path}: empty file, not a checkpoint")
+    return path
+
+
+def _load(path: Path, **components: Any) -> None:
+    try:
+        Checkpoint(**components).load(path, components=list(components))
+    except _READ_ERRORS as error:
+        raise CheckpointLoadError(
+            f"{path}: not a readable checkpoint ({_reason(error)})"
+        ) from error
+
+
+def read_config(path: str | Path) -> DictConfig:
+    """The resolved, typed config stored in a checkpoint."""
+    # Imported here: run/config.py imports this module for its config group.
+    from circle_agent.run.config import from_container
+
+    path = resolve_checkpoint(path)
+    config: dict[str, Any] = {}
+    _load(path, config=config)
+    try:
+        return from_container(config)
+    except (ValueError, KeyError, OmegaConfBaseException) as error:
+        raise CheckpointLoadError(f"{path}: its config does not fit ({_reason(error)})") from None
+
+
+def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValueActor, DictConfig]:
+    """The greedy policy of a checkpoint (a run dir means its ``best.pt``) and its config.
+
+    ``cfg`` (default: the checkpoint's own) decides the network's shape; a
+    checkpoint that does not fit it raises :class:`CheckpointLoadError`
+    naming both shapes.
+
+    The policy is a TensorDict module that reads ``observation`` and writes
+    ``action`` for the task's env::
+
+        policy, cfg = load_policy("outputs/2026-12-12/10-00-00")
+        env = make_task(cfg).make_env()
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            rollout = env.rollout(2000, policy)
+    """
+    path = resolve_checkpoint(path)
+    cfg = read_config(path) if cfg is None else cfg
+    task = make_task(cfg)
+    q_network = make_q_network(cfg.network, task.observation_size, task.n_actions)
+    _load(path, q_network=q_network)
+    return q_network.eval(), cfg

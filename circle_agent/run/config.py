@@ -1,0 +1,168 @@
+"""The root config: composition, registration with Hydra, validation, saving.
+
+Each config group's schema, checks and builder live beside the code the
+group builds, as an :class:`~circle_agent.common.options.OptionGroup`
+(``GROUPS`` below lists them). Every group option is registered in Hydra's
+``ConfigStore`` under ``schema/<group>/<name>``; each YAML option starts with
+``defaults: [/schema/<group>@_here_: <name>]``. Hydra then rejects unknown
+keys, wrong types and unknown options at start-up, naming the key.
+:func:`validate` runs each group's checks (ranges, orderings) and raises
+:class:`ConfigError` with a one-line message naming the field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from circle_agent.common.options import ConfigError, OptionGroup, require
+from circle_agent.dqn.agent import LOSSES, OPTIMS, LossConfig, OptimConfig
+from circle_agent.dqn.collector import COLLECTORS, CollectorConfig
+from circle_agent.dqn.exploration import EXPLORATIONS, ExplorationConfig
+from circle_agent.dqn.network import NETWORKS, NetworkConfig
+from circle_agent.dqn.replay_buffer import REPLAY_BUFFERS, ReplayBufferConfig
+from circle_agent.maze.config import register as register_maze_app
+from circle_agent.noise.config import register as register_noise_app
+from circle_agent.reporting.run_figures import FiguresConfig, check_figures
+from circle_agent.run.checkpoint import CHECKPOINTS, CheckpointConfig
+from circle_agent.run.loggers import LOGGERS, LoggerConfig
+from circle_agent.tasks.base import EnvConfig
+from circle_agent.tasks.evaluation import EVAL, EvalConfig
+from circle_agent.tasks.registry import TASKS
+from circle_agent.tasks.turtlebot.rewards import REWARDS, RewardConfig
+
+__all__ = ["CONF_DIR", "GROUPS", "Config", "ConfigError", "from_container", "validate"]
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+"""The project's ``conf/`` directory (the package is installed editable)."""
+
+GROUPS: tuple[OptionGroup, ...] = (
+    TASKS,
+    REWARDS,
+    EXPLORATIONS,
+    NETWORKS,
+    LOSSES,
+    OPTIMS,
+    REPLAY_BUFFERS,
+    COLLECTORS,
+    EVAL,
+    CHECKPOINTS,
+    LOGGERS,
+)
+"""Every config group with options, in the order :func:`validate` checks them."""
+
+
+class StopWhen(Enum):
+    """``circling`` (or ``success``): stop at the first successful evaluation."""
+
+    never = "never"
+    circling = "circling"
+    success = "success"
+
+
+@dataclass
+class TrainConfig:
+    """Loop-level settings that belong to no component."""
+
+    stop_when: StopWhen = StopWhen.never
+    num_threads: int = 1
+    progress_bar: bool = True
+
+
+@dataclass
+class Config:
+    """The root config that ``conf/config.yaml`` composes."""
+
+    seed: int = 0
+    env: EnvConfig = MISSING
+    reward: RewardConfig = MISSING
+    network: NetworkConfig = MISSING
+    loss: LossConfig = MISSING
+    exploration: ExplorationConfig = MISSING
+    collector: CollectorConfig = MISSING
+    replay_buffer: ReplayBufferConfig = MISSING
+    optim: OptimConfig = MISSING
+    logger: LoggerConfig = MISSING
+    eval: EvalConfig = MISSING
+    checkpoint: CheckpointConfig = MISSING
+    train: TrainConfig = field(default_factory=TrainConfig)
+    figures: FiguresConfig = field(default_factory=FiguresConfig)
+    resume: str | None = None
+
+
+def register_group(store: ConfigStore, group: OptionGroup) -> None:
+    """Store each option's schema as ``schema/<group>/<option>``."""
+    for name, option in group.options.items():
+        store.store(group=f"schema/{group.name}", name=name, node=option.schema)
+
+
+def register_configs() -> None:
+    """Register the root schemas (training, the noise and maze talks) and every group
+    schema with Hydra (idempotent)."""
+    store = ConfigStore.instance()
+    store.store(name="config_schema", node=Config)
+    register_maze_app()
+    register_noise_app()
+    for group in GROUPS:
+        register_group(store, group)
+
+
+def _is_run_dir(path: str | None) -> bool:
+    return bool(path) and (Path(path).expanduser() / "checkpoints").is_dir()
+
+
+def _run_dir_or(resume: str | None, default: str) -> str:
+    """``hydra.run.dir``: the resumed run's own dir, else the timestamped default.
+
+    A ``resume=`` that is not a run dir gets the default, so Hydra writes
+    nothing into it; the job then stops with a one-line error.
+    """
+    return str(resume) if _is_run_dir(resume) else default
+
+
+def _output_subdir(resume: str | None, stamp: str) -> str:
+    """``hydra.output_subdir``: keep a resumed run's original ``.hydra`` files."""
+    return f".hydra/resume-{stamp}" if _is_run_dir(resume) else ".hydra"
+
+
+register_configs()
+OmegaConf.register_new_resolver("run_dir_or", _run_dir_or, replace=True)
+OmegaConf.register_new_resolver("output_subdir", _output_subdir, replace=True)
+
+
+def validate(cfg: DictConfig) -> DictConfig:
+    """Check the values a schema cannot; raise :class:`ConfigError` naming the field."""
+    for group in GROUPS:
+        if group is EVAL and cfg.eval.video:
+            task = TASKS.option(cfg.env).build
+            require(
+                task.renders_video,
+                "eval.video",
+                f"false for env {cfg.env.name} (nothing to render)",
+                cfg.eval.video,
+            )
+        group.validate(cfg[group.name])
+    require(cfg.train.num_threads >= 1, "train.num_threads", ">= 1", cfg.train.num_threads)
+    check_figures(cfg.figures)
+    return cfg
+
+
+def to_container(cfg: DictConfig) -> dict[str, Any]:
+    """The resolved config as plain JSON-compatible data (enums as names)."""
+    return OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+
+
+def from_container(data: dict[str, Any]) -> DictConfig:
+    """Rebuild a typed config from :func:`to_container` output (e.g. a checkpoint)."""
+    cfg = OmegaConf.structured(Config)
+    for group in GROUPS:
+        value = data.get(group.name, {})
+        cfg[group.name] = OmegaConf.merge(OmegaConf.structured(group.schema_of(value)), value)
+    names = {group.name for group in GROUPS}
+    rest = {key: value for key, value in data.items() if key not in names}
+    return OmegaConf.merge(cfg, rest)

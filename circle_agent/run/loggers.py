@@ -1,0 +1,142 @@
+"""Metric loggers: torchrl ``WandbLogger`` (always offline), ``CSVLogger`` or none.
+
+The ``logger`` config group (schemas, builders) is :data:`LOGGERS`.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import MISSING, DictConfig
+from torchrl.record.loggers import CSVLogger, Logger, WandbLogger
+
+from circle_agent.common.options import Option, OptionGroup
+
+
+@dataclass
+class LoggerConfig:
+    """Base of the ``logger`` group (``none`` logs nothing)."""
+
+    kind: str = MISSING
+
+
+@dataclass
+class WandbLoggerConfig(LoggerConfig):
+    """torchrl ``WandbLogger``, always offline; the run folder is in the run dir."""
+
+    kind: str = "wandb"
+    project: str = "circle_agent"
+    group: str | None = None
+
+
+def _wandb(logger: DictConfig, run_dir: Path, run_name: str, run_id, config) -> WandbLogger:
+    os.environ["WANDB_MODE"] = "offline"
+    os.environ.setdefault("WANDB_SILENT", "true")
+    import wandb
+
+    return WandbLogger(
+        exp_name=run_name,
+        offline=True,
+        save_dir=str(run_dir),
+        project=logger.project,
+        group=logger.group,
+        id=run_id,
+        config=config,
+        mode="offline",
+        settings=wandb.Settings(console="off", x_disable_stats=True),
+        log_env_packages=False,
+    )
+
+
+def _csv(logger: DictConfig, run_dir: Path, *_) -> CSVLogger:
+    return CSVLogger(exp_name="csv", log_dir=str(run_dir))
+
+
+LOGGERS = OptionGroup(
+    "logger",
+    {
+        "wandb": Option(WandbLoggerConfig, _wandb),
+        "csv": Option(LoggerConfig, _csv),
+        "none": Option(LoggerConfig, lambda *_: None),
+    },
+)
+
+
+def make_logger(
+    logger: DictConfig,
+    run_dir: Path,
+    run_name: str,
+    run_id: str | None = None,
+    config: dict[str, Any] | None = None,
+) -> Logger | None:
+    """The configured logger writing inside ``run_dir``; ``None`` for ``logger=none``.
+
+    wandb runs offline: ``WANDB_MODE=offline`` is set before ``wandb.init``,
+    so it never asks for an account or opens a connection. ``config``, the
+    resolved config as plain data, is passed at init (offline runs drop later
+    config updates). ``run_id`` continues that wandb run (``resume="allow"``):
+    a resumed training writes a new offline folder with the same id, and
+    ``wandb sync`` of both folders gives one run.
+    """
+    return LOGGERS.build(logger, run_dir, run_name, run_id, config)
+
+
+SCALARS_CSV = "scalars.csv"
+"""Every logged scalar, also kept in the run dir whatever the logger (for reports)."""
+
+
+def append_scalars(path: Path, step: int, metrics: dict[str, float]) -> None:
+    """Append ``step,name,value`` rows (long format: metrics differ from row to row)."""
+    new = not path.exists()
+    with path.open("a", newline="") as file:
+        writer = csv.writer(file)
+        if new:
+            writer.writerow(["step", "name", "value"])
+        writer.writerows([step, name, f"{float(value):.8g}"] for name, value in metrics.items())
+
+
+def read_scalars(path: Path) -> dict[str, list[tuple[int, float]]]:
+    """``{name: [(step, value), ...]}`` from :func:`append_scalars` output."""
+    series: dict[str, list[tuple[int, float]]] = {}
+    with path.open(newline="") as file:
+        for row in csv.DictReader(file):
+            series.setdefault(row["name"], []).append((int(row["step"]), float(row["value"])))
+    return series
+
+
+def log_images(logger: Logger | None, images: dict[str, Path], step: int | None = None) -> None:
+    """Log PNG files as images (wandb); other loggers keep them as files in the run dir."""
+    if isinstance(logger, WandbLogger):
+        import wandb
+
+        payload = {name: wandb.Image(str(path)) for name, path in images.items()}
+        logger.experiment.log(_with_step(payload, step))
+
+
+def run_id(logger: Logger | None) -> str | None:
+    """The wandb run id (to continue the same run after a resume), else ``None``."""
+    return logger.experiment.id if isinstance(logger, WandbLogger) else None
+
+
+def log_video(logger: Logger | None, name: str, path: Path, step: int | None = None) -> None:
+    """Log a GIF/MP4 file as a wandb video (other loggers keep the file in the run dir)."""
+    if isinstance(logger, WandbLogger):
+        import wandb
+
+        logger.experiment.log(_with_step({name: wandb.Video(str(path))}, step))
+
+
+def _with_step(payload: dict, step: int | None) -> dict:
+    """Media carry the frame count as a ``media/step`` value, not as wandb's global
+    step, which torchrl's WandbLogger leaves to wandb (its scalars have step keys)."""
+    return payload if step is None else {**payload, "media/step": step}
+
+
+def close_logger(logger: Logger | None) -> None:
+    """Finish the wandb run (so the next job of a multirun starts its own)."""
+    if isinstance(logger, WandbLogger):
+        logger.experiment.finish()

@@ -1,0 +1,78 @@
+"""What a training run keeps track of: its progress, running means, stop requests."""
+
+from __future__ import annotations
+
+import signal
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.tasks.evaluation import Evaluation
+
+
+@dataclass
+class Progress:
+    """Where a run stands; saved in every checkpoint and restored on resume."""
+
+    frames: int = 0
+    updates: int = 0
+    episodes: int = 0
+    evaluations: int = 0
+    wall_time_s: float = 0.0
+    first_success_frames: int | None = None
+    first_success_wall_time_s: float | None = None
+    last_logged_frames: int = 0
+    logger_run_id: str | None = None
+    history: dict[str, Any] = field(default_factory=dict)
+
+
+class TrainingStats:
+    """Running means of the training scalars between two log lines."""
+
+    def __init__(self) -> None:
+        self._sums: dict[str, float] = {}
+        self._counts: dict[str, int] = {}
+        self.last: dict[str, float] = {}
+
+    def add(self, name: str, values: torch.Tensor) -> None:
+        values = values.detach().float().reshape(-1)
+        if values.numel():
+            self._sums[name] = self._sums.get(name, 0.0) + float(values.sum())
+            self._counts[name] = self._counts.get(name, 0) + values.numel()
+
+    def pop_means(self) -> dict[str, float]:
+        means = {name: total / self._counts[name] for name, total in self._sums.items()}
+        self.last.update(means)
+        self._sums.clear()
+        self._counts.clear()
+        return means
+
+
+def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str, float]:
+    """Scalars of an evaluation, with the success rate as ``eval/<success>_rate``
+    (``eval/circling_rate`` for the TurtleBot)."""
+    metrics = {f"eval/{key}": float(value) for key, value in evaluation.as_dict().items()}
+    metrics[f"eval/{evaluation.metrics.SUCCESS}_rate"] = history.success_rate
+    return metrics
+
+
+class StopRequest:
+    """SIGINT/SIGTERM handlers that ask the loop to stop after the current batch."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> StopRequest:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signal = signum
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)

@@ -1,0 +1,350 @@
+"""The training run: ``Trainer`` builds the components from the config and drives the loop.
+
+A run writes into its run dir: the offline wandb run (or CSV logs),
+``checkpoints/`` (periodic, ``latest.pt``, ``best.pt`` with the picture of
+each evaluation), ``figures/``, ``scalars.csv`` and ``summary.json``.
+
+The loop: collect a batch with the epsilon-greedy policy, store its
+transitions, take ``optim.updates_per_batch`` gradient steps on replayed
+batches, evaluate greedily every ``eval.interval`` frames, log, checkpoint.
+SIGINT and SIGTERM end the loop after the current batch with a checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import resource
+import shutil
+import signal
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tqdm import tqdm
+
+from circle_agent.dqn.collector import make_collector, sync_weights
+from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
+from circle_agent.dqn.network import q_value_net
+from circle_agent.dqn.replay_buffer import (
+    make_replay_buffer,
+    replay_batches,
+    transitions,
+    update_priorities,
+)
+from circle_agent.reporting.run_figures import RunFigures
+from circle_agent.run.build import build_agent, build_exploration
+from circle_agent.run.checkpoint import (
+    BEST,
+    CHECKPOINT_DIR,
+    LATEST,
+    RunCheckpoints,
+    training_checkpoint,
+)
+from circle_agent.run.config import to_container
+from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.run.loggers import (
+    SCALARS_CSV,
+    append_scalars,
+    close_logger,
+    log_images,
+    log_video,
+    make_logger,
+    run_id,
+)
+from circle_agent.run.progress import Progress, StopRequest, TrainingStats, eval_metrics
+from circle_agent.tasks.evaluation import Evaluation
+from circle_agent.tasks.registry import make_task
+
+LOG_INTERVAL_FRAMES = 1_000
+"""Training scalars are averaged and logged about this often."""
+
+
+class NonFiniteError(RuntimeError):
+    """The loss, a gradient or a Q-value became NaN or infinite."""
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+class Trainer:
+    """One training run into ``run_dir``: the components and the loop that drives them."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path, run_name: str, resume: bool = False):
+        # Wall clock counts from here: building the env, logger and collector
+        # (a worker process for collector=async) is part of a run's time.
+        started = time.perf_counter()
+        self.cfg, self.run_dir = cfg, Path(run_dir)
+        torch.set_num_threads(cfg.train.num_threads)
+        seed_everything(cfg.seed)
+        self.task = task = make_task(cfg)
+        self.agent = build_agent(cfg, task)
+        self.exploration = build_exploration(cfg, task)
+        self.policy = make_exploration_policy(self.agent.q_network, self.exploration)
+        self.buffer = make_replay_buffer(cfg.replay_buffer)
+        self.progress = Progress()
+        self._progress_state: dict[str, Any] = {}
+        self.checkpoint = training_checkpoint(
+            self.agent,
+            self.exploration,
+            self._progress_state,
+            to_container(cfg),
+            self.buffer if cfg.checkpoint.replay_buffer else None,
+        )
+        self.checkpoints = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
+        self.history = EvaluationHistory()
+        self.resumed_from = self._restore() if resume else None
+        self.figures = RunFigures(
+            task, cfg.figures, self.run_dir, self.progress.frames if resume else None
+        )
+        self.stats = TrainingStats()
+        self.last_eval: Evaluation | None = None
+        self.evaluator = task.make_evaluator()
+        self.logger = make_logger(
+            cfg.logger,
+            self.run_dir,
+            run_name,
+            run_id=self.progress.logger_run_id,
+            config=to_container(cfg),
+        )
+        self.progress.logger_run_id = run_id(self.logger)
+        remaining = cfg.collector.total_frames - self.progress.frames
+        self.collector = make_collector(
+            cfg.collector,
+            task.make_env,
+            self.policy,
+            cfg.seed,
+            total_frames=remaining,
+            start_frames=self.progress.frames,
+        )
+        self._start = started - self.progress.wall_time_s
+        self.startup_s = time.perf_counter() - started
+        """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
+
+    # ------------------------------------------------------------ checkpoints
+
+    def _restore(self) -> Path:
+        """Load the newest readable checkpoint; the run continues from its frames."""
+        components = [name for name in self.checkpoint.components if name != "config"]
+        path = self.checkpoints.load_newest(self.checkpoint, components)
+        self.progress = Progress(**self._progress_state)
+        self.progress.last_logged_frames = max(
+            self.progress.last_logged_frames, self.checkpoints.last_logged()
+        )
+        self.history.load_state_dict(self.progress.history)
+        return path
+
+    def _sync_progress(self) -> None:
+        self.progress.wall_time_s = time.perf_counter() - self._start
+        self.progress.history = self.history.state_dict()
+        self._progress_state.clear()
+        self._progress_state.update(asdict(self.progress))
+
+    def save_step_checkpoint(self) -> Path:
+        self._sync_progress()
+        return self.checkpoints.save_step(self.checkpoint, self.progress.frames)
+
+    # ------------------------------------------------------------ the loop
+
+    def run(self) -> dict[str, Any]:
+        cfg = self.cfg
+        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
+        next_checkpoint = _next_multiple(self.progress.frames, cfg.checkpoint.interval)
+        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
+        progress_bar = tqdm(
+            total=cfg.collector.total_frames,
+            initial=self.progress.frames,
+            disable=not cfg.train.progress_bar,
+            unit="frame",
+            dynamic_ncols=True,
+        )
+        stopped_by: int | None = None
+        try:
+            with StopRequest() as stop:
+                for data in self.collector:
+                    self._learn_from(data)
+                    final = self.progress.frames >= cfg.collector.total_frames
+                    metrics: dict[str, float] = {}
+                    if self.progress.frames >= next_eval or final:
+                        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
+                        self.last_eval = self._evaluate()
+                        metrics.update(eval_metrics(self.last_eval, self.history))
+                    if self.progress.frames >= next_log or metrics or final:
+                        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
+                        self._log(metrics)
+                    if self.progress.frames >= next_checkpoint and not final:
+                        next_checkpoint = _next_multiple(
+                            self.progress.frames, cfg.checkpoint.interval
+                        )
+                        self.save_step_checkpoint()
+                    self._draw(
+                        self.figures.policy_maps_due(
+                            self.agent.q_network, self._episodes_per_robot()
+                        )
+                    )
+                    self._show(progress_bar, data.numel())
+                    if stop.signal is not None:
+                        stopped_by = stop.signal
+                        break
+                    stop_on_success = cfg.train.stop_when.name != "never"
+                    if stop_on_success and self.last_eval and self.last_eval.success:
+                        break
+            self.save_step_checkpoint()
+            self._draw(self.figures.final(self.agent.q_network, self.last_eval))
+            if self.figures.video is not None:
+                log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
+        finally:
+            progress_bar.close()
+            self.collector.shutdown()
+            # torchrl's multi-process collectors add their workers' threads back
+            # to this process on shutdown; the next job of a sweep gets train.num_threads.
+            torch.set_num_threads(cfg.train.num_threads)
+            self.evaluator.close()
+            close_logger(self.logger)
+        summary = self._summary()
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if stopped_by is not None:
+            name = signal.Signals(stopped_by).name
+            print(
+                f"stopped by {name} at {self.progress.frames} frames; checkpoint in "
+                f"{self.run_dir / CHECKPOINT_DIR}; continue with: "
+                f"python -m circle_agent.train resume={self.run_dir}",
+                file=sys.stderr,
+            )
+            raise SystemExit(128 + stopped_by)
+        return summary
+
+    def _learn_from(self, data: TensorDictBase) -> None:
+        cfg, progress = self.cfg, self.progress
+        frames = data.numel()
+        progress.frames += frames
+        done = data["next", "done"]
+        progress.episodes += int(done.sum())
+        self.stats.add("train/episode_return", data["next", "episode_reward"][done])
+        self.stats.add("train/episode_length", data["next", "step_count"][done])
+        if "chosen_action_value" in data:
+            q_values = data["chosen_action_value"]
+            self._check_finite(q_values, "a Q-value")
+            self.stats.add("train/q_value", q_values)
+        follow_collected_epsilon(self.exploration, data)
+        self.figures.record(data, progress.frames, float(self.exploration.eps))
+        self.buffer.extend(transitions(data))
+        self.exploration.step(frames)
+        if progress.frames >= cfg.collector.init_random_frames:
+            for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
+                loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
+                self.stats.add("train/q_loss", loss)
+                update_priorities(self.buffer, batch)
+                progress.updates += 1
+        sync_weights(self.collector)
+
+    def _check_finite(self, values: torch.Tensor, what: str) -> None:
+        if not torch.isfinite(values).all():
+            self._on_non_finite(what)
+
+    def _on_non_finite(self, what: str) -> None:
+        """Save the last good state (the bad step was not applied) and stop."""
+        path = self.save_step_checkpoint()
+        raise NonFiniteError(
+            f"{what} is NaN or infinite at {self.progress.frames} frames; "
+            f"the last good state is in {path}"
+        )
+
+    def _evaluate(self) -> Evaluation:
+        q_network = self.agent.q_network
+        evaluation = self.evaluator(q_network, q_value_net(q_network))
+        progress = self.progress
+        progress.evaluations += 1
+        if evaluation.success and progress.first_success_frames is None:
+            progress.first_success_frames = progress.frames
+            progress.first_success_wall_time_s = time.perf_counter() - self._start
+        is_best = self.history.add(evaluation)
+        self._sync_progress()
+        title = f"{progress.frames} frames: {evaluation.metrics.label()}"
+        picture = self._checkpoint_picture(LATEST)
+        latest = self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
+        self.task.evaluation_figure(evaluation, picture, q_network, title)
+        if is_best:
+            self.checkpoints.keep_as(latest, BEST)
+            shutil.copyfile(picture, self._checkpoint_picture(BEST))
+        return evaluation
+
+    def _checkpoint_picture(self, name: str) -> Path:
+        """The trajectory picture kept beside a named checkpoint."""
+        return self.run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
+
+    def _log(self, metrics: dict[str, float]) -> None:
+        progress = self.progress
+        elapsed = time.perf_counter() - self._start
+        metrics.update(self.stats.pop_means())
+        metrics["train/epsilon"] = float(self.exploration.eps)
+        metrics["train/updates"] = progress.updates
+        metrics["train/episodes"] = progress.episodes
+        metrics["time/fps"] = progress.frames / max(elapsed, 1e-9)
+        metrics["time/elapsed_s"] = elapsed
+        # After a resume, frames up to the last logged step are collected again:
+        # their scalars are not logged twice.
+        if progress.frames > progress.last_logged_frames:
+            if self.logger is not None:
+                self.logger.log_metrics(metrics, step=progress.frames)
+            append_scalars(self.run_dir / SCALARS_CSV, progress.frames, metrics)
+            progress.last_logged_frames = progress.frames
+            self.checkpoints.record_logged(progress.frames)
+
+    def _episodes_per_robot(self) -> int:
+        return self.progress.episodes // max(self.task.num_envs, 1)
+
+    def _draw(self, images: dict[str, Path]) -> None:
+        if images:
+            log_images(self.logger, images, step=self.progress.frames)
+
+    def _show(self, progress_bar: tqdm, frames: int) -> None:
+        elapsed = time.perf_counter() - self._start
+        progress_bar.update(frames)
+        progress_bar.set_postfix(
+            fps=f"{self.progress.frames / max(elapsed, 1e-9):.0f}",
+            eps=f"{float(self.exploration.eps):.2f}",
+            ret=f"{self.stats.last.get('train/episode_return', float('nan')):.1f}",
+            eval="-" if self.last_eval is None else self.last_eval.metrics.label(),
+            refresh=False,
+        )
+
+    def _summary(self) -> dict[str, Any]:
+        # Task words in the summary: "first_circling_frames" for the TurtleBot.
+        last = self.last_eval
+        word = last.metrics.SUCCESS if last else "success"
+        skip = {"history", "last_logged_frames", "logger_run_id"}
+        summary = {
+            key.replace("success", word): value
+            for key, value in asdict(self.progress).items()
+            if key not in skip
+        }
+        summary[f"{word}_rate"] = self.history.success_rate
+        summary["final_eval"] = last.as_dict() if last else None
+        summary["final_score"] = last.metrics.score if last else None
+        summary["startup_s"] = self.startup_s
+        summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
+        # Linux reports kilobytes: the process's peak resident memory so far.
+        summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        return summary
+
+
+def _next_multiple(frames: int, interval: int) -> int:
+    """The first multiple of ``interval`` above ``frames``."""
+    return (frames // interval + 1) * interval
+
+
+def train(
+    cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent", resume: bool = False
+) -> dict[str, Any]:
+    """Run (or, with ``resume``, continue) one training job; returns the summary."""
+    return Trainer(cfg, run_dir, run_name, resume=resume).run()

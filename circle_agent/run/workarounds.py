@@ -1,0 +1,42 @@
+"""Work-arounds for per-call costs of the pinned libraries on the training hot path.
+
+Applied by the entry points that train or time training (``train_cli``,
+``bench``), never on ``import circle_agent``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from collections.abc import Iterator
+
+
+@contextlib.contextmanager
+def pandas_probe_skipped() -> Iterator[bool]:
+    """Mark pandas as not importable for the block; yields whether it did.
+
+    tensordict 0.14.3's ``TensorDict.from_any``, which ``TensorDictModule``
+    runs on every output tensor of every call, asks
+    ``importlib.util.find_spec("pandas")`` each time. Unless pandas has been
+    imported, that is a fresh search of ``sys.path`` per call, a sizeable
+    share of a DQN loss forward and of a policy step (BENCHMARKS.md). A
+    ``None`` entry in ``sys.modules`` is Python's own marker for "cannot be
+    imported": ``find_spec`` then answers at once.
+
+    The marker is set only around training (the train CLI's job, the bench's
+    main), which never imports pandas, whether it is installed or not (rliable
+    installs it), and it is taken away afterwards: a later ``import pandas``
+    in the same process (a report, a test) works as it would without it.
+    Collector workers started with ``fork`` inherit it; workers started with
+    ``spawn`` do not, and pay the search. Where pandas is already imported
+    nothing changes.
+    """
+    if "pandas" in sys.modules:
+        yield False
+        return
+    sys.modules["pandas"] = None
+    try:
+        yield True
+    finally:
+        if sys.modules.get("pandas", 0) is None:
+            del sys.modules["pandas"]

@@ -1,0 +1,110 @@
+"""The task seam: what every task gives the rest of the project.
+
+A task is built once from the config (``registry.make_task``) and knows its
+own facts: the observation size, the number of discrete actions and what
+each action means (``action_values``, e.g. the omega grid). It makes its
+training and evaluation envs, owns its observation function, turns a greedy
+rollout into an :class:`~.evaluation.Evaluation` (its success metric) and
+draws its figures. Code outside ``tasks/`` asks the task, never which task it is.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import ClassVar
+
+import torch
+from omegaconf import MISSING, DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase
+
+from circle_agent.common.options import require
+from circle_agent.tasks.evaluation import Evaluation, greedy_rollout
+
+
+@dataclass
+class EnvConfig:
+    """Base of the ``env`` group; ``name`` picks the task (``registry.TASKS``)."""
+
+    name: str = MISSING
+
+
+ActionValues = Callable[[torch.Tensor], torch.Tensor]
+"""A policy's action-value function on plain tensors: observation ``[size]`` -> ``[n_actions]``."""
+
+
+class Task(ABC):
+    """One task: its specs, envs, evaluations and figures."""
+
+    name: ClassVar[str]
+    renders_video: ClassVar[bool] = False
+    """Whether ``eval.video=true`` can draw this task (``reporting/video.py``)."""
+
+    observation_size: int
+    n_actions: int
+    action_values: torch.Tensor | None = None
+    """The value each discrete action stands for (float64), if any (omega, rad/s)."""
+
+    def __init__(self, env_cfg: DictConfig, eval_cfg: DictConfig) -> None:
+        self.env_cfg, self.eval_cfg = env_cfg, eval_cfg
+
+    @property
+    def num_envs(self) -> int:
+        """Environments stepping at once in a training env (robots, walkers)."""
+        return self.env_cfg.num_robots
+
+    @abstractmethod
+    def make_env(
+        self, *, evaluation: bool = False, max_steps: int | None = None, seed: int | None = None
+    ) -> EnvBase:
+        """The training env (``num_envs`` at once), or with ``evaluation`` the evaluation
+        env: one episode from the start state, ``eval.steps`` long."""
+
+    @abstractmethod
+    def evaluation_of(self, rollout: TensorDictBase) -> Evaluation:
+        """The evaluation of one greedy TorchRL rollout ``[T]`` of the evaluation env."""
+
+    def make_evaluator(self) -> Evaluator:
+        """What runs the greedy evaluations of this task."""
+        return Evaluator(self)
+
+    @abstractmethod
+    def evaluation_figure(
+        self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
+    ) -> Path:
+        """The picture of an evaluation (the driven path, a Q table, ...)."""
+
+    def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str] | None:
+        """Policy observations at planar ``positions`` ``[N, 2]`` and a note on what
+        else they assume, or ``None`` for a task without a plane to map."""
+        return None
+
+    def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str] | None:
+        """(distance, reward, title) of the reward against the distance from the
+        origin, or ``None`` where the task has no such profile."""
+        return None
+
+
+class Evaluator:
+    """Greedy evaluations through the task's TorchRL evaluation env."""
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self._env = task.make_env(evaluation=True)
+
+    def __call__(self, policy: TensorDictModuleBase, action_values: ActionValues) -> Evaluation:
+        """Evaluate ``policy`` (``action_values``: the same policy on plain tensors)."""
+        return self.task.evaluation_of(greedy_rollout(policy, self._env, self.task.eval_cfg.steps))
+
+    def close(self) -> None:
+        self._env.close()
+
+
+def check_episodes(env: DictConfig) -> None:
+    """The checks of ``env.max_steps`` and ``env.num_robots`` that every task shares."""
+    require(env.max_steps >= 1, "env.max_steps", ">= 1", env.max_steps)
+    require(env.num_robots >= 1, "env.num_robots", ">= 1", env.num_robots)

@@ -1,0 +1,124 @@
+"""What a greedy evaluation gives, and the ``eval`` config group it follows.
+
+Every task turns one greedy rollout into an :class:`Evaluation`: the return,
+the task's metrics (``metrics.success`` says whether it counts, e.g.
+``circling`` or ``optimal``; ``metrics.score`` ranks the others) and the path.
+:func:`greedy_rollout` is the TorchRL way of driving that rollout
+(``env.rollout`` under ``ExplorationType.DETERMINISTIC``), which every task
+offers; a task may step its own physics faster (the TurtleBot's
+``eval.rollout=mujoco``).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from enum import Enum
+from typing import Protocol
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+
+from circle_agent.common.options import ConfigError, Option, OptionGroup, require
+
+
+class TaskMetrics(Protocol):
+    """What a task's metrics of one rollout offer."""
+
+    SUCCESS: str
+
+    @property
+    def success(self) -> bool: ...
+
+    @property
+    def score(self) -> float: ...
+
+    def label(self) -> str: ...
+
+    def as_dict(self) -> dict[str, float | int | bool]: ...
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One greedy rollout: its return, the task's metrics and the path it took.
+
+    ``trajectory`` holds positions ``[T, 2]`` (the TurtleBot) or maze states ``[T]``.
+    """
+
+    episode_return: float
+    metrics: TaskMetrics
+    trajectory: np.ndarray
+    headings: np.ndarray | None = None
+    """(cos, sin) of the heading per step, for rendering (the TurtleBot only)."""
+
+    @property
+    def success(self) -> bool:
+        return self.metrics.success
+
+    def as_dict(self) -> dict[str, float | int | bool]:
+        """Flat metrics, JSON-ready: ``return`` plus the task's metrics."""
+        return {"return": self.episode_return, **self.metrics.as_dict()}
+
+
+def greedy_rollout(policy: TensorDictModuleBase, env: EnvBase, steps: int) -> TensorDictBase:
+    """One greedy episode of ``policy`` in the TorchRL ``env``, ``steps`` at most, ``[T]``."""
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        rollout = env.rollout(steps, policy, break_when_any_done=True)
+    return rollout.reshape(-1)  # one episode; batched envs give [1, T]
+
+
+# ---------------------------------------------------------------- the eval group
+
+
+class EvalRollout(Enum):
+    """How greedy evaluations are stepped (the TurtleBot's ``Evaluator``)."""
+
+    mujoco = "mujoco"
+    torchrl = "torchrl"
+
+
+@dataclass
+class EvalConfig:
+    """Greedy evaluation rollouts and what counts as ``circling``."""
+
+    interval: int = 5_000
+    steps: int = 2_000
+    rollout: EvalRollout = EvalRollout.mujoco
+    window_start: int = 500
+    circling_max_radius_error: float = 0.25
+    circling_min_laps: float = 1.0
+    video: bool = False
+    video_every: int = 10
+    video_width: int = 320
+    video_height: int = 240
+
+
+def _check_eval(ev: DictConfig) -> None:
+    require(ev.interval > 0, "eval.interval", "> 0", ev.interval)
+    require(ev.steps >= 1, "eval.steps", ">= 1", ev.steps)
+    require(
+        0 <= ev.window_start < ev.steps,
+        "eval.window_start",
+        f">= 0 and < eval.steps = {ev.steps}",
+        ev.window_start,
+    )
+    require(
+        ev.circling_max_radius_error > 0,
+        "eval.circling_max_radius_error",
+        "> 0",
+        ev.circling_max_radius_error,
+    )
+    if ev.video:
+        require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)
+        if os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa", "glfw"):
+            raise ConfigError(
+                "eval.video=true needs MUJOCO_GL=osmesa (or egl on a GPU) set before the run "
+                f"starts (got MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r})"
+            )
+
+
+EVAL = OptionGroup("eval", {"eval": Option(EvalConfig, check=_check_eval)}, tag=None)

@@ -1,0 +1,73 @@
+"""The ``env=turtlebot`` config: its schema and the checks a type cannot express."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from omegaconf import DictConfig
+
+from circle_agent.common.options import require
+from circle_agent.tasks.base import EnvConfig, check_episodes
+
+
+class Observation(Enum):
+    """What the Q network sees: ``xy`` as in the report, or position and heading."""
+
+    xy = "xy"
+    xy_heading = "xy_heading"
+
+
+@dataclass
+class TurtleBotEnvConfig(EnvConfig):
+    """The dm_control TurtleBot circle task (``tasks/turtlebot/``)."""
+
+    name: str = "turtlebot"
+    linear_speed: float = 0.3
+    omega_min: float = -1.0
+    omega_max: float = 1.0
+    n_actions: int = 21
+    radius: float = 3.0
+    arena_half_width: float = 10.0
+    control_timestep: float = 0.1
+    physics_timestep: float = 0.01
+    max_steps: int = 500
+    random_heading: bool = True
+    start_radius: float = 6.0
+    num_robots: int = 32
+    obs: Observation = Observation.xy_heading
+    position_scale: float = 3.0
+
+
+def check_turtlebot_env(env: DictConfig) -> None:
+    require(env.linear_speed > 0, "env.linear_speed", "> 0", env.linear_speed)
+    require(env.n_actions >= 2, "env.n_actions", ">= 2", env.n_actions)
+    require(
+        env.omega_min < env.omega_max,
+        "env.omega_min",
+        f"< env.omega_max = {env.omega_max}",
+        env.omega_min,
+    )
+    require(env.arena_half_width > 0, "env.arena_half_width", "> 0", env.arena_half_width)
+    require(
+        0 < env.radius < env.arena_half_width,
+        "env.radius",
+        f"> 0 and < env.arena_half_width = {env.arena_half_width}",
+        env.radius,
+    )
+    require(env.physics_timestep > 0, "env.physics_timestep", "> 0", env.physics_timestep)
+    substeps = env.control_timestep / env.physics_timestep
+    require(
+        substeps >= 1 - 1e-9 and abs(substeps - round(substeps)) < 1e-6,
+        "env.control_timestep",
+        f"a positive multiple of env.physics_timestep = {env.physics_timestep}",
+        env.control_timestep,
+    )
+    check_episodes(env)
+    require(env.position_scale > 0, "env.position_scale", "> 0", env.position_scale)
+    require(
+        0 <= env.start_radius < env.arena_half_width,
+        "env.start_radius",
+        f">= 0 and < env.arena_half_width = {env.arena_half_width}",
+        env.start_radius,
+    )

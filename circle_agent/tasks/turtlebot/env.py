@@ -1,0 +1,112 @@
+"""``MultiRobotEnv``: N independent robots in one MuJoCo model, as a batched TorchRL env.
+
+torchrl's ``DMControlWrapper`` steps one dm_control ``Environment``, whose
+episodes start and end for the whole model at once, and pays its Python
+overhead once per frame. This environment drives :class:`~.robots.Robots`:
+batch size ``[N]``, one physics step advances every robot, and each robot is
+reset on its own (TorchRL's ``_reset`` mask) when it leaves the arena or its
+episode is truncated. Specs and keys match what ``DMControlWrapper`` gives for
+the single-robot task, so the transforms of ``make_env`` apply unchanged.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from circle_agent.tasks.turtlebot.robots import Robots
+
+_OBSERVATION_SIZES = {"position": 2, "heading": 2, "velocity": 3}
+
+
+class MultiRobotEnv(EnvBase):
+    """``num_robots`` TurtleBots driving at once; batch size ``[num_robots]``.
+
+    Keys per robot: ``position`` (2), ``heading`` (2), ``velocity`` (3), and
+    ``reward``, in ``dtype``: float64 as dm_control gives them, or float32,
+    the dtype the policy and the replay buffer use, so that no
+    ``DoubleToFloat`` is needed. The reward is the task's reward of the
+    float32 state the step returns, computed once. ``action`` is omega,
+    ``Bounded`` of shape ``(1,)`` in float64. ``terminated`` marks a robot that
+    left the workspace; this env never truncates (``StepCounter`` does).
+    Keyword arguments are those of :class:`~.robots.Robots` (``seed`` for its
+    ``random``).
+    """
+
+    def __init__(
+        self,
+        num_robots: int,
+        seed: int | None = None,
+        dtype: torch.dtype = torch.float64,
+        **robot_kwargs,
+    ) -> None:
+        super().__init__(batch_size=torch.Size([num_robots]), device="cpu")
+        self.robots = Robots(num_robots, random=seed, **robot_kwargs)
+        self.float_dtype = dtype
+        self._make_specs(num_robots, self.robots.task.omega_range)
+
+    @property
+    def physics(self):
+        return self.robots.physics
+
+    @property
+    def task(self):
+        return self.robots.task
+
+    def _make_specs(self, num_robots: int, omega_range: tuple[float, float]) -> None:
+        shape, dtype = (num_robots,), self.float_dtype
+        self.observation_spec = Composite(
+            {
+                key: Unbounded((*shape, size), dtype=dtype)
+                for key, size in _OBSERVATION_SIZES.items()
+            },
+            shape=shape,
+        )
+        self.action_spec = Bounded(omega_range[0], omega_range[1], (*shape, 1), dtype=torch.float64)
+        self.reward_spec = Unbounded((*shape, 1), dtype=dtype)
+        self.done_spec = Composite(
+            {
+                key: Categorical(2, (*shape, 1), dtype=torch.bool)
+                for key in ("done", "terminated", "truncated")
+            },
+            shape=shape,
+        )
+
+    def _observation(self) -> TensorDict:
+        obs = self.robots.observation()
+        return TensorDict(
+            {key: torch.from_numpy(value).to(self.float_dtype) for key, value in obs.items()},
+            batch_size=self.batch_size,
+            device=self.device,
+        )
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        if mask is None or bool(mask.all()):
+            self.robots.reset()
+        else:
+            self.robots.reset(mask.reshape(-1).numpy())
+        out = self._observation()
+        false = torch.zeros((*self.batch_size, 1), dtype=torch.bool)
+        out.update({"done": false, "terminated": false.clone(), "truncated": false.clone()})
+        return out
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self.robots.step(tensordict.get("action").numpy())
+        out = self._observation()
+        reward = torch.from_numpy(self.robots.reward()).to(self.float_dtype)
+        terminated = torch.from_numpy(self.robots.outside()).unsqueeze(-1)
+        out.update(
+            {
+                "reward": reward.unsqueeze(-1),
+                "done": terminated,
+                "terminated": terminated.clone(),
+                "truncated": torch.zeros_like(terminated),
+            }
+        )
+        return out
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.robots.seed(seed)

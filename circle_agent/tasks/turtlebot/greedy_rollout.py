@@ -1,0 +1,89 @@
+"""Greedy evaluation rollouts of the TurtleBot, stepped on the MuJoCo physics directly.
+
+A greedy evaluation is one long sequential rollout of one robot. Through
+TorchRL (``make_env(evaluation=True).rollout(policy)``) most of each step's
+time goes to transforms and tensordict bookkeeping, not to the physics, and
+the evaluations took a large share of a run's wall clock (BENCHMARKS.md).
+:class:`GreedyRollout` drives one robot through the same step path as the
+batched env (:class:`~.robots.Robots`), builds the observation with the same
+:class:`~.observation.PolicyObservation` and calls the policy's action-value
+function on a plain tensor. ``tests/tasks/test_greedy_rollout.py`` checks
+that it drives exactly the trajectory of the TorchRL rollout.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from circle_agent.tasks.turtlebot.observation import PolicyObservation
+from circle_agent.tasks.turtlebot.robots import Robots
+
+
+@dataclass(frozen=True)
+class RolloutPath:
+    """One greedy rollout: ``T`` actions, ``T + 1`` states."""
+
+    positions: np.ndarray
+    """``[T + 1, 2]`` robot positions, the start included (float64)."""
+    headings: np.ndarray
+    """``[T + 1, 2]`` (cos, sin) of the heading."""
+    rewards: torch.Tensor
+    """``[T]`` rewards of the configured variant (float32, as the TorchRL env gives)."""
+    left_arena: bool
+    """Whether the rollout ended by leaving the workspace."""
+
+
+class GreedyRollout:
+    """Greedy rollouts of one robot from the evaluation start state.
+
+    ``robot_kwargs`` are those of :class:`~.robots.Robots` for the evaluation
+    episodes; ``omegas`` is the action grid.
+    """
+
+    def __init__(
+        self, robot_kwargs: dict, omegas: torch.Tensor, observation: PolicyObservation
+    ) -> None:
+        self._robots = Robots(1, **robot_kwargs)
+        self._omegas = omegas.numpy()
+        self._observation = observation
+
+    def _observe(self, observation: dict) -> torch.Tensor:
+        position, heading = observation["position"][0], observation["heading"][0]
+        return self._observation(torch.from_numpy(position), torch.from_numpy(heading))
+
+    def __call__(
+        self, action_values: Callable[[torch.Tensor], torch.Tensor], steps: int
+    ) -> RolloutPath:
+        """Drive ``steps`` greedy steps (fewer if the robot leaves the workspace);
+        ``action_values`` maps an observation to one value per action."""
+        robots = self._robots
+        robots.reset()
+        positions = np.empty((steps + 1, 2))
+        headings = np.empty((steps + 1, 2))
+        velocities = np.empty((steps, 3))
+        observation = robots.observation()
+        positions[0], headings[0] = observation["position"][0], observation["heading"][0]
+        length, left_arena = steps, False
+        with torch.inference_mode():
+            for t in range(steps):
+                action = int(action_values(self._observe(observation)).argmax())
+                robots.step(self._omegas[action])
+                observation = robots.observation()
+                positions[t + 1] = observation["position"][0]
+                headings[t + 1] = observation["heading"][0]
+                velocities[t] = observation["velocity"][0]
+                if robots.outside()[0]:
+                    length, left_arena = t + 1, True
+                    break
+        # The step path's reward, of all the states at once.
+        rewards = robots.reward_of(positions[1 : length + 1], velocities[:length])
+        return RolloutPath(
+            positions[: length + 1], headings[: length + 1], torch.from_numpy(rewards), left_arena
+        )
+
+    def close(self) -> None:
+        """Nothing to release: the physics goes with the object."""

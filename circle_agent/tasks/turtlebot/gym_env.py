@@ -1,0 +1,104 @@
+"""The circle task behind Gymnasium's interface, for SB3, CleanRL or torchrl's ``GymEnv``.
+
+    import gymnasium as gym
+    env = gym.make(
+        "circle_agent.tasks.turtlebot.gym_env:circle_agent/TurtleBotCircle-v0", discrete=True
+    )
+
+(the ``module:`` prefix makes Gymnasium import this module, which registers
+the id; after ``import circle_agent.tasks.turtlebot.gym_env`` the bare id
+works). Keyword arguments are those of :func:`~.domain.load` plus
+``discrete`` (21 actions on the omega grid, or the continuous omega),
+``n_actions``, ``obs`` (``xy`` or ``xy_heading``) and ``position_scale``.
+The robot steps through the project's one step path (:class:`~.robots.Robots`),
+is rewarded by the training reward and observed by the policy's observation
+function (float32 values, here as float64).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from circle_agent.tasks.turtlebot import domain
+from circle_agent.tasks.turtlebot.actions import omega_grid
+from circle_agent.tasks.turtlebot.observation import PolicyObservation
+from circle_agent.tasks.turtlebot.robots import Robots
+
+ENV_ID = "circle_agent/TurtleBotCircle-v0"
+
+
+class TurtleBotCircleEnv(gymnasium.Env):
+    """One robot of the dm_control task as a ``gymnasium.Env``."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        discrete: bool = True,
+        n_actions: int = 21,
+        obs: str = "xy_heading",
+        position_scale: float = domain.DEFAULT_RADIUS,
+        max_steps: int = domain.DEFAULT_MAX_STEPS,
+        **task_kwargs: Any,
+    ):
+        self._observation = PolicyObservation(obs, float(position_scale))
+        self._robots = Robots(1, **task_kwargs)
+        self._max_steps, self._steps = max_steps, 0
+        low, high = self._robots.task.omega_range
+        self._grid = omega_grid(low, high, n_actions).numpy() if discrete else None
+        self.action_space = (
+            spaces.Discrete(n_actions)
+            if discrete
+            else spaces.Box(low, high, shape=(1,), dtype=np.float64)
+        )
+        # Positions stay within the arena but for the step that leaves it.
+        reach = 2 * self._robots.task.arena_half_width / position_scale
+        bound = np.array([reach, reach, 1.0, 1.0][: self._observation.size])
+        self.observation_space = spaces.Box(-bound, bound, dtype=np.float64)
+
+    def _observe(self) -> tuple[np.ndarray, dict]:
+        state = self._robots.observation()
+        position, heading = (torch.from_numpy(state[key][0]) for key in ("position", "heading"))
+        observation = self._observation(position, heading).numpy().astype(np.float64)
+        return observation, {"position": state["position"][0]}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._robots.seed(seed)
+        self._robots.reset()
+        self._steps = 0
+        return self._observe()
+
+    def step(self, action):
+        if self._grid is not None:
+            omega = np.array([self._grid[int(action)]])
+        else:
+            omega = np.asarray(action, dtype=np.float64).reshape(1)
+        self._robots.step(omega)
+        self._steps += 1
+        reward = float(self._robots.reward()[0])
+        terminated = bool(self._robots.outside()[0])
+        truncated = not terminated and self._steps >= self._max_steps
+        observation, info = self._observe()
+        return observation, reward, terminated, truncated, info
+
+    @property
+    def physics(self) -> domain.Physics:
+        return self._robots.physics
+
+
+def register() -> None:
+    """Register ``circle_agent/TurtleBotCircle-v0`` with Gymnasium (done on import)."""
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=ENV_ID, entry_point="circle_agent.tasks.turtlebot.gym_env:TurtleBotCircleEnv"
+        )
+
+
+register()

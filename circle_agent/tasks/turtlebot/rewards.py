@@ -1,0 +1,179 @@
+"""Circle rewards: pure, vectorised functions of the robot's planar position.
+
+Every reward in the project is a :class:`CircleReward`: it maps planar
+positions ``[..., 2]`` (metres, world frame) and velocities ``[..., 2+]``
+(m/s; only some variants read them) to rewards ``[...]``: a function of the
+state reached, as the report's R(s). The formulas use only arithmetic,
+``abs``, ``sum`` and ``clip``, so the same object serves the dm_control task
+(NumPy arrays) and the TorchRL reward transform (batched torch tensors): a
+variant is defined once.
+
+The variants come from the report's Sec. 2.2 and Fig. 3: with ``e = |R - r|``
+the distance from the target circle of radius ``R`` and ``r = |(x, y)|``,
+the reward is ``1 / e``, capped so that it stays finite on the circle, and
+optionally set to zero where it falls below a floor.
+
+:func:`state_reward` is the one place where a reward is paid: of the float32
+state, as the policy and the replay buffer hold it, in every step path.
+The ``reward`` config group (schemas, checks, builders) is :data:`REWARDS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
+import torch
+from omegaconf import MISSING, DictConfig
+
+from circle_agent.common.options import Option, OptionGroup, require
+
+Array = TypeVar("Array", np.ndarray, torch.Tensor)
+
+
+def distance_from_origin(position: Array) -> Array:
+    """Distance ``r`` of each planar position ``[..., 2]`` from the origin."""
+    return (position**2).sum(-1) ** 0.5
+
+
+def radius_error(position: Array, radius: float) -> Array:
+    """Distance ``e = |R - r|`` of each position from the circle of radius ``R``."""
+    return abs(distance_from_origin(position) - radius)
+
+
+@dataclass(frozen=True)
+class CircleReward:
+    """Base of all circle rewards; ``radius`` is the target circle's radius (m)."""
+
+    radius: float
+
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        """Reward of being at ``position`` ``[..., 2]`` moving at ``velocity`` -> ``[...]``."""
+        raise NotImplementedError
+
+    def of_distance(self, distance: torch.Tensor) -> torch.Tensor:
+        """Reward as a function of the distance from the origin (for plots)."""
+        return self(torch.stack([distance, torch.zeros_like(distance)], dim=-1))
+
+
+@dataclass(frozen=True)
+class InverseErrorReward(CircleReward):
+    """``min(1 / e, cap)``, and 0 where that is below ``floor`` (report Fig. 3).
+
+    ``cap=10, floor=0`` is Fig. 3a, ``cap=2, floor=0.3`` is Fig. 3c (the
+    report's final choice); Fig. 3b is the same family with another cap.
+    """
+
+    cap: float = 10.0
+    floor: float = 0.0
+
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        # min(1/e, cap) == 1 / max(e, 1/cap): finite on the ring, no 1/0.
+        reward = 1.0 / radius_error(position, self.radius).clip(min=1.0 / self.cap)
+        if self.floor > 0:
+            reward = reward * (reward >= self.floor)
+        return reward
+
+
+@dataclass(frozen=True)
+class TangentialReward(InverseErrorReward):
+    """The inverse-error reward, paid only for moving along the circle.
+
+    ``min(1/e, cap) * |sin a|``, where ``a`` is the angle between the position
+    and the velocity: full reward when driving tangentially (around the
+    origin), none when driving straight towards or away from it. Spinning on
+    the spot or weaving across the ring earns less than going round.
+    """
+
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        if velocity is None:
+            raise ValueError("TangentialReward needs the velocity")
+        velocity = velocity[..., :2]
+        cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
+        norms = distance_from_origin(position) * distance_from_origin(velocity)
+        alignment = cross / norms.clip(min=1e-9)
+        return super().__call__(position) * alignment
+
+
+@dataclass(frozen=True)
+class SparseBandReward(CircleReward):
+    """1 within ``band`` metres of the circle, else 0 (the report's Sec. 4 sparse case)."""
+
+    band: float = 0.25
+
+    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+        return (radius_error(position, self.radius) <= self.band) * 1.0
+
+
+def state_reward(reward: CircleReward, position, velocity) -> np.ndarray:
+    """``reward`` of a state whose float64 ``position`` and ``velocity`` (NumPy, one row
+    per robot) are first rounded to float32, as the policy's data hold them.
+
+    Every TurtleBot step path pays this: the batched env, the dm_control task
+    behind ``DMControlWrapper``, the greedy rollout and the Gymnasium face, so
+    one robot learns from the same numbers in all of them. Returns float32.
+    """
+    position = torch.from_numpy(np.asarray(position)).to(torch.float32)
+    velocity = torch.from_numpy(np.asarray(velocity)).to(torch.float32)
+    return reward(position, velocity).numpy()
+
+
+# ---------------------------------------------------------------- the reward group
+
+
+@dataclass
+class RewardConfig:
+    """Base of the ``reward`` group."""
+
+    kind: str = MISSING
+
+
+@dataclass
+class InverseRewardConfig(RewardConfig):
+    """``min(1 / |R - r|, cap)``, zero below ``floor`` (report Fig. 3)."""
+
+    kind: str = "inverse"
+    cap: float = 10.0
+    floor: float = 0.0
+
+
+@dataclass
+class SparseBandRewardConfig(RewardConfig):
+    """1 within ``band`` metres of the circle, else 0."""
+
+    kind: str = "sparse_band"
+    band: float = 0.25
+
+
+def _check_inverse(reward: DictConfig) -> None:
+    require(reward.cap > 0, "reward.cap", "> 0", reward.cap)
+    require(reward.floor >= 0, "reward.floor", ">= 0", reward.floor)
+
+
+def _check_sparse_band(reward: DictConfig) -> None:
+    require(reward.band > 0, "reward.band", "> 0", reward.band)
+
+
+REWARDS = OptionGroup(
+    "reward",
+    {
+        "inverse": Option(
+            InverseRewardConfig,
+            lambda c, radius: InverseErrorReward(radius=radius, cap=c.cap, floor=c.floor),
+            _check_inverse,
+        ),
+        "tangential": Option(
+            InverseRewardConfig,
+            lambda c, radius: TangentialReward(radius=radius, cap=c.cap, floor=c.floor),
+            _check_inverse,
+        ),
+        "sparse_band": Option(
+            SparseBandRewardConfig,
+            lambda c, radius: SparseBandReward(radius=radius, band=c.band),
+            _check_sparse_band,
+        ),
+    },
+)
+"""``reward=<option>``: the reward of the circle of radius ``env.radius``
+(``REWARDS.build(cfg.reward, radius)``)."""

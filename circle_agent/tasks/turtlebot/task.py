@@ -1,0 +1,175 @@
+"""``TurtleBotTask``: the circle task's facts, envs, evaluations and figures.
+
+``make_env`` is where the design's shape shows: with one robot the base env
+is torchrl's ``DMControlWrapper`` around the dm_control task of
+:func:`~.domain.load`, adapted to DQN by transforms; with more it is the
+batched :class:`~.env.MultiRobotEnv`, which gives the same keys itself.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import DMControlWrapper, DoubleToFloat, TransformedEnv
+
+from circle_agent.reporting.plots import plot_trajectory
+from circle_agent.tasks.base import ActionValues, Evaluator, Task
+from circle_agent.tasks.evaluation import Evaluation
+from circle_agent.tasks.transforms import finish_env
+from circle_agent.tasks.turtlebot import domain
+from circle_agent.tasks.turtlebot.actions import DiscreteOmegaAction, omega_grid
+from circle_agent.tasks.turtlebot.env import MultiRobotEnv
+from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
+from circle_agent.tasks.turtlebot.metrics import circle_metrics
+from circle_agent.tasks.turtlebot.observation import (
+    PolicyObservation,
+    PolicyObservationTransform,
+)
+from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
+
+
+class TurtleBotTask(Task):
+    """``env=turtlebot``: drive the circle of radius ``env.radius`` round the origin."""
+
+    name = "turtlebot"
+    renders_video = True
+
+    def __init__(self, env_cfg: DictConfig, reward_cfg: DictConfig, eval_cfg: DictConfig):
+        super().__init__(env_cfg, eval_cfg)
+        self.reward_cfg = reward_cfg
+        self.reward: CircleReward = REWARDS.build(reward_cfg, env_cfg.radius)
+        self.observation = PolicyObservation(env_cfg.obs.name, env_cfg.position_scale)
+        self.observation_size = self.observation.size
+        self.n_actions = env_cfg.n_actions
+        self.action_values = omega_grid(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
+
+    def robot_kwargs(self, *, evaluation: bool = False) -> dict[str, Any]:
+        """Keyword arguments of the robots (:func:`~.domain.load`, :class:`~.robots.Robots`)
+        for the training or the evaluation episodes (from the origin, facing +x)."""
+        env = self.env_cfg
+        return dict(
+            linear_speed=env.linear_speed,
+            radius=env.radius,
+            arena_half_width=env.arena_half_width,
+            omega_range=(env.omega_min, env.omega_max),
+            control_timestep=env.control_timestep,
+            physics_timestep=env.physics_timestep,
+            random_heading=env.random_heading and not evaluation,
+            start_radius=0.0 if evaluation else env.start_radius,
+            reward=self.reward,
+        )
+
+    def make_env(
+        self, *, evaluation: bool = False, max_steps: int | None = None, seed: int | None = None
+    ) -> TransformedEnv:
+        """The task wrapped for TorchRL. ``max_steps`` overrides the episode length.
+
+        Transforms, innermost first:
+
+        1. ``DiscreteOmegaAction``: ``Categorical(n_actions)`` -> omega grid;
+        2. one robot only: ``DoubleToFloat`` (dm_control's float64 observations
+           and reward -> float32; the task's reward is already a float32 value);
+        3. ``PolicyObservationTransform``: the policy ``observation``;
+        4. ``StepCounter(max_steps)``, ``RewardSum``, ``InitTracker``,
+           ``EpisodeCounter`` (``tasks/transforms.py``).
+        """
+        env_cfg = self.env_cfg
+        kwargs = self.robot_kwargs(evaluation=evaluation)
+        num_robots = 1 if evaluation else env_cfg.num_robots
+        if max_steps is None:
+            max_steps = self.eval_cfg.steps if evaluation else env_cfg.max_steps
+        action = DiscreteOmegaAction(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
+        if num_robots == 1:
+            # StepCounter truncates on the TorchRL side; one mechanism only.
+            env = TransformedEnv(DMControlWrapper(domain.load(max_steps=None, **kwargs)), action)
+            env.append_transform(DoubleToFloat())
+        else:
+            env = TransformedEnv(MultiRobotEnv(num_robots, dtype=torch.float32, **kwargs), action)
+        env.append_transform(PolicyObservationTransform(self.observation))
+        return finish_env(env, max_steps, seed)
+
+    def make_evaluator(self) -> Evaluator:
+        if self.eval_cfg.rollout.name == "mujoco":
+            return MujocoEvaluator(self)
+        return Evaluator(self)
+
+    def evaluation_from_path(
+        self, episode_return: float, positions: np.ndarray, headings: np.ndarray
+    ) -> Evaluation:
+        """The evaluation of a driven path ``[T + 1, 2]`` (the start state first)."""
+        ev = self.eval_cfg
+        metrics = circle_metrics(
+            positions[1:],
+            radius=self.env_cfg.radius,
+            window_start=ev.window_start,
+            max_radius_error=ev.circling_max_radius_error,
+            min_laps=ev.circling_min_laps,
+        )
+        return Evaluation(episode_return, metrics, positions, headings)
+
+    def evaluation_of(self, rollout: TensorDictBase) -> Evaluation:
+        positions = torch.cat([rollout["position"][:1], rollout["next", "position"]]).numpy()
+        headings = torch.cat([rollout["heading"][:1], rollout["next", "heading"]]).numpy()
+        return self.evaluation_from_path(
+            float(rollout["next", "reward"].sum()), positions, headings
+        )
+
+    def evaluation_figure(
+        self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
+    ) -> Path:
+        return plot_trajectory(
+            evaluation.trajectory,
+            path,
+            radius=self.env_cfg.radius,
+            arena_half_width=self.env_cfg.arena_half_width,
+            window_start=self.eval_cfg.window_start,
+            title=title,
+        )
+
+    def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str]:
+        """With a heading in the observation, each position is seen with the heading
+        tangent to the circle (counter-clockwise), that of a robot already going round."""
+        r = positions.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+        tangent = torch.cat([-positions[:, 1:2], positions[:, 0:1]], dim=-1) / r
+        with_heading = "heading" in self.observation.keys
+        note = ", heading tangent to the circle" if with_heading else ""
+        return self.observation(positions, tangent), note
+
+    def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str]:
+        """The reward along the x axis while driving along the circle (``+y``)."""
+        env = self.env_cfg
+        distance = torch.linspace(0.0, env.arena_half_width, 1001, dtype=torch.float64)
+        position = torch.stack([distance, torch.zeros_like(distance)], dim=-1)
+        velocity = torch.stack(
+            [torch.zeros_like(distance), torch.full_like(distance, env.linear_speed)], dim=-1
+        )
+        title = f"reward={self.reward_cfg.kind} " + ", ".join(
+            f"{k}={v}" for k, v in self.reward_cfg.items() if k != "kind"
+        )
+        return distance, self.reward(position, velocity), title + " (driving along the circle)"
+
+
+class MujocoEvaluator(Evaluator):
+    """``eval.rollout=mujoco``: :class:`GreedyRollout` steps the physics directly,
+    several times faster than the TorchRL evaluation env, on the same trajectory."""
+
+    def __init__(self, task: TurtleBotTask) -> None:
+        self.task = task
+        self._rollout = GreedyRollout(
+            task.robot_kwargs(evaluation=True), task.action_values, task.observation
+        )
+
+    def __call__(self, policy: TensorDictModuleBase, action_values: ActionValues) -> Evaluation:
+        path = self._rollout(action_values, self.task.eval_cfg.steps)
+        return self.task.evaluation_from_path(
+            float(path.rewards.sum()), path.positions, path.headings
+        )
+
+    def close(self) -> None:
+        self._rollout.close()

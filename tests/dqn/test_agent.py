@@ -1,0 +1,154 @@
+"""The DQN pieces: network shape, loss against a hand computation, target updates."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs import ExplorationType, set_exploration_type
+
+from circle_agent.dqn.exploration import make_exploration_policy
+from tests.conftest import agent_for, compose_config, exploration_for, q_network_for
+
+
+def random_batch(n: int, obs_dim: int, n_actions: int, seed: int = 0) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict(
+        {
+            "observation": torch.randn(n, obs_dim, generator=g),
+            "action": torch.randint(n_actions, (n,), generator=g),
+            "next": {
+                "observation": torch.randn(n, obs_dim, generator=g),
+                "reward": torch.rand(n, 1, generator=g),
+                "done": torch.rand(n, 1, generator=g) < 0.3,
+                "terminated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+        },
+        batch_size=[n],
+    )
+
+
+@pytest.mark.parametrize(
+    ("overrides", "sizes"), [([], [4, 100, 100, 21]), (["experiment=report"], [2, 100, 100, 21])]
+)
+def test_q_network_layers(overrides, sizes):
+    q = q_network_for(compose_config(overrides))
+    linears = [m for m in q.modules() if isinstance(m, torch.nn.Linear)]
+    assert [linears[0].in_features] + [m.out_features for m in linears] == sizes
+
+
+@pytest.mark.parametrize("fast", [False, True])
+@pytest.mark.parametrize("double", [False, True])
+def test_dqn_loss_matches_a_hand_computation(double, fast):
+    loss_group = "loss=double_dqn" if double else "loss=dqn"
+    cfg = compose_config([loss_group, "loss.gamma=0.9", f"loss.fast={str(fast).lower()}"])
+    agent = agent_for(cfg)
+    # Make the target net differ from the online net.
+    with torch.no_grad():
+        for p in agent.loss.target_value_network_params.values(True, True):
+            p.add_(0.1 * torch.randn_like(p))
+    batch = random_batch(64, 4, 21)
+    batch["next", "terminated"] = batch["next", "done"].clone()  # some terminal steps
+    loss = agent.loss(batch.clone())["loss"]
+
+    mlp = agent.q_network.module[0]
+    q = mlp(batch["observation"]).gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1)
+    with agent.loss.target_value_network_params.to_module(agent.q_network):
+        q_target_next = mlp(batch["next", "observation"])
+    if double:
+        next_action = mlp(batch["next", "observation"]).argmax(-1, keepdim=True)
+        next_value = q_target_next.gather(-1, next_action).squeeze(-1)
+    else:
+        next_value = q_target_next.max(-1).values
+    not_terminal = (~batch["next", "terminated"]).squeeze(-1).float()
+    target = batch["next", "reward"].squeeze(-1) + 0.9 * not_terminal * next_value
+    expected = ((q - target.detach()) ** 2).mean()
+    torch.testing.assert_close(loss, expected)
+
+
+def test_soft_update_moves_the_target_by_tau():
+    cfg = compose_config(["loss.tau=0.1"])
+    agent = agent_for(cfg)
+    online = agent.loss.value_network_params.detach().clone()
+    target_before = agent.loss.target_value_network_params.detach().clone()
+    with torch.no_grad():
+        for p in agent.loss.value_network_params.values(True, True):
+            p.add_(1.0)
+    agent.target_updater.step()
+    expected = target_before.apply(lambda t, o: 0.9 * t + 0.1 * (o + 1.0), online)
+    after = agent.loss.target_value_network_params.detach()
+    for key in expected.keys(True, True):
+        torch.testing.assert_close(after[key], expected[key])
+
+
+def test_hard_update_copies_every_interval():
+    agent = agent_for(compose_config(["loss.target_update=hard", "loss.hard_update_interval=3"]))
+    with torch.no_grad():
+        for p in agent.loss.value_network_params.values(True, True):
+            p.add_(1.0)
+    key = next(iter(agent.loss.value_network_params.keys(True, True)))
+    for _ in range(2):
+        agent.target_updater.step()
+        assert not torch.equal(
+            agent.loss.target_value_network_params[key], agent.loss.value_network_params[key]
+        )
+    agent.target_updater.step()
+    torch.testing.assert_close(
+        agent.loss.target_value_network_params[key], agent.loss.value_network_params[key].detach()
+    )
+
+
+def test_update_reduces_the_loss_on_a_fixed_batch():
+    agent = agent_for(compose_config(["optim.lr=0.01"]))
+    batch = random_batch(128, 4, 21)
+    first = agent.update(batch)
+    for _ in range(50):
+        last = agent.update(batch)
+    assert last < first
+    # The loss leaves each sample's squared TD error for a prioritized buffer.
+    assert batch["td_error"].shape == (128, 1) and (batch["td_error"] >= 0).all()
+
+
+def test_egreedy_explores_only_under_random_exploration():
+    cfg = compose_config(["exploration.eps_init=1.0", "exploration.eps_end=1.0"])
+    agent = agent_for(cfg)
+    policy = make_exploration_policy(agent.q_network, exploration_for(cfg))
+    obs = TensorDict({"observation": torch.randn(500, 4)}, batch_size=[500])
+    greedy = agent.q_network(obs.clone())["action"]
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        assert torch.equal(policy(obs.clone())["action"], greedy)
+    with set_exploration_type(ExplorationType.RANDOM):
+        explored = policy(obs.clone())["action"]
+    assert (explored != greedy).float().mean() > 0.8
+    assert explored.unique().numel() == 21
+
+
+def test_epsilon_anneals_linearly_in_frames():
+    cfg = compose_config(
+        ["exploration.eps_init=1.0", "exploration.eps_end=0.1", "exploration.annealing_frames=1000"]
+    )
+    module = exploration_for(cfg)
+    module.step(500)
+    assert float(module.eps) == pytest.approx(0.55, abs=1e-4)
+    module.step(5000)
+    assert float(module.eps) == pytest.approx(0.1, abs=1e-6)
+
+
+@pytest.mark.slow  # torch.compile of the loss takes a minute or more here
+def test_compiled_updates_follow_the_eager_ones():
+    """``optim.compile=true`` computes the same loss, TD errors and steps as eager mode."""
+    agents = []
+    for compiled in (False, True):
+        torch.manual_seed(0)
+        agents.append(agent_for(compose_config([f"optim.compile={str(compiled).lower()}"])))
+    eager, compiled = agents
+    assert eager.loss_fn is None and compiled.loss_fn is not None
+    for seed in range(3):
+        batches = [random_batch(256, 4, 21, seed=seed) for _ in agents]
+        losses = [agent.update(batch) for agent, batch in zip(agents, batches, strict=True)]
+        torch.testing.assert_close(losses[1], losses[0], rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(batches[1]["td_error"], batches[0]["td_error"])
+    for key, value in eager.loss.value_network_params.items(True, True):
+        torch.testing.assert_close(compiled.loss.value_network_params[key], value)
+    for key, value in eager.loss.target_value_network_params.items(True, True):
+        torch.testing.assert_close(compiled.loss.target_value_network_params[key], value)

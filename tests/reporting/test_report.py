@@ -1,0 +1,105 @@
+"""The offline sweep dashboard, built from a real 2 x 2 sweep and opened in headless Chromium."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from circle_agent.reporting.dashboard import find_jobs, group_table, write_report
+from tests.conftest import REPO_ROOT, TINY_RUN, run_module
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    sweep_dir = tmp_path_factory.mktemp("sweep") / "sweep"
+    result = run_module(
+        "circle_agent.train",
+        [
+            "-m",
+            *TINY_RUN,
+            "reward=inverse_cap10,tangential",
+            "seed=0,1",
+            f"hydra.sweep.dir={sweep_dir}",
+        ],
+        REPO_ROOT,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return sweep_dir
+
+
+def test_report_groups_jobs_by_overrides_but_seed(sweep):
+    jobs = find_jobs(sweep)
+    assert len(jobs) == 4
+    rows = group_table({g: [j for j in jobs if j.group == g] for g in {j.group for j in jobs}})
+    assert sorted(row["group"] for row in rows) == ["reward=inverse_cap10", "reward=tangential"]
+    assert all(row["seeds"] == "2" for row in rows)
+    assert all(re.match(r"[-\d.e+]+ \[", row["radius_error"]) for row in rows)
+    # Policy-map spread from each job's figures/policy_map_final.npy; a constant omega gives 0.
+    assert all(re.match(r"[\d.e+-]+ \[", row["policy map spread (std omega)"]) for row in rows)
+
+
+def test_report_html_has_the_table_and_all_its_images(sweep, tmp_path):
+    report = write_report(sweep)
+    text = report.read_text()
+    images = re.findall(r'<img src="([^"]+)"', text)
+    assert len(images) >= 4 + 2  # four trajectories, at least two learning curves
+    for name in images:
+        assert (report.parent / name).is_file(), name
+    assert text.count("wandb sync ") == 4
+    if CHROMIUM is None:
+        if os.environ.get("CIRCLE_AGENT_REQUIRE_CHROMIUM"):
+            pytest.fail("chromium is required (.ci/run installs it)")
+        pytest.skip("chromium not installed")
+    dom = subprocess.run(
+        [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'chromium'}",
+            "--dump-dom",
+            report.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    ).stdout
+    assert f'data-images="{len(images)}/{len(images)}"' in dom  # every image loaded
+    assert '<table id="groups">' in dom and dom.count("<tr>") == 3
+
+
+def test_report_cli_and_bad_path(sweep, tmp_path):
+    result = run_module("circle_agent.report", [str(sweep)], REPO_ROOT)
+    assert result.returncode == 0 and result.stdout.strip().endswith("report.html")
+    bad = run_module("circle_agent.report", [str(tmp_path)], REPO_ROOT)
+    assert bad.returncode == 2 and str(tmp_path) in bad.stderr
+
+
+def test_report_finds_the_jobs_of_several_sweeps(tmp_path):
+    """A folder of sweeps (``outputs/multirun``) gives one report over all of them."""
+    for sweep, preset in (("a", "report_directional"), ("b", "report_uniform")):
+        for seed in (0, 1):
+            run_dir = tmp_path / sweep / f"seed{seed}"
+            (run_dir / ".hydra").mkdir(parents=True)
+            (run_dir / ".hydra" / "overrides.yaml").write_text(
+                f"- experiment={preset}\n- seed={seed}\n"
+            )
+            (run_dir / "summary.json").write_text('{"frames": 10}')
+    jobs = find_jobs(tmp_path)
+    assert len(jobs) == 4
+    assert sorted({job.group for job in jobs}) == [
+        "experiment=report_directional",
+        "experiment=report_uniform",
+    ]
+    assert sorted(job.seed for job in jobs) == ["0", "0", "1", "1"]

@@ -1,0 +1,186 @@
+"""End to end through the real entry points, with a shrunken budget."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import REPO_ROOT, TINY_RUN, run_module
+
+
+def wandb_runs(run_dir: Path) -> list[Path]:
+    return sorted((run_dir / "wandb").glob("offline-run-*"))
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("run") / "job"
+    result = run_module("circle_agent.train", [*TINY_RUN, f"hydra.run.dir={run_dir}"], REPO_ROOT)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return run_dir
+
+
+def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
+    runs = wandb_runs(trained_run)
+    assert len(runs) == 1
+    assert list(runs[0].glob("run-*.wandb")), "offline run has no data file"
+    checkpoints = trained_run / "checkpoints"
+    for name in ("latest.pt", "best.pt", "latest_trajectory.png", "best_trajectory.png"):
+        assert (checkpoints / name).is_file(), name
+    assert (checkpoints / "latest_trajectory.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((trained_run / "summary.json").read_text())
+    assert summary["frames"] >= 640 and summary["evaluations"] >= 2
+    assert (trained_run / ".hydra" / "config.yaml").is_file()
+
+
+def test_training_run_draws_the_reports_figures(trained_run):
+    figures = trained_run / "figures"
+    names = ["reward_profile", "epsilon", "returns", "trajectory", "policy_map_final"]
+    for name in names:
+        assert (figures / f"{name}.png").read_bytes()[:4] == b"\x89PNG", name
+    rows = (figures / "episodes.csv").read_text().splitlines()
+    assert rows[0] == "frames,episode,return,length,epsilon" and len(rows) > 1
+    logged = {
+        p.name.split("_")[0]
+        for p in (trained_run / "wandb").glob("offline-run-*/files/media/images/figures/*.png")
+    }
+    assert {"returns", "epsilon", "trajectory", "reward", "policy"} <= logged
+
+
+def test_evaluate_cli_prints_metrics_json(trained_run):
+    result = run_module("circle_agent.evaluate", [f"checkpoint={trained_run}"], REPO_ROOT)
+    assert result.returncode == 0, result.stderr[-2000:]
+    metrics = json.loads(result.stdout.strip().splitlines()[-1])
+    assert {"return", "radius_error", "center_offset", "laps", "circling"} <= set(metrics)
+    assert metrics["steps"] == 60  # the run's eval.steps, read back from the checkpoint
+    written = json.loads((trained_run / "checkpoints" / "eval.json").read_text())
+    assert written == metrics
+
+
+def test_evaluate_cli_accepts_overrides(trained_run):
+    result = run_module(
+        "circle_agent.evaluate",
+        [f"checkpoint={trained_run}/checkpoints/latest.pt", "eval.steps=30", "eval.window_start=5"],
+        REPO_ROOT,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert json.loads(result.stdout.strip().splitlines()[-1])["steps"] == 30
+
+
+@pytest.mark.parametrize("kind", ["missing", "corrupt"])
+def test_evaluate_cli_rejects_bad_checkpoints_with_exit_2(tmp_path, kind):
+    path = tmp_path / "model.pt"
+    if kind == "corrupt":
+        path.write_bytes(b"PK\x03\x04 not really a zip")
+    result = run_module("circle_agent.evaluate", [f"checkpoint={path}"], REPO_ROOT)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0]
+
+
+def test_multirun_gives_each_job_its_own_dir_and_wandb_run(tmp_path):
+    sweep_dir = tmp_path / "sweep"
+    result = run_module(
+        "circle_agent.train",
+        ["-m", *TINY_RUN, "seed=0,1", f"hydra.sweep.dir={sweep_dir}"],
+        REPO_ROOT,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    jobs = sorted(p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit())
+    assert [p.name for p in jobs] == ["0", "1"]
+    runs = [wandb_runs(job) for job in jobs]
+    assert all(len(r) == 1 for r in runs)
+    run_ids = {r[0].name.rsplit("-", 1)[-1] for r in runs}
+    assert len(run_ids) == 2
+    for job in jobs:
+        assert (job / "checkpoints" / "best.pt").is_file()
+
+
+def test_csv_and_none_loggers(tmp_path):
+    csv_dir, none_dir = tmp_path / "csv", tmp_path / "none"
+    for logger, run_dir in (("csv", csv_dir), ("none", none_dir)):
+        result = run_module(
+            "circle_agent.train",
+            [*TINY_RUN, f"logger={logger}", f"hydra.run.dir={run_dir}"],
+            REPO_ROOT,
+        )
+        assert result.returncode == 0, result.stderr[-3000:]
+    returns = (csv_dir / "csv" / "scalars" / "eval" / "radius_error.csv").read_text().splitlines()
+    assert len(returns) >= 2
+    assert not (csv_dir / "wandb").exists() and not (none_dir / "wandb").exists()
+    assert (none_dir / "checkpoints" / "best.pt").is_file()
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("reward=nope", "reward/nope"),  # unknown option
+        ("env.lienar_speed=0.3", "env.lienar_speed"),  # misspelled key
+        ("optim.lr=fast", "optim.lr"),  # wrong type
+        ("env.n_actions=1", "env.n_actions"),
+        ("env.omega_min=1.0", "env.omega_min"),  # empty omega range
+        ("env.linear_speed=0", "env.linear_speed"),
+        ("env.radius=0", "env.radius"),
+        ("env.radius=10", "env.radius"),  # not inside the arena
+        ("env.max_steps=0", "env.max_steps"),
+        ("replay_buffer.batch_size=200000", "replay_buffer.batch_size"),  # larger than the buffer
+        ("optim.lr=0", "optim.lr"),
+        ("loss.gamma=1.0", "loss.gamma"),
+        ("eval.interval=0", "eval.interval"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):
+    run_dir = tmp_path / "run"
+    result = run_module(
+        "circle_agent.train", [override, f"hydra.run.dir={run_dir}"], REPO_ROOT, timeout=120
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and named in lines[0], lines
+    assert not (run_dir / "checkpoints").exists() and not (run_dir / "wandb").exists()
+
+
+def test_evaluate_cli_names_both_shapes_when_the_network_does_not_fit(trained_run):
+    result = run_module(
+        "circle_agent.evaluate",
+        [f"checkpoint={trained_run}", "network.num_cells=[50,50]"],
+        REPO_ROOT,
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "size mismatch" in lines[0] and "[100, 4]" in lines[0] and "[50, 4]" in lines[0]
+
+
+@pytest.mark.parametrize("content", [b"", b"just some text\n"])
+def test_evaluate_cli_rejects_empty_and_foreign_files(tmp_path, content):
+    path = tmp_path / "model.pt"
+    path.write_bytes(content)
+    result = run_module("circle_agent.evaluate", [f"checkpoint={path}"], REPO_ROOT)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0]
+
+
+def test_a_launcher_traceback_condenses_to_its_exception_line():
+    from circle_agent.run.cli import condense
+
+    hydra_output = (
+        "Traceback (most recent call last):\n"
+        '  File "/venv/hydra/_internal/utils.py", line 220, in run_and_report\n'
+        "    return func()\n"
+        "           ^^^^^^\n"
+        '  File "/venv/ray/_private/worker.py", line 1952, in init\n'
+        "    raise ValueError(\n"
+        "ValueError: When connecting to an existing cluster, object_store_memory must not be"
+        " provided.\n"
+        "\n"
+        "Set the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace.\n"
+    )
+    assert condense(hydra_output) == (
+        "ValueError: When connecting to an existing cluster, object_store_memory must not be"
+        " provided."
+    )

@@ -1,0 +1,36 @@
+"""The default config learns to circle: a real training run against a measured budget."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from circle_agent.run.trainer import train
+from tests.conftest import compose_config
+
+pytestmark = pytest.mark.slow  # a real training run to circling
+
+SEED = 0
+FRAME_BUDGET = 150_000
+"""Seed 0 of the default config first circles after 90,112 frames on this machine with
+the pinned packages (BENCHMARKS.md; seeds 0-9 need 50k-95k); the run stops at that
+evaluation. The budget leaves room for floating-point differences on another CPU."""
+
+
+def test_default_config_reaches_circling_within_the_budget(tmp_path):
+    cfg = compose_config(
+        [
+            f"seed={SEED}",
+            f"collector.total_frames={FRAME_BUDGET}",
+            "train.stop_when=circling",
+            "train.progress_bar=false",
+            "logger=none",
+        ]
+    )
+    summary = train(cfg, tmp_path)
+    assert summary["first_circling_frames"] is not None, json.dumps(summary["final_eval"])
+    assert summary["first_circling_frames"] <= FRAME_BUDGET
+    final = summary["final_eval"]
+    assert final["circling"] and final["radius_error"] <= 0.25 and final["laps"] >= 1
+    assert (tmp_path / "checkpoints" / "best.pt").is_file()

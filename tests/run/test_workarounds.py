@@ -1,0 +1,59 @@
+"""Work-arounds for per-call costs of the pinned libraries, applied around training only."""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+import subprocess
+import sys
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from circle_agent.run.workarounds import pandas_probe_skipped
+from tests.conftest import REPO_ROOT
+
+
+def test_tensordict_outputs_do_not_search_sys_path_for_pandas_while_training(monkeypatch):
+    monkeypatch.delitem(sys.modules, "pandas", raising=False)
+    searches = []
+
+    def counting_find_spec(name, *args, **kwargs):
+        searches.append(name)
+        return None
+
+    monkeypatch.setattr(importlib.machinery.PathFinder, "find_spec", counting_find_spec)
+    with pandas_probe_skipped() as marked:
+        assert marked
+        assert importlib.util.find_spec("pandas") is None
+        TensorDict.from_any(torch.zeros(3))
+        with pytest.raises(ImportError):
+            import pandas  # noqa: F401
+    assert "pandas" not in searches
+    assert "pandas" not in sys.modules  # the marker is gone again
+
+
+def test_pandas_imported_before_is_left_alone(monkeypatch):
+    stand_in = type(sys)("pandas")
+    monkeypatch.setitem(sys.modules, "pandas", stand_in)
+    with pandas_probe_skipped() as marked:
+        assert not marked
+        assert sys.modules["pandas"] is stand_in
+    assert sys.modules["pandas"] is stand_in
+
+
+def test_import_circle_agent_changes_nothing():
+    """No side effects on import: no pandas marker, no heavy modules loaded."""
+    script = (
+        "import sys\n"
+        "before = set(sys.modules)\n"
+        "import circle_agent\n"
+        "new = set(sys.modules) - before\n"
+        "assert 'pandas' not in sys.modules, 'pandas marked'\n"
+        "assert not {'torch', 'torchrl', 'dm_control', 'hydra'} & new, sorted(new)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], cwd=REPO_ROOT, capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr

@@ -1,0 +1,76 @@
+"""The direct MuJoCo evaluation rollout drives exactly what TorchRL's ``env.rollout`` drives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from circle_agent.dqn.network import q_value_net
+from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
+from tests.conftest import compose_config, constant_q_network_for, q_network_for, task_for
+
+STRAIGHT_AHEAD = 10
+"""Index of omega = 0 on the default 21-value grid."""
+
+
+def both_evaluations(overrides: list[str], network=None):
+    torch.manual_seed(3)
+    direct_cfg = compose_config([*overrides, "eval.rollout=mujoco"])
+    torchrl_cfg = compose_config([*overrides, "eval.rollout=torchrl"])
+    network = network or q_network_for(direct_cfg)
+    evaluations = []
+    for cfg in (direct_cfg, torchrl_cfg):
+        evaluator = task_for(cfg).make_evaluator()
+        try:
+            evaluations.append(evaluator(network, q_value_net(network)))
+        finally:
+            evaluator.close()
+    return evaluations
+
+
+@pytest.mark.parametrize("obs", ["xy_heading", "xy"])
+def test_same_trajectory_return_and_metrics(obs):
+    direct, reference = both_evaluations([f"env.obs={obs}", "eval.steps=400"])
+    assert direct.trajectory.shape == (401, 2)
+    # Every action is the same: the float64 path, rounded as DoubleToFloat
+    # rounds it, is the TorchRL path bit for bit.
+    assert reference.trajectory.dtype == np.float32
+    np.testing.assert_array_equal(direct.trajectory.astype(np.float32), reference.trajectory)
+    np.testing.assert_array_equal(direct.headings.astype(np.float32), reference.headings)
+    # A random network turns: the path is not a straight line.
+    assert np.ptp(direct.headings[:, 0]) > 0.1
+    assert direct.episode_return == pytest.approx(reference.episode_return, rel=1e-5)
+    assert direct.as_dict() == pytest.approx(reference.as_dict(), rel=1e-5)
+
+
+def test_leaving_the_arena_ends_both_rollouts_at_the_same_step():
+    cfg = compose_config(["eval.steps=600"])
+    direct, reference = both_evaluations(
+        ["eval.steps=600"], network=constant_q_network_for(cfg, STRAIGHT_AHEAD)
+    )
+    # 10 m at 0.3 m/s: 333 steps and a few until the robot is past x = 10.
+    assert 330 < len(direct.trajectory) - 1 < 600
+    assert direct.trajectory[-1, 0] > 10.0
+    np.testing.assert_array_equal(direct.trajectory.astype(np.float32), reference.trajectory)
+
+
+def test_direct_rollout_reports_leaving_the_arena():
+    cfg = compose_config(["eval.steps=600"])
+    task = task_for(cfg)
+    rollout = GreedyRollout(
+        task.robot_kwargs(evaluation=True), task.action_values, task.observation
+    )
+    try:
+        path = rollout(q_value_net(constant_q_network_for(cfg, STRAIGHT_AHEAD)), 600)
+        assert path.left_arena
+        assert len(path.rewards) == len(path.positions) - 1
+        # omega 0.1: the R = 3 m circle
+        turning = rollout(q_value_net(constant_q_network_for(cfg, 11)), 600)
+    finally:
+        rollout.close()
+    assert not turning.left_arena
+    assert len(turning.positions) == 601
+    # From the origin facing +x, turning left at v / omega = 3 m: centre (0, 3).
+    radii = np.linalg.norm(turning.positions - np.array([0.0, 3.0]), axis=1)
+    assert radii[100:].mean() == pytest.approx(3.0, abs=0.05)

@@ -1,0 +1,76 @@
+"""The Gymnasium face of the task: Gymnasium's checker, and the same physics and
+reward as the dm_control task."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from circle_agent.tasks.turtlebot import domain as turtlebot
+from circle_agent.tasks.turtlebot.actions import omega_grid
+
+ENV = "circle_agent.tasks.turtlebot.gym_env:circle_agent/TurtleBotCircle-v0"
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"discrete": False}, {"obs": "xy"}])
+def test_gymnasium_env_checker_passes(kwargs):
+    env = gym.make(ENV, **kwargs)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("discrete", [True, False])
+def test_same_trajectory_as_the_dm_control_task(discrete):
+    rng = np.random.default_rng(0)
+    indices = rng.integers(0, 21, size=200)
+    omegas = omega_grid(-1.0, 1.0, 21).numpy()[indices]
+    env = gym.make(ENV, discrete=discrete)
+    env.reset(seed=0)
+    reference = turtlebot.load()
+    reference.reset()
+    for index, omega in zip(indices, omegas, strict=True):
+        _, reward, *_ = env.step(index if discrete else np.array([omega]))
+        timestep = reference.step([omega])
+        np.testing.assert_array_equal(
+            env.unwrapped.physics.robot_position(), reference.physics.robot_position()
+        )
+        assert reward == timestep.reward
+
+
+def test_observation_termination_and_truncation():
+    env = gym.make(ENV, obs="xy_heading", max_steps=30)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(obs, [0.0, 0.0, 1.0, 0.0], atol=1e-9)
+    ends = []
+    for _ in range(30):
+        obs, _, terminated, truncated, info = env.step(10)  # omega 0: straight on
+        ends.append(terminated or truncated)
+    assert truncated and not terminated and ends.index(True) == 29
+    # The policy's float32 observation of the float64 position.
+    np.testing.assert_allclose(obs[:2], info["position"] / 3.0, rtol=1e-6)
+    leaving = gym.make(ENV, max_steps=1000)
+    leaving.reset(seed=0)
+    for _ in range(400):
+        *_, terminated, truncated, info = leaving.step(10)
+        if terminated or truncated:
+            break
+    assert terminated and info["position"][0] > 10.0
+
+
+def test_random_heading_follows_the_reset_seed():
+    env = gym.make(ENV, random_heading=True)
+    first = env.reset(seed=5)[0]
+    assert np.array_equal(first, env.reset(seed=5)[0])
+    assert not np.array_equal(first, env.reset(seed=6)[0])
+
+
+def test_torchrl_gymenv_can_use_it():
+    from torchrl.envs import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    import circle_agent.tasks.turtlebot.gym_env  # noqa: F401  (registers the id)
+
+    env = GymEnv("circle_agent/TurtleBotCircle-v0")
+    check_env_specs(env)
+    assert env.rollout(5)["observation"].shape == (5, 4)

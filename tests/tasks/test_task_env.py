@@ -1,0 +1,108 @@
+"""The TorchRL adaptation: action grid, reward transform, observation, specs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from circle_agent.run.config import CONF_DIR
+from circle_agent.tasks.turtlebot.actions import DiscreteOmegaAction, omega_grid
+from tests.conftest import ONE_ROBOT_FROM_THE_ORIGIN, compose_config, env_for, task_for
+
+
+def test_action_grid_is_exactly_the_reports_grid():
+    grid = omega_grid(-1.0, 1.0, 21).tolist()
+    assert grid == [round(-1.0 + 0.1 * i, 1) for i in range(21)]
+    assert grid[10] == 0.0 and grid[11] == 0.1  # the target circle's omega, exactly
+
+
+def test_action_transform_maps_index_to_omega():
+    transform = DiscreteOmegaAction(-1.0, 1.0, 21)
+    td = TensorDict({"action": torch.tensor([0, 10, 11, 20])}, batch_size=[4])
+    omega = transform.inv(td)["action"]
+    assert omega.shape == (4, 1)
+    assert omega.squeeze(-1).tolist() == [-1.0, 0.0, 0.1, 1.0]
+
+
+def test_env_exposes_a_categorical_action_and_drives_the_chosen_omega():
+    env = env_for(compose_config(ONE_ROBOT_FROM_THE_ORIGIN))
+    spec = env.action_spec
+    assert type(spec).__name__ == "Categorical" and spec.space.n == 21 and spec.shape == ()
+    td = env.reset()
+    for _ in range(20):
+        td["action"] = torch.tensor(15)  # omega = 0.5
+        td = env.step(td)["next"]
+    assert float(td["velocity"][2]) == pytest.approx(0.5, rel=0.02)
+
+
+def _options(group: str) -> list[list[str]]:
+    return [[f"{group}={path.stem}"] for path in sorted((Path(CONF_DIR) / group).glob("*.yaml"))]
+
+
+OPTIONS = [
+    [],
+    ONE_ROBOT_FROM_THE_ORIGIN,
+    ["env.obs=xy"],
+    ["env.random_heading=false"],
+    ["env.n_actions=5", "env.omega_min=-0.5"],
+    *_options("env"),
+    *_options("reward"),
+    *_options("experiment"),
+]
+"""Every option that changes the environment: its own and each reward and preset."""
+
+
+@pytest.mark.parametrize("overrides", OPTIONS, ids=lambda o: ",".join(o) or "default")
+def test_check_env_specs_passes(overrides):
+    env = env_for(compose_config(overrides), seed=0)
+    check_env_specs(env)
+
+
+@pytest.mark.parametrize(("overrides", "scale"), [([], 3.0), (["env.position_scale=10"], 10.0)])
+def test_observation_is_scaled_position_and_heading(overrides, scale):
+    env = env_for(compose_config(overrides))
+    td = env.rollout(30)
+    expected = torch.cat([td["next", "position"] / scale, td["next", "heading"]], dim=-1)
+    torch.testing.assert_close(td["next", "observation"], expected)
+    xy = env_for(compose_config(["env.obs=xy"])).rollout(5)
+    assert xy["observation"].shape[-1] == 2
+
+
+def test_reward_is_the_configured_variant():
+    cfg = compose_config(["reward=inverse_cap2_floor"])
+    td = env_for(cfg).rollout(50)
+    expected = task_for(cfg).reward(td["next", "position"].double()).float().unsqueeze(-1)
+    torch.testing.assert_close(td["next", "reward"], expected)
+    assert td["next", "reward"].dtype == torch.float32
+
+
+def test_episode_is_truncated_at_max_steps():
+    env = env_for(compose_config([*ONE_ROBOT_FROM_THE_ORIGIN, "env.max_steps=40"]))
+    td = env.rollout(100, break_when_any_done=True)
+    assert td.shape == (40,)
+    assert td["next", "truncated"][-1].item() and not td["next", "terminated"][-1].item()
+    assert td["next", "step_count"][-1].item() == 40
+    assert td["next", "episode_reward"][-1].item() == pytest.approx(
+        td["next", "reward"].sum().item(), rel=1e-5
+    )
+
+
+def test_leaving_the_arena_terminates():
+    env = env_for(compose_config([*ONE_ROBOT_FROM_THE_ORIGIN, "env.max_steps=1000"]))
+    td = env.reset()
+    steps = []
+    while True:
+        td["action"] = torch.tensor(10)  # omega = 0: straight out of the arena
+        td = env.step(td)
+        steps.append(td)
+        if td["next", "done"].item():
+            break
+        td = td["next"]
+    last = steps[-1]["next"]
+    assert last["terminated"].item() and not last["truncated"].item()
+    assert last["position"][0].item() > 10.0
+    assert len(steps) < 400
