@@ -56,8 +56,16 @@ def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -
         num_cells=list(network.num_cells),
         activation_class=ACTIVATIONS[network.activation.name],
     )
+    return q_value_actor(mlp, n_actions)
+
+
+def q_value_actor(action_values: nn.Module, n_actions: int) -> QValueActor:
+    """A greedy policy (TensorDict module) around any ``observation -> [n_actions]`` module:
+    a Q network's MLP, or a hand-written controller scored like one (the task's oracle)."""
     return QValueActor(
-        module=mlp, in_keys=[POLICY_OBSERVATION_KEY], spec=Composite(action=action_spec(n_actions))
+        module=action_values,
+        in_keys=[POLICY_OBSERVATION_KEY],
+        spec=Composite(action=action_spec(n_actions)),
     )
 
 

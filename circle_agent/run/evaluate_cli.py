@@ -1,23 +1,29 @@
 """The ``python -m circle_agent.evaluate`` CLI: a checkpoint's greedy evaluation.
 
     python -m circle_agent.evaluate checkpoint=PATH [eval.steps=3000 ...]
+    python -m circle_agent.evaluate policy=oracle [out=DIR] [env.radius=2 ...]
 
 ``PATH`` is a checkpoint file or a run dir (its ``checkpoints/best.pt``).
-Overrides use the config's dotted keys. The metrics are printed as one JSON
-object on the last stdout line and written to ``eval.json`` (with the
-trajectory PNG ``eval_trajectory.png``) beside the checkpoint. A missing or
-unreadable checkpoint, or a bad override, exits with code 2 and one line.
+Overrides use the config's dotted keys. ``policy=oracle`` evaluates the
+task's hand-written controller instead (``Task.oracle``) on the config
+composed from ``conf/`` with the overrides (Hydra's ``group=option`` too),
+through the same evaluation code; its files go to ``out`` (default
+``outputs/oracle``). The metrics are printed as one JSON object on the last
+stdout line and written to ``eval.json`` (with the trajectory PNG
+``eval_trajectory.png``) beside the checkpoint. A missing or unreadable
+checkpoint, or a bad override, exits with code 2 and one line.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from circle_agent.dqn.network import q_value_net
+from circle_agent.dqn.network import q_value_actor, q_value_net
 from circle_agent.reporting.video import save_video
 from circle_agent.run.checkpoint import (
     CheckpointLoadError,
@@ -25,50 +31,86 @@ from circle_agent.run.checkpoint import (
     read_config,
     resolve_checkpoint,
 )
-from circle_agent.run.config import ConfigError, validate
+from circle_agent.run.config import CONF_DIR, ConfigError, validate
 from circle_agent.tasks.registry import make_task
 
+ORACLE_OUT = Path("outputs/oracle")
+"""Where ``policy=oracle`` writes its files unless ``out=DIR`` says otherwise."""
 
-def _parse_overrides(args: list[str]) -> tuple[str, list[str]]:
-    checkpoint, overrides = None, []
+
+def _parse_overrides(args: list[str]) -> tuple[dict[str, str], list[str]]:
+    """(the CLI's own keys: checkpoint, policy, out; the config overrides)."""
+    own, overrides = {}, []
     for arg in args:
         key, sep, value = arg.partition("=")
         if not sep:
             raise ConfigError(f"{arg!r}: expected key=value (e.g. checkpoint=PATH)")
-        if key == "checkpoint":
-            checkpoint = value
+        if key in ("checkpoint", "policy", "out"):
+            own[key] = value
         else:
             overrides.append(arg)
-    if not checkpoint:
+    policy = own.get("policy", "checkpoint")
+    if policy not in ("checkpoint", "oracle"):
+        raise ConfigError(f"policy: expected checkpoint or oracle (got {policy!r})")
+    if policy == "checkpoint" and not own.get("checkpoint"):
         raise ConfigError("checkpoint: missing; usage: checkpoint=PATH [key=value ...]")
-    return checkpoint, overrides
+    if policy == "oracle" and "checkpoint" in own:
+        raise ConfigError("checkpoint: not used with policy=oracle")
+    return own, overrides
+
+
+def _compose(overrides: list[str]) -> DictConfig:
+    """The config composed from ``conf/`` with ``overrides``, as training composes it."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+
+    try:
+        with initialize_config_dir(str(CONF_DIR), version_base=None):
+            return compose("config", overrides=overrides)
+    except HydraException as error:
+        raise ConfigError(str(error).splitlines()[0]) from None
+
+
+def _load(own: dict[str, str], overrides: list[str]):
+    """(policy, cfg, task, dir for the files) of a checkpoint or of the task's oracle."""
+    if own.get("policy") == "oracle":
+        cfg = validate(_compose(overrides))
+        task = make_task(cfg)
+        try:
+            oracle = task.oracle()
+        except ValueError as error:
+            raise ConfigError(str(error)) from None
+        out = Path(own.get("out", ORACLE_OUT))
+        out.mkdir(parents=True, exist_ok=True)
+        return q_value_actor(oracle, task.n_actions), cfg, task, out, "oracle"
+    path = resolve_checkpoint(own["checkpoint"])
+    cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
+    validate(cfg)
+    policy, cfg = load_policy(path, cfg)
+    return policy, cfg, make_task(cfg), path.parent, path.name
 
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point (``circle-agent-eval``); returns the exit code."""
     try:
-        checkpoint, overrides = _parse_overrides(sys.argv[1:] if argv is None else argv)
-        path = resolve_checkpoint(checkpoint)
-        cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
-        validate(cfg)
-        policy, cfg = load_policy(path, cfg)
+        own, overrides = _parse_overrides(sys.argv[1:] if argv is None else argv)
+        policy, cfg, task, out, name = _load(own, overrides)
     except (CheckpointLoadError, ConfigError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except OmegaConfBaseException as error:
         print(f"error: override {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
-    task = make_task(cfg)
     evaluator = task.make_evaluator()
     try:
         result = evaluator(policy, q_value_net(policy))
     finally:
         evaluator.close()
     metrics = result.as_dict()
-    (path.parent / "eval.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    (out / "eval.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if cfg.eval.video:
-        save_video(result, cfg.env, cfg.eval, path.parent / "eval_rollout.gif")
-    title = f"{path.name}: {result.metrics.label()}"
-    task.evaluation_figure(result, path.parent / "eval_trajectory.png", policy, title)
+        save_video(result, cfg.env, cfg.eval, out / "eval_rollout.gif")
+    title = f"{name}: {result.metrics.label()}"
+    task.evaluation_figure(result, out / "eval_trajectory.png", policy, title)
     print(json.dumps(metrics))
     return 0

@@ -78,6 +78,11 @@ class Task(ABC):
     ) -> Path:
         """The picture of an evaluation (the driven path, a Q table, ...)."""
 
+    def oracle(self) -> torch.nn.Module:
+        """A hand-written controller scored like a Q network (observation ->
+        ``[n_actions]``), the reference a learned policy is measured against."""
+        raise ValueError(f"policy=oracle: env={self.name} has no oracle controller")
+
     def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str] | None:
         """Policy observations at planar ``positions`` ``[N, 2]`` and a note on what
         else they assume, or ``None`` for a task without a plane to map."""

@@ -31,6 +31,7 @@ from circle_agent.tasks.turtlebot.observation import (
     PolicyObservation,
     PolicyObservationTransform,
 )
+from circle_agent.tasks.turtlebot.oracle import CircleOracle
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
 
 
@@ -131,6 +132,17 @@ class TurtleBotTask(Task):
             window_start=self.eval_cfg.window_start,
             title=title,
         )
+
+    def oracle(self) -> CircleOracle:
+        """The feedback controller of :mod:`.oracle` on this task's omega grid; it reads
+        the true heading, so the observation must carry it."""
+        if "heading" not in self.observation.keys:
+            raise ValueError(
+                f"policy=oracle: needs the heading in the observation, env.obs=xy_heading "
+                f"(got env.obs={self.env_cfg.obs.name})"
+            )
+        env = self.env_cfg
+        return CircleOracle(self.action_values, env.radius, env.linear_speed, env.position_scale)
 
     def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str]:
         """With a heading in the observation, each position is seen with the heading
