@@ -1,0 +1,182 @@
+"""What a study's job dir holds, read back from the files the training app writes.
+
+A job dir ``<study dir>/<arm>/seed<k>/`` has ``.hydra/overrides.yaml`` (the
+job's overrides), ``.hydra/config.yaml`` (its composed config) and, once the
+run has ended, ``summary.json``. A job is *finished* when ``summary.json`` is
+valid and the run reached its budget (``frames >= collector.total_frames``)
+or stopped at its first success (``train.stop_when``); a run stopped by a
+signal writes ``summary.json`` too, with fewer frames, and is *unfinished*.
+A job dir whose recorded overrides are not the ones the study asks for is a
+*mismatch*: it was made by another command and is never reused.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from circle_agent.study.spec import DISPLAY_ONLY, StudyError, parse_overrides
+
+SUMMARY = "summary.json"
+SCALARS = "scalars.csv"
+OVERRIDES = Path(".hydra") / "overrides.yaml"
+CONFIG = Path(".hydra") / "config.yaml"
+SUMMARY_KEYS = {
+    "frames": (int,),
+    "episodes": (int,),
+    "wall_time_s": (int, float),
+    "first_circling_frames": (int, type(None)),
+    "first_circling_wall_time_s": (int, float, type(None)),
+    "circling_rate": (int, float),
+    "final_eval": (dict,),
+}
+FINAL_EVAL_KEYS = {"radius_error", "center_offset", "circling"}
+
+MISSING, FINISHED, UNFINISHED, DAMAGED, MISMATCH = (
+    "missing", "finished", "unfinished", "damaged", "mismatch"
+)
+
+
+@dataclass
+class Job:
+    """One job dir and what was found in it."""
+
+    path: Path
+    state: str
+    reason: str = ""
+    summary: dict[str, Any] | None = None
+    config: dict[str, Any] | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.state == FINISHED
+
+
+def _as_dict(overrides: list[str], where: str) -> dict[str, Any]:
+    values = {}
+    for override in parse_overrides(overrides, where):
+        key = override.get_key_element()
+        if override.key_or_group not in DISPLAY_ONLY:
+            values[key] = override.value()
+    return values
+
+
+def override_difference(recorded: list[str], asked: list[str], where: str) -> str | None:
+    """The first override that differs between a job's record and the study's ask."""
+    old, new = _as_dict(recorded, where), _as_dict(asked, "the study")
+    for key in [*new, *(key for key in old if key not in new)]:
+        if key not in old:
+            return f"{key}={new[key]} is asked but was not set"
+        if key not in new:
+            return f"{key}={old[key]} was set but is not asked"
+        if old[key] != new[key]:
+            return f"{key}={old[key]} was set, {key}={new[key]} is asked"
+    return None
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        return None
+
+
+def read_summary(path: Path) -> tuple[dict[str, Any] | None, str]:
+    """A job's ``summary.json`` checked for the keys a study reads, or the reason it is not."""
+    try:
+        summary = json.loads((path / SUMMARY).read_text())
+    except FileNotFoundError:
+        return None, f"no {SUMMARY}"
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        return None, f"{SUMMARY} is not valid JSON ({error})"
+    if not isinstance(summary, dict):
+        return None, f"{SUMMARY} is not a JSON object"
+    for key, types in SUMMARY_KEYS.items():
+        if key not in summary or isinstance(summary[key], bool) or (
+            not isinstance(summary[key], types)
+        ):
+            return None, f"{SUMMARY} has no valid {key!r}"
+    missing = FINAL_EVAL_KEYS - set(summary["final_eval"])
+    if missing:
+        return None, f"{SUMMARY}: final_eval has no {sorted(missing)[0]!r}"
+    return summary, ""
+
+
+def _budget(config: Any) -> tuple[int, bool, int] | None:
+    """``(collector.total_frames, stops at first success, env.num_robots)`` of a config."""
+    try:
+        budget = int(config["collector"]["total_frames"])
+        stops = str(config["train"]["stop_when"]) != "never"
+        robots = int(config["env"]["num_robots"])
+    except (TypeError, KeyError, ValueError):
+        return None
+    return budget, stops, robots
+
+
+def budget_frames(job: Job) -> int:
+    return int(job.config["collector"]["total_frames"])
+
+
+def num_robots(job: Job) -> int:
+    return max(int(job.config["env"]["num_robots"]), 1)
+
+
+def inspect_job(path: Path, asked: list[str]) -> Job:
+    """The state of the job dir ``path`` for a job with overrides ``asked``."""
+    if not path.exists():
+        return Job(path, MISSING)
+    recorded = _read_yaml(path / OVERRIDES)
+    if not isinstance(recorded, list):
+        return Job(path, DAMAGED, f"no readable {OVERRIDES}")
+    try:
+        difference = override_difference(recorded, asked, str(path / OVERRIDES))
+    except StudyError as error:
+        return Job(path, DAMAGED, str(error))
+    if difference:
+        return Job(path, MISMATCH, difference)
+    config = _read_yaml(path / CONFIG)
+    facts = _budget(config)
+    if facts is None:
+        return Job(path, DAMAGED, f"no readable {CONFIG}")
+    summary, reason = read_summary(path)
+    if summary is None:
+        state = UNFINISHED if reason == f"no {SUMMARY}" else DAMAGED
+        return Job(path, state, reason, config=config)
+    budget, stops, _ = facts
+    success = bool(summary["final_eval"]["circling"])
+    if summary["frames"] < budget and not (stops and success):
+        reason = f"stopped at {summary['frames']} of {budget} frames"
+        return Job(path, UNFINISHED, reason, summary, config)
+    return Job(path, FINISHED, "", summary, config)
+
+
+def set_aside(path: Path) -> Path:
+    """Rename an unfinished or damaged job dir to ``<dir>.incomplete-<n>`` (n unused)."""
+    n = 1
+    while (target := path.with_name(f"{path.name}.incomplete-{n}")).exists():
+        n += 1
+    path.rename(target)
+    return target
+
+
+def read_series(path: Path, names: set[str]) -> dict[str, list[tuple[int, float]]]:
+    """``{name: [(step, value), ...]}`` of the named scalars in a job's ``scalars.csv``
+    (``step,name,value`` rows); empty when the file is missing or unreadable.
+
+    A reader of its own: the training app's (``circle_agent.loggers``) imports
+    torchrl, which a study process has no use for.
+    """
+    series: dict[str, list[tuple[int, float]]] = {name: [] for name in names}
+    try:
+        with (path / SCALARS).open(newline="") as file:
+            for row in csv.DictReader(file):
+                if row.get("name") in names:
+                    series[row["name"]].append((int(row["step"]), float(row["value"])))
+    except (OSError, ValueError, TypeError, KeyError, csv.Error):
+        return {name: [] for name in names}
+    return series

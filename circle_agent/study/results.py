@@ -1,0 +1,237 @@
+"""A study's ``results.csv`` (one row per arm x seed) and ``summary.json`` (the statistics).
+
+Columns of ``results.csv``:
+
+- ``circled``: the run circled in an evaluation within its budget;
+- ``frames_to_circling``, ``wall_s_to_circling``: frames and wall-clock seconds
+  (start-up included) at the first circling evaluation; empty when censored;
+- ``episodes_to_circling``: episodes per robot at the first circling
+  evaluation, i.e. the run's ``train/episodes`` (every finished episode of all
+  ``env.num_robots`` robots) at that step divided by ``env.num_robots``; with
+  32 robots, 2 episodes per robot are 64 finished episodes;
+- ``final_radius_error``, ``final_center_offset``: the last evaluation (m);
+- ``circling_rate``: share of evaluations from the first circling one on
+  that circle; empty if the run never circled;
+- ``budget_frames``, ``wall_s``, ``episodes``: the run's budget, its wall time
+  and its episodes per robot at the end (the censoring values).
+
+Censoring: a seed that never circled has no time to circling; it is known only
+to be above what the run spent. It is not dropped: for the IQM, its CI and the
+probability of improvement it counts at the budget (frames), at the run's
+wall time (seconds) and at its final episodes per robot (episodes). These are
+lower bounds of the true values, so an arm's IQM is optimistic when some of its
+seeds failed; the success rate beside it says how many did.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from circle_agent.study.jobs import Job, budget_frames, num_robots, read_series
+from circle_agent.study.spec import Study
+
+COLUMNS = [
+    "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
+    "episodes_to_circling", "final_radius_error", "final_center_offset", "circling_rate",
+    "budget_frames", "wall_s", "episodes",
+]
+CENSORED = {
+    "frames_to_circling": "budget_frames",
+    "wall_s_to_circling": "wall_s",
+    "episodes_to_circling": "episodes",
+}
+"""Time-to-circling metrics and the column each is censored at."""
+COMPLETE = ["final_radius_error", "final_center_offset"]
+LOWER_IS_BETTER = ["frames_to_circling", "episodes_to_circling", "final_radius_error"]
+"""Metrics compared with the reference arm by the probability of improvement."""
+CENSORING_NOTE = (
+    "A seed that never circled within its budget is censored: its frames, wall seconds and "
+    "episodes to circling count at the budget, its run's wall time and its final episodes per "
+    "robot. These are lower bounds, so the IQM of an arm with failures is optimistic; read it "
+    "with the success rate. No seed is dropped. circling_rate is over the seeds that circled."
+)
+EPISODES_NOTE = (
+    "episodes_to_circling: episodes per robot, the run's finished episodes of all robots "
+    "(train/episodes) at the first circling evaluation divided by env.num_robots."
+)
+
+
+def episodes_at(job: Job, frames: int) -> float | None:
+    """Episodes per robot at the last ``train/episodes`` log at or before ``frames``."""
+    logged = read_series(job.path, {"train/episodes"})["train/episodes"]
+    before = [value for step, value in logged if step <= frames]
+    return before[-1] / num_robots(job) if before else None
+
+
+def _episodes_to_circling(job: Job, frames: int) -> float | None:
+    episodes = episodes_at(job, frames)
+    if episodes is None:
+        print(f"warning: {job.path}: no train/episodes in scalars.csv; episodes_to_circling "
+              "counts at the run's final episodes", file=sys.stderr)
+    return episodes
+
+
+def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:
+    """The ``results.csv`` row of a finished job."""
+    summary = job.summary
+    first = summary["first_circling_frames"]
+    circled = first is not None
+    final = summary["final_eval"]
+    return {
+        "arm": arm,
+        "seed": seed,
+        "circled": circled,
+        "frames_to_circling": first,
+        "wall_s_to_circling": summary["first_circling_wall_time_s"] if circled else None,
+        "episodes_to_circling": _episodes_to_circling(job, first) if circled else None,
+        "final_radius_error": float(final["radius_error"]),
+        "final_center_offset": float(final["center_offset"]),
+        "circling_rate": float(summary["circling_rate"]) if circled else None,
+        "budget_frames": budget_frames(job),
+        "wall_s": float(summary["wall_time_s"]),
+        "episodes": summary["episodes"] / num_robots(job),
+    }
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path`` and rename it over ``path``."""
+    staging = path.with_name(f".{path.name}.tmp")
+    staging.write_text(text)
+    os.replace(staging, path)
+
+
+def results_csv(rows: list[dict[str, Any]]) -> str:
+    from io import StringIO
+
+    out = StringIO()
+    writer = csv.DictWriter(out, COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({key: "" if row[key] is None else row[key] for key in COLUMNS})
+    return out.getvalue()
+
+
+def censored(rows: list[dict[str, Any]], metric: str) -> np.ndarray:
+    """Per-seed values of a time-to-circling metric, a failed seed at its censoring value
+    (as is a circled seed whose value could not be read: its ``scalars.csv`` is gone)."""
+    column = CENSORED[metric]
+    return np.array(
+        [row[column] if row[metric] is None else row[metric] for row in rows], dtype=float
+    )
+
+
+def arm_scores(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Every seed's score of each metric that has one for every seed."""
+    scores = {metric: censored(rows, metric) for metric in CENSORED}
+    scores.update({metric: np.array([row[metric] for row in rows], float) for metric in COMPLETE})
+    return scores
+
+
+def _arm_summary(rows: list[dict[str, Any]], reps: int) -> dict[str, Any]:
+    from circle_agent.reporting import statistics
+
+    if not rows:
+        return {"n": 0, "success_rate": None, "metrics": {}}
+    success = statistics.success_rate(np.array([row["circled"] for row in rows]))
+    estimates = statistics.iqm_estimates(arm_scores(rows), reps=reps)
+    metrics = {}
+    for metric, estimate in estimates.items():
+        entry = {"iqm": estimate.value, "ci95": [estimate.low, estimate.high], "n": len(rows)}
+        if metric in CENSORED:
+            entry["censored"] = sum(not row["circled"] for row in rows)
+        metrics[metric] = entry
+    rates = [row["circling_rate"] for row in rows if row["circled"]]
+    if rates:
+        rate = statistics.iqm_estimates({"circling_rate": np.array(rates)}, reps=reps)
+        rate = rate["circling_rate"]
+        metrics["circling_rate"] = {"iqm": rate.value, "ci95": [rate.low, rate.high],
+                                    "n": len(rates)}
+    else:
+        metrics["circling_rate"] = None
+    return {
+        "n": len(rows),
+        "success_rate": {**success.as_dict(), "successes": int(success.value * len(rows))},
+        "metrics": metrics,
+    }
+
+
+def _improvements(study: Study, by_arm: dict[str, list[dict]], reps: int) -> dict[str, Any]:
+    """P(arm better than the reference) per metric; better is lower for all of them."""
+    from circle_agent.reporting import statistics
+
+    reference = by_arm.get(study.reference) or []
+    result: dict[str, Any] = {}
+    if not reference:
+        return result
+    reference_scores = arm_scores(reference)
+    for metric in LOWER_IS_BETTER:
+        result[metric] = {}
+        for arm, rows in by_arm.items():
+            if arm == study.reference or not rows:
+                continue
+            estimate = statistics.probability_of_improvement(
+                arm_scores(rows)[metric], reference_scores[metric],
+                lower_is_better=True, reps=reps,
+            )
+            result[metric][arm] = estimate.as_dict()
+    return result
+
+
+def summarise(
+    study: Study,
+    study_dir: Path,
+    rows: list[dict[str, Any]],
+    missing: dict[str, list[int]],
+    reps: int,
+) -> dict[str, Any]:
+    """``summary.json``'s content: per arm the IQM [95% CI] of each metric, the success
+    rate [95% CI] and the seeds; the probability of improvement over the reference."""
+    from circle_agent.reporting.statistics import CONFIDENCE
+
+    by_arm = {arm.name: [row for row in rows if row["arm"] == arm.name] for arm in study.arms}
+    arms = {}
+    for arm in study.arms:
+        arm_rows = by_arm[arm.name]
+        arms[arm.name] = {
+            "overrides": list(arm.overrides),
+            "seeds": [row["seed"] for row in arm_rows],
+            "missing_seeds": missing.get(arm.name, []),
+            **_arm_summary(arm_rows, reps),
+        }
+    return {
+        "study": study.name,
+        "study_dir": str(study_dir),
+        "reference": study.reference,
+        "confidence": CONFIDENCE,
+        "bootstrap": {
+            "reps": reps,
+            "method": "percentile",
+            "resampling": "rliable stratified bootstrap over the seeds of an arm (one task)",
+        },
+        "success_rate_interval": "Wilson score",
+        "censoring": CENSORING_NOTE,
+        "episodes": EPISODES_NOTE,
+        "arms": arms,
+        "probability_of_improvement": {
+            "meaning": (
+                f"P(a seed of the arm scores lower than a seed of {study.reference}), "
+                "ties counted half; censored values as above"
+            ),
+            **_improvements(study, by_arm, reps),
+        },
+    }
+
+
+def write_outputs(study_dir: Path, rows: list[dict[str, Any]], summary: dict[str, Any]) -> Path:
+    """Write ``results.csv`` and ``summary.json`` into ``study_dir``; returns the latter."""
+    write_atomically(study_dir / "results.csv", results_csv(rows))
+    path = study_dir / "summary.json"
+    write_atomically(path, json.dumps(summary, indent=2) + "\n")
+    return path

@@ -1,0 +1,191 @@
+"""Run a study: each arm's unfinished seeds as one Hydra multirun of the training app.
+
+For an arm the runner starts, in a subprocess::
+
+    python -m circle_agent.train -m seed=<unfinished seeds> <study, arm and command-line
+        overrides> train.progress_bar=false [hydra overrides]
+        hydra.sweep.dir=<study dir>/<arm> hydra.sweep.subdir=seed${seed}
+
+so the job dirs are ``<study dir>/<arm>/seed<k>/`` and any Hydra launcher
+(``hydra/launcher=joblib``, ``ray_cluster``, ``submitit_slurm``) runs them. Its
+output goes to ``<study dir>/<arm>/study.log``. Before anything starts, every
+existing job dir is checked: finished jobs are skipped, a job dir made with
+other overrides stops the study (exit 2, nothing touched), and unfinished or
+damaged ones are renamed ``seed<k>.incomplete-<n>`` and run again. A failed
+job does not stop the study; it is named at the end and the exit code is 1.
+SIGINT/SIGTERM are passed to the running sweep, whose jobs stop after their
+current batch; the same command later redoes them.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from circle_agent.study.jobs import DAMAGED, MISMATCH, MISSING, Job, inspect_job, set_aside
+from circle_agent.study.spec import Arm, Options, Study, StudyError, job_overrides
+
+SAFE_PATH = re.compile(r"^[A-Za-z0-9_./-]+$")
+
+
+@dataclass
+class ArmPlan:
+    arm: Arm
+    overrides: list[str]
+    jobs: dict[int, Job] = field(default_factory=dict)
+
+    def asked(self, seed: int) -> list[str]:
+        return [f"seed={seed}", *self.overrides]
+
+    @property
+    def unfinished(self) -> list[int]:
+        return [seed for seed, job in self.jobs.items() if not job.finished]
+
+
+def inspect_arms(study: Study, options: Options) -> list[ArmPlan]:
+    """Every job of the study as it stands on disk."""
+    plans = []
+    for arm in study.arms:
+        plan = ArmPlan(arm, job_overrides(arm, options))
+        for seed in range(arm.seeds):
+            path = options.dir / arm.name / f"seed{seed}"
+            plan.jobs[seed] = inspect_job(path, plan.asked(seed))
+        plans.append(plan)
+    return plans
+
+
+def refuse_mismatches(plans: list[ArmPlan]) -> None:
+    for plan in plans:
+        for job in plan.jobs.values():
+            if job.state == MISMATCH:
+                raise StudyError(
+                    f"{job.path} was run with other overrides ({job.reason}); not reusing it: "
+                    "pass another study.dir=PATH or move that dir away"
+                )
+
+
+def _hydra_value(path: Path) -> str:
+    text = str(path)
+    if not SAFE_PATH.match(text):
+        if "'" in text or "\\" in text:
+            raise StudyError(f"study.dir: cannot pass {text!r} to Hydra (quote or backslash)")
+        text = f"'{text}'"
+    return text
+
+
+def sweep_command(plan: ArmPlan, seeds: list[int], arm_dir: Path, options: Options) -> list[str]:
+    return [
+        sys.executable, "-m", "circle_agent.train", "-m",
+        "seed=" + ",".join(map(str, seeds)),
+        *plan.overrides,
+        "train.progress_bar=false",
+        *options.hydra,
+        f"hydra.sweep.dir={_hydra_value(arm_dir.resolve())}",
+        "hydra.sweep.subdir=seed${seed}",
+    ]
+
+
+class Forwarded:
+    """While a sweep runs: SIGINT and SIGTERM go to it, and are remembered."""
+
+    def __init__(self, process: subprocess.Popen) -> None:
+        self.process, self.signal = process, None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> Forwarded:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            self._previous[signum] = signal.signal(signum, self._forward)
+        return self
+
+    def _forward(self, signum: int, frame: object) -> None:
+        self.signal = signum
+        if self.process.poll() is None:
+            self.process.send_signal(signum)
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+
+def launch(plan: ArmPlan, seeds: list[int], options: Options) -> tuple[int, int | None]:
+    """Run the sweep of ``seeds``; returns its exit code and the signal that stopped it."""
+    arm_dir = options.dir / plan.arm.name
+    arm_dir.mkdir(parents=True, exist_ok=True)
+    command = sweep_command(plan, seeds, arm_dir, options)
+    with (arm_dir / "study.log").open("a") as log:
+        log.write(f"\n# {time.strftime('%Y-%m-%d %H:%M:%S')} {shlex.join(command)}\n")
+        log.flush()
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
+        with Forwarded(process) as forwarded:
+            code = process.wait()
+    return code, forwarded.signal
+
+
+def _startup_error(log: Path) -> str:
+    lines = [line for line in log.read_text().splitlines() if line.startswith("error:")]
+    return lines[-1].removeprefix("error:").strip() if lines else "see the log"
+
+
+def run_arm(plan: ArmPlan, options: Options) -> tuple[list[int], int | None]:
+    """Set aside the arm's unfinished job dirs and run them; returns the failed seeds."""
+    seeds = plan.unfinished
+    for seed in seeds:
+        job = plan.jobs[seed]
+        if job.state == MISSING:
+            continue
+        moved = set_aside(job.path)
+        stream = sys.stderr if job.state == DAMAGED else sys.stdout
+        print(f"{job.path}: {job.state} ({job.reason}); set aside as {moved.name}, "
+              "running it again", file=stream)
+    log = options.dir / plan.arm.name / "study.log"
+    print(f"{plan.arm.name}: running seeds {','.join(map(str, seeds))} (log: {log})",
+          flush=True)
+    code, stopped_by = launch(plan, seeds, options)
+    if code == 2 and not any((log.parent / f"seed{seed}").exists() for seed in seeds):
+        raise StudyError(f"the training app refused arm {plan.arm.name}: {_startup_error(log)}")
+    for seed in seeds:
+        plan.jobs[seed] = inspect_job(plan.jobs[seed].path, plan.asked(seed))
+    failed = plan.unfinished
+    for seed in failed:
+        job = plan.jobs[seed]
+        print(f"{plan.arm.name}: seed {seed} did not finish ({job.reason or job.state}); "
+              f"see {log}", file=sys.stderr)
+    return failed, stopped_by
+
+
+def run_study(study: Study, options: Options) -> tuple[list[ArmPlan], dict[str, list[int]]]:
+    """Launch what is unfinished (unless ``study.launch=false``); returns the jobs and
+    the failed seeds of each arm. Raises :class:`Interrupted` after a signal."""
+    plans = inspect_arms(study, options)
+    refuse_mismatches(plans)
+    total = sum(len(plan.jobs) for plan in plans)
+    done = sum(job.finished for plan in plans for job in plan.jobs.values())
+    print(f"study {study.name}: {len(plans)} arm(s), {total} job(s) in {options.dir}; "
+          f"{done} finished earlier (skipped), {total - done} to run"
+          + ("" if options.launch else " (not launched: study.launch=false)"), flush=True)
+    failed: dict[str, list[int]] = {}
+    if not options.launch:
+        return plans, failed
+    for plan in plans:
+        if not plan.unfinished:
+            continue
+        seeds, stopped_by = run_arm(plan, options)
+        if seeds:
+            failed[plan.arm.name] = seeds
+        if stopped_by is not None:
+            raise Interrupted(stopped_by)
+    return plans, failed
+
+
+class Interrupted(Exception):
+    """The study was stopped by a signal while a sweep ran."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
