@@ -1,0 +1,297 @@
+"""The study runner: study files, job dirs read back, and real tiny studies end to end."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from circle_agent.study import spec
+from circle_agent.study.jobs import (
+    DAMAGED,
+    FINISHED,
+    MISMATCH,
+    UNFINISHED,
+    inspect_job,
+    override_difference,
+)
+from circle_agent.study.runner import sweep_command
+from circle_agent.study.spec import StudyError, load_study, parse_command_line
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+TINY = [
+    "collector.total_frames=512",
+    "collector.frames_per_batch=256",
+    "eval.interval=256",
+    "eval.steps=200",
+    "eval.window_start=100",
+    "logger=none",
+    "collector=sync",
+]
+"""Training overrides that shrink every job of a study to a few seconds."""
+TWO_ARMS = ["study.arms=[default,obs_xy]", "study.seeds=1", "study.reps=200"]
+
+
+def run_study(*args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
+    return subprocess.run(
+        [sys.executable, "-m", "circle_agent.study", *args],
+        capture_output=True, text=True, env=env, cwd=REPO_ROOT, timeout=900,
+    )
+
+
+# ------------------------------------------------------------------ study files
+
+
+def test_ablation_arms_are_the_leave_one_out_changes():
+    study = load_study("ablation")
+    arms = {arm.name: arm for arm in study.arms}
+    assert study.reference == "default" and arms["default"].overrides == ()
+    assert arms["obs_xy"].overrides == ("env.obs=xy",)
+    assert arms["origin_start"].overrides == ("env.random_heading=false", "env.start_radius=0.0")
+    assert (arms["one_robot"].overrides, arms["one_robot"].seeds) == (("env.num_robots=1",), 5)
+    assert {arm.seeds for name, arm in arms.items() if name != "one_robot"} == {10}
+    assert len(arms) == 11
+
+
+def test_study_overrides_come_first_in_every_arm():
+    study = load_study("ablation_add")
+    assert all(arm.overrides[0] == "experiment=report" for arm in study.arms)
+    assert study.arm("double_dqn").overrides[-1] == "loss=double_dqn"
+    assert load_study("exploration").reference == "egreedy_frames"
+
+
+def test_command_line_caps_seeds_selects_arms_and_passes_the_rest_on():
+    study, options = parse_command_line(
+        load_study("ablation"),
+        ["study.seeds=2", "study.arms=[one_robot,dqn]", "collector=sync", "hydra/launcher=joblib"],
+    )
+    assert [(arm.name, arm.seeds) for arm in study.arms] == [("one_robot", 2), ("dqn", 2)]
+    assert study.reference == "one_robot"  # default is not selected: the first arm
+    assert options.dir == Path("outputs/studies/ablation")
+    assert (options.training, options.hydra) == (["collector=sync"], ["hydra/launcher=joblib"])
+    job = spec.job_overrides(load_study("ablation_add").arm("robots_32"), options)
+    assert job[-2:] == ["env.num_robots=32", "collector=sync"]  # the command line wins
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["study.arms=[default,nope]"], "no arm 'nope'"),
+        (["study.seeds=0"], "study.seeds must be a positive integer"),
+        (["study.colour=red"], "unknown option study.colour"),
+        (["seed=3"], "seed is set by the study"),
+        (["env.obs=xy,xy_heading"], "is a sweep"),
+        (["hydra.sweep.dir=/x"], "hydra.sweep.dir is set by the study"),
+    ],
+)
+def test_bad_command_lines_are_one_line_errors(args, message):
+    with pytest.raises(StudyError, match=message):
+        parse_command_line(load_study("ablation"), args)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("arms: {a: []}\n", "seeds must be a positive integer"),
+        ("seeds: 2\narms: {'a b': []}\n", "arm name 'a b'"),
+        ("seeds: 2\narms: {figures: []}\n", "arm name 'figures'"),
+        ("seeds: 2\narms: {a: [seed=1]}\n", "seed is set by the study"),
+        ("seeds: 2\narms: {a: {overrides: [], seeds: -1}}\n", r"arms.a.seeds"),
+        ("seeds: 2\narms: {a: []}\nreference: b\n", "reference 'b' is not an arm"),
+        ("seeds: 2\narm: {a: []}\n", "unknown key 'arm'"),
+        ("seeds: [\n", "not valid YAML"),
+    ],
+)
+def test_bad_study_files_name_the_file_and_key(tmp_path, monkeypatch, text, message):
+    monkeypatch.setattr(spec, "STUDY_CONF_DIR", tmp_path)
+    (tmp_path / "bad.yaml").write_text(text)
+    with pytest.raises(StudyError, match=message) as error:
+        load_study("bad")
+    assert "bad.yaml" in str(error.value) and "\n" not in str(error.value)
+
+
+def test_unknown_study_is_one_line_naming_its_file():
+    result = run_study("nope")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1
+    assert "conf/study/nope.yaml does not exist" in result.stderr
+    assert "ablation" in result.stderr  # the studies there are
+
+
+def test_sweep_command_runs_the_unfinished_seeds_into_the_arm_dir(tmp_path):
+    study, options = parse_command_line(load_study("ablation"), [f"study.dir={tmp_path}", *TINY])
+    from circle_agent.study.runner import ArmPlan
+
+    plan = ArmPlan(study.arm("obs_xy"), spec.job_overrides(study.arm("obs_xy"), options))
+    command = sweep_command(plan, [1, 3], tmp_path / "obs_xy", options)
+    assert command[:5] == [sys.executable, "-m", "circle_agent.train", "-m", "seed=1,3"]
+    assert command[5:7] == ["env.obs=xy", "collector.total_frames=512"]
+    assert command[-2:] == [f"hydra.sweep.dir={tmp_path}/obs_xy", "hydra.sweep.subdir=seed${seed}"]
+
+
+# ------------------------------------------------------------------ job dirs
+
+
+def _job(path: Path, overrides: list[str], summary: object = None, frames: int = 512,
+         stop_when: str = "never") -> Path:
+    (path / ".hydra").mkdir(parents=True)
+    (path / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    config = {"collector": {"total_frames": frames}, "train": {"stop_when": stop_when},
+              "env": {"num_robots": 32}}
+    (path / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
+    if summary is not None:
+        text = summary if isinstance(summary, str) else json.dumps(summary)
+        (path / "summary.json").write_text(text)
+    return path
+
+
+def _summary(frames: int = 512, circled_at: int | None = None) -> dict:
+    return {
+        "frames": frames, "episodes": 64, "wall_time_s": 9.5,
+        "first_circling_frames": circled_at, "first_circling_wall_time_s": circled_at and 4.0,
+        "circling_rate": 1.0 if circled_at else 0.0,
+        "final_eval": {"radius_error": 0.1, "center_offset": 0.2, "circling": bool(circled_at)},
+    }
+
+
+def test_job_states_from_what_the_dir_holds(tmp_path):
+    asked = ["seed=0", "env.obs=xy"]
+    recorded = ["seed=0", "env.obs=xy", "train.progress_bar=False"]  # as Hydra records them
+    assert inspect_job(_job(tmp_path / "a", recorded, _summary()), asked).state == FINISHED
+    killed = inspect_job(_job(tmp_path / "b", recorded, _summary(frames=256)), asked)
+    assert (killed.state, killed.reason) == (UNFINISHED, "stopped at 256 of 512 frames")
+    early = _job(tmp_path / "c", recorded, _summary(256, circled_at=256), stop_when="circling")
+    assert inspect_job(early, asked).state == FINISHED  # train.stop_when: done at success
+    assert inspect_job(_job(tmp_path / "d", recorded), asked).state == UNFINISHED
+    damaged = inspect_job(_job(tmp_path / "e", recorded, "{not json"), asked)
+    assert damaged.state == DAMAGED and "not valid JSON" in damaged.reason
+    partial = inspect_job(_job(tmp_path / "f", recorded, {"frames": 512}), asked)
+    assert partial.state == DAMAGED and "'episodes'" in partial.reason
+    other = inspect_job(_job(tmp_path / "g", [*recorded, "collector.total_frames=2000"],
+                             _summary()), asked)
+    assert other.state == MISMATCH and "collector.total_frames=2000" in other.reason
+
+
+def test_override_difference_compares_values_not_spelling():
+    assert override_difference(["a.b=False", "c=2"], ["c=2", "a.b=false"], "x") is None
+    assert override_difference(["seed=1"], ["seed=0"], "x") == "seed=1 was set, seed=0 is asked"
+    assert "env.obs=xy is asked" in override_difference([], ["env.obs=xy"], "x")
+
+
+# ------------------------------------------------------------------ real studies
+
+
+def _rows(study_dir: Path) -> list[dict]:
+    with (study_dir / "results.csv").open() as file:
+        return list(csv.DictReader(file))
+
+
+@pytest.fixture(scope="module")
+def finished_study(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    study_dir = tmp_path_factory.mktemp("study") / "ablation"
+    result = run_study("ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return study_dir, result
+
+
+def test_a_tiny_study_writes_results_summary_and_figures(finished_study):
+    study_dir, result = finished_study
+    assert result.stdout.strip().splitlines()[-1] == str(study_dir / "summary.json")
+    rows = _rows(study_dir)
+    assert [(row["arm"], row["seed"]) for row in rows] == [("default", "0"), ("obs_xy", "0")]
+    for row in rows:
+        assert row["budget_frames"] == "512"
+        assert float(row["final_radius_error"]) >= 0
+        if row["circled"] == "False":
+            assert row["frames_to_circling"] == "" and row["circling_rate"] == ""
+    summary = json.loads((study_dir / "summary.json").read_text())
+    default = summary["arms"]["default"]
+    assert default["n"] == 1 and default["missing_seeds"] == []
+    frames = default["metrics"]["frames_to_circling"]
+    if rows[0]["circled"] == "False":  # censored at the budget, not dropped
+        assert frames["iqm"] == 512 and frames["censored"] == 1
+    assert set(summary["probability_of_improvement"]["frames_to_circling"]) == {"obs_xy"}
+    assert "censored" in summary["censoring"]
+    for name in ("intervals", "profile_radius_error", "radius_error_curves"):
+        assert (study_dir / "figures" / f"{name}.png").stat().st_size > 1000
+    assert (study_dir / "obs_xy" / "seed0" / ".hydra" / "overrides.yaml").exists()
+    assert "Launching 1 jobs" in (study_dir / "obs_xy" / "study.log").read_text()
+
+
+def _copy(finished_study, tmp_path) -> Path:
+    copy = tmp_path / "ablation"
+    shutil.copytree(finished_study[0], copy)
+    return copy
+
+
+def test_a_second_run_skips_every_finished_job(finished_study, tmp_path):
+    study_dir = _copy(finished_study, tmp_path)
+    before = (study_dir / "default" / "seed0" / "summary.json").stat().st_mtime_ns
+    result = run_study("ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY)
+    assert result.returncode == 0, result.stderr
+    assert "2 finished earlier (skipped), 0 to run" in result.stdout
+    assert "running seeds" not in result.stdout
+    assert (study_dir / "default" / "seed0" / "summary.json").stat().st_mtime_ns == before
+    assert _rows(study_dir) == _rows(finished_study[0])
+
+
+def test_a_job_killed_before_its_summary_is_run_again(finished_study, tmp_path):
+    study_dir = _copy(finished_study, tmp_path)
+    (study_dir / "obs_xy" / "seed0" / "summary.json").unlink()
+    result = run_study("ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY)
+    assert result.returncode == 0, result.stderr
+    assert "1 finished earlier (skipped), 1 to run" in result.stdout
+    assert "obs_xy: running seeds 0" in result.stdout
+    aside = study_dir / "obs_xy" / "seed0.incomplete-1"
+    assert aside.is_dir() and not (aside / "summary.json").exists()
+    assert (study_dir / "obs_xy" / "seed0" / "summary.json").exists()
+    assert len(_rows(study_dir)) == 2
+
+
+def test_job_dirs_made_with_other_overrides_are_refused(finished_study, tmp_path):
+    study_dir = _copy(finished_study, tmp_path)
+    before = (study_dir / "summary.json").read_text()
+    result = run_study("ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY, "optim.lr=0.001")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert str(study_dir / "default" / "seed0") in result.stderr
+    assert "optim.lr=0.001 is asked but was not set" in result.stderr
+    assert (study_dir / "summary.json").read_text() == before
+    assert not list(study_dir.glob("*/seed0.incomplete-*"))
+
+
+def test_a_damaged_summary_is_named_without_a_traceback(finished_study, tmp_path):
+    study_dir = _copy(finished_study, tmp_path)
+    (study_dir / "obs_xy" / "seed0" / "summary.json").write_text('{"frames": 5')
+    result = run_study(
+        "ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY, "study.launch=false"
+    )
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
+    assert f"damaged job dir {study_dir / 'obs_xy' / 'seed0'}: summary.json is not valid JSON" in (
+        result.stderr
+    )
+    assert [row["arm"] for row in _rows(study_dir)] == ["default"]
+    summary = json.loads((study_dir / "summary.json").read_text())
+    assert summary["arms"]["obs_xy"]["missing_seeds"] == [0]
+
+
+def test_a_failing_job_does_not_stop_the_study(tmp_path):
+    study_dir = tmp_path / "failing"
+    # eval.window_start 500 >= eval.steps 200: the train app refuses the job, not the sweep.
+    overrides = [o for o in TINY if not o.startswith("eval.window_start")]
+    result = run_study("ablation", f"study.dir={study_dir}", "study.arms=[default]",
+                       "study.seeds=1", "study.reps=50", *overrides)
+    assert result.returncode == 1
+    assert "default: seed 0 did not finish" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stdout.strip().splitlines()[-1] == str(study_dir / "summary.json")
+    assert json.loads((study_dir / "summary.json").read_text())["arms"]["default"]["n"] == 0
