@@ -67,6 +67,44 @@ def test_probability_of_improvement_counts_ties_half():
     ).value == pytest.approx(0.25)
 
 
+def test_vectorised_iqm_is_rliables_aggregate_iqm():
+    from rliable import metrics
+
+    rng = np.random.default_rng(2)
+    for n in (1, 2, 3, 4, 7, 10, 33):
+        scores = rng.normal(size=(n, 3))
+        expected = [metrics.aggregate_iqm(scores[:, j]) for j in range(3)]
+        assert statistics.iqm_per_column(scores) == pytest.approx(expected)
+
+
+def test_vectorised_profile_is_rliables_score_distribution():
+    from rliable import library
+
+    scores = np.random.default_rng(4).integers(0, 6, (12, 1)).astype(float)  # ties with taus
+    taus = np.linspace(-1, 7, 17)
+    expected = library.score_distributions(scores, taus)
+    assert statistics.score_distribution(scores, taus) == pytest.approx(expected)
+
+
+def test_vectorised_improvement_is_rliables_statistic():
+    from rliable import metrics
+
+    rng = np.random.default_rng(1)
+    for n, m in [(10, 10), (5, 10), (7, 3)]:
+        x = rng.integers(0, 5, (n, 1)).astype(float)  # many ties
+        y = rng.integers(0, 5, (m, 1)).astype(float)
+        expected = metrics.probability_of_improvement(x, y)
+        assert statistics.pairwise_improvement(x, y)[0] == pytest.approx(expected)
+    x, y = rng.normal(size=(6, 2)), rng.normal(size=(4, 2))
+    both = statistics.improvement_estimates({"a": x[:, 0], "b": x[:, 1]},
+                                            {"a": y[:, 0], "b": y[:, 1]}, reps=100)
+    for j, name in enumerate(("a", "b")):
+        assert both[name].value == pytest.approx(
+            metrics.probability_of_improvement(x[:, [j]], y[:, [j]])
+        )
+        assert both[name].low <= both[name].value <= both[name].high
+
+
 def _wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)

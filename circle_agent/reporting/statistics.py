@@ -81,12 +81,18 @@ def iqm(values: np.ndarray) -> float:
     return float(metrics.aggregate_iqm(_column(values)))
 
 
-def _iqm_per_column(scores: np.ndarray) -> np.ndarray:
-    """rliable's ``aggregate_iqm`` (``scipy.stats.trim_mean(x, 0.25)``) of each column,
-    in one vectorised call: the bootstrap calls it once per replication."""
-    from scipy.stats import trim_mean
+def iqm_per_column(scores: np.ndarray) -> np.ndarray:
+    """rliable's ``aggregate_iqm`` of each column: the mean of the sorted values with
+    ``int(n / 4)`` cut from each end (``scipy.stats.trim_mean(x, 0.25)``).
 
-    return trim_mean(scores, 0.25, axis=0)
+    Counted here with one sort, for the bootstrap's inner loop: scipy's
+    ``trim_mean`` spends about 3 ms per call in its argument handling, which is
+    seconds per interval; the test suite checks that both agree. Point
+    estimates are rliable's own.
+    """
+    n = scores.shape[0]
+    cut = int(0.25 * n)
+    return np.sort(scores, axis=0)[cut : n - cut].mean(axis=0)
 
 
 def iqm_estimates(
@@ -100,9 +106,9 @@ def iqm_estimates(
     """
     names = list(columns)
     matrix = np.hstack([_column(columns[name]) for name in names])
-    points, intervals = _interval_estimates({"arm": matrix}, _iqm_per_column, reps, seed)
+    _, intervals = _interval_estimates({"arm": matrix}, iqm_per_column, reps, seed)
     return {
-        name: Estimate(float(points["arm"][j]), *map(float, intervals["arm"][:, j]))
+        name: Estimate(iqm(columns[name]), *map(float, intervals["arm"][:, j]))
         for j, name in enumerate(names)
     }
 
@@ -128,16 +134,45 @@ def probability_of_improvement(
 ) -> Estimate:
     """P(a random seed of X scores better than a random seed of Y), ties counted
     half, with a 95% CI from rliable's independent bootstrap of both samples."""
+    return improvement_estimates({"s": x}, {"s": y}, lower_is_better, reps, seed)["s"]
+
+
+def improvement_estimates(
+    x: Mapping[str, np.ndarray],
+    y: Mapping[str, np.ndarray],
+    lower_is_better: bool = False,
+    reps: int = REPS,
+    seed: int = SEED,
+) -> dict[str, Estimate]:
+    """:func:`probability_of_improvement` of each named column of X over Y's, in one
+    bootstrap (rliable resamples each column's runs on their own).
+
+    Point estimates are rliable's ``probability_of_improvement``. Inside the
+    bootstrap the same statistic (the Mann-Whitney U over ``len(x) * len(y)``)
+    is counted over all pairs at once: rliable's calls scipy's ``mannwhitneyu``,
+    about 3 ms here, which over 2000 replications for 10 arms and 3 metrics is
+    minutes; the test suite checks that both agree.
+    """
     from rliable import metrics
 
     sign = -1.0 if lower_is_better else 1.0
-    pair = [sign * _column(x), sign * _column(y)]
+    names = list(x)
+    pair = [sign * np.hstack([_column(x[name]) for name in names]),
+            sign * np.hstack([_column(y[name]) for name in names])]
+    _, intervals = _interval_estimates({"pair": pair}, pairwise_improvement, reps, seed)
+    return {
+        name: Estimate(
+            float(metrics.probability_of_improvement(pair[0][:, [j]], pair[1][:, [j]])),
+            *map(float, intervals["pair"][:, j]),
+        )
+        for j, name in enumerate(names)
+    }
 
-    def improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> np.ndarray:
-        return np.array([metrics.probability_of_improvement(scores_x, scores_y)])
 
-    points, intervals = _interval_estimates({"pair": pair}, improvement, reps, seed)
-    return Estimate(float(points["pair"][0]), *map(float, intervals["pair"][:, 0]))
+def pairwise_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> np.ndarray:
+    """Per column, P(X > Y) + P(X = Y) / 2 over all pairs of ``(runs, columns)`` scores."""
+    x, y = scores_x[:, None, :], scores_y[None, :, :]
+    return np.mean(x > y, axis=(0, 1)) + 0.5 * np.mean(x == y, axis=(0, 1))
 
 
 def performance_profiles(
@@ -156,8 +191,15 @@ def performance_profiles(
     with _seeded(seed):
         return library.create_performance_profile(
             signed, sign * np.asarray(taus, dtype=float), reps=reps,
-            confidence_interval_size=CONFIDENCE,
+            confidence_interval_size=CONFIDENCE, custom_profile_func=score_distribution,
         )
+
+
+def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """rliable's ``score_distributions`` (the fraction of runs scoring above each tau) in
+    one comparison: rliable's loops over the taus with ``np.vectorize``, about 90% of a
+    study's figure time; the test suite checks that both agree."""
+    return (scores.reshape(-1)[:, None] > np.asarray(taus)[None, :]).mean(axis=0)
 
 
 def iqm_curves(
@@ -171,6 +213,4 @@ def iqm_curves(
         if values.ndim != 2 or not np.isfinite(values).all():
             raise ValueError(f"{arm}: expected a finite (seeds, points) array")
         shaped[arm] = values[:, None, :]
-    return _interval_estimates(
-        shaped, lambda scores: _iqm_per_column(scores[:, 0, :]), reps, seed
-    )
+    return _interval_estimates(shaped, lambda scores: iqm_per_column(scores[:, 0, :]), reps, seed)

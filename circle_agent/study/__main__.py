@@ -21,7 +21,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from circle_agent.study.jobs import DAMAGED
+from circle_agent.study.jobs import DAMAGED, stops_at_success
 from circle_agent.study.runner import ArmPlan, Interrupted, run_study
 from circle_agent.study.spec import Options, Study, StudyError, available_studies, load_study
 from circle_agent.study.spec import parse_command_line as parse_options
@@ -54,7 +54,8 @@ def report(study: Study, options: Options, plans: list[ArmPlan]) -> Path:
     options.dir.mkdir(parents=True, exist_ok=True)
     print(f"statistics of {len(rows)} finished job(s) ({options.reps} bootstrap reps) ...",
           flush=True)
-    summary = summarise(study, options.dir, rows, missing, options.reps)
+    stops = any(stops_at_success(job) for arm_jobs in jobs.values() for job in arm_jobs)
+    summary = summarise(study, options.dir, rows, missing, options.reps, stops)
     path = write_outputs(options.dir, rows, summary)
     for figure in draw_figures(options.dir, summary, rows, jobs, options.reps):
         print(f"figure: {figure}")

@@ -39,6 +39,11 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
+def _palette(n: int) -> str:
+    """seaborn's colour-blind palette repeats after 10 colours."""
+    return "colorblind" if n <= 10 else "tab20"
+
+
 def _label(arm: str, entry: dict[str, Any]) -> str:
     return f"{arm} ({entry['success_rate']['successes']}/{entry['n']})"
 
@@ -59,6 +64,7 @@ def interval_figure(summary: dict[str, Any], path: Path) -> Path | None:
     labels = list(points)[::-1]  # the first arm on top
     fig, axes = plot_utils.plot_interval_estimates(
         points, intervals, list(INTERVAL_METRICS.values()), algorithms=labels,
+        color_palette=_palette(len(labels)),
         xlabel="IQM over seeds, 95% CI (label: seeds circled / seeds)",
         subfigure_width=3.4, row_height=0.4, xlabel_y_coordinate=-0.02 - 0.6 / len(labels),
     )
@@ -88,6 +94,7 @@ def profile_figure(rows: list[dict[str, Any]], arms: list[str], path: Path, reps
     fig, ax = plt.subplots(figsize=(6, 3.8))
     plot_utils.plot_performance_profiles(
         profiles, taus, performance_profile_cis=bands, ax=ax,
+        color_palette=_palette(len(profiles)),
         xlabel=r"final radius error $\tau$ (m)",
         ylabel=r"fraction of seeds with error $< \tau$", labelsize="medium",
         ticklabelsize="small",
@@ -132,6 +139,7 @@ def curves_figure(jobs: dict[str, list[Job]], path: Path, reps: int) -> Path | N
     fig, ax = plt.subplots(figsize=(6, 3.8))
     plot_utils.plot_sample_efficiency_curve(
         frames, points, bands, algorithms=list(curves), ax=ax, xlabel="frames",
+        color_palette=_palette(len(curves)),
         ylabel="IQM radius error (m)", labelsize="medium", ticklabelsize="small",
         marker="." if len(frames) > 1 else "o", linewidth=1.5,
     )

@@ -118,6 +118,10 @@ def _budget(config: Any) -> tuple[int, bool, int] | None:
     return budget, stops, robots
 
 
+def stops_at_success(job: Job) -> bool:
+    return str(job.config["train"]["stop_when"]) != "never"
+
+
 def budget_frames(job: Job) -> int:
     return int(job.config["collector"]["total_frames"])
 

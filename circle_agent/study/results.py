@@ -57,6 +57,11 @@ CENSORING_NOTE = (
     "robot. These are lower bounds, so the IQM of an arm with failures is optimistic; read it "
     "with the success rate. No seed is dropped. circling_rate is over the seeds that circled."
 )
+STOP_NOTE = (
+    "Runs stop at their first circling evaluation (train.stop_when): for a seed that circled, "
+    "the final radius error and centre offset are those of that evaluation (0.25 m or less "
+    "by the circling test) and its circling_rate is 1."
+)
 EPISODES_NOTE = (
     "episodes_to_circling: episodes per robot, the run's finished episodes of all robots "
     "(train/episodes) at the first circling evaluation divided by env.num_robots."
@@ -157,7 +162,7 @@ def _arm_summary(rows: list[dict[str, Any]], reps: int) -> dict[str, Any]:
         metrics["circling_rate"] = None
     return {
         "n": len(rows),
-        "success_rate": {**success.as_dict(), "successes": int(success.value * len(rows))},
+        "success_rate": {**success.as_dict(), "successes": sum(row["circled"] for row in rows)},
         "metrics": metrics,
     }
 
@@ -167,19 +172,20 @@ def _improvements(study: Study, by_arm: dict[str, list[dict]], reps: int) -> dic
     from circle_agent.reporting import statistics
 
     reference = by_arm.get(study.reference) or []
-    result: dict[str, Any] = {}
     if not reference:
-        return result
+        return {}
     reference_scores = arm_scores(reference)
-    for metric in LOWER_IS_BETTER:
-        result[metric] = {}
-        for arm, rows in by_arm.items():
-            if arm == study.reference or not rows:
-                continue
-            estimate = statistics.probability_of_improvement(
-                arm_scores(rows)[metric], reference_scores[metric],
-                lower_is_better=True, reps=reps,
-            )
+    result = {metric: {} for metric in LOWER_IS_BETTER}
+    for arm, rows in by_arm.items():
+        if arm == study.reference or not rows:
+            continue
+        scores = arm_scores(rows)
+        estimates = statistics.improvement_estimates(
+            {metric: scores[metric] for metric in LOWER_IS_BETTER},
+            {metric: reference_scores[metric] for metric in LOWER_IS_BETTER},
+            lower_is_better=True, reps=reps,
+        )
+        for metric, estimate in estimates.items():
             result[metric][arm] = estimate.as_dict()
     return result
 
@@ -190,6 +196,7 @@ def summarise(
     rows: list[dict[str, Any]],
     missing: dict[str, list[int]],
     reps: int,
+    stops_at_success: bool = False,
 ) -> dict[str, Any]:
     """``summary.json``'s content: per arm the IQM [95% CI] of each metric, the success
     rate [95% CI] and the seeds; the probability of improvement over the reference."""
@@ -218,6 +225,7 @@ def summarise(
         "success_rate_interval": "Wilson score",
         "censoring": CENSORING_NOTE,
         "episodes": EPISODES_NOTE,
+        **({"stop_when": STOP_NOTE} if stops_at_success else {}),
         "arms": arms,
         "probability_of_improvement": {
             "meaning": (

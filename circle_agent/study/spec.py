@@ -30,6 +30,8 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import Override
 from hydra.errors import HydraException
 
+from circle_agent.reporting.statistics import REPS
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 STUDY_CONF_DIR = REPO_ROOT / "conf" / "study"
 DEFAULT_ROOT = Path("outputs") / "studies"
@@ -73,7 +75,7 @@ class Options:
     dir: Path
     seeds: int | None = None
     arms: list[str] | None = None
-    reps: int = 2000
+    reps: int = REPS
     launch: bool = True
     training: list[str] = field(default_factory=list)
     hydra: list[str] = field(default_factory=list)
@@ -185,12 +187,13 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
                 raise StudyError(f"study.launch must be true or false (got {value!r})")
             options.launch = value
         elif key == "study.arms":
-            names = value if isinstance(value, list) else [value]
+            names = [str(name) for name in (value if isinstance(value, list) else [value])]
+            if not names:
+                raise StudyError("study.arms: name at least one arm")
             missing = [name for name in names if name not in {a.name for a in study.arms}]
-            if missing or not names:
-                raise StudyError(f"study.arms: no arm {missing[0] if missing else ''!r} in "
-                                 f"{study.path}")
-            options.arms = [str(name) for name in names]
+            if missing:
+                raise StudyError(f"study.arms: no arm {missing[0]!r} in {study.path}")
+            options.arms = names
         else:
             raise StudyError(f"unknown option {key} (study.dir, study.seeds, study.arms, "
                              "study.reps, study.launch)")

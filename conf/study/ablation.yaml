@@ -1,7 +1,10 @@
 # Leave one out: the default config, and each of its departures from the report's setup
 # put back to the report's choice, one at a time (python -m circle_agent.study ablation).
 # One robot collects one frame per env step instead of 32, so it runs slower: 5 seeds there.
+# Runs stop at their first circling evaluation (train.stop_when=circling): the question is
+# whether and when an arm circles, and a run that circles has nothing left to show here.
 seeds: 10
+overrides: [train.stop_when=circling]
 arms:
   default: []
   obs_xy: [env.obs=xy]                                   # heading -> positions only
