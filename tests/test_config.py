@@ -14,8 +14,8 @@ from circle_agent.config import CONF_DIR, ConfigError, from_container, to_contai
 
 from .conftest import compose_config
 
-APP_GROUPS = {"maze"}
-"""Groups of the other entry points' configs (``conf/maze.yaml``), not of training."""
+APP_GROUPS = {"maze", "study"}
+"""Groups of the other entry points' configs (``conf/maze.yaml``, the studies), not of training."""
 GROUPS = sorted(p.name for p in Path(CONF_DIR).iterdir() if p.is_dir() and p.name not in APP_GROUPS)
 
 
