@@ -24,6 +24,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from circle_agent.reporting.plots import plt, save_figure
+from circle_agent.reporting.study_page import is_study_dir, study_section
 from circle_agent.run.loggers import SCALARS_CSV, read_scalars
 
 REPORT_DIR = "report"
@@ -66,8 +67,8 @@ def find_jobs(path: Path) -> list[Job]:
     folder of sweeps (e.g. ``outputs/multirun``, to compare sweeps in one report)."""
     candidates = (
         [path]
-        if (path / "summary.json").is_file()
-        else sorted(p.parent for p in path.rglob("summary.json"))
+        if (path / "summary.json").is_file() and not is_study_dir(path)
+        else sorted(p.parent for p in path.rglob("summary.json") if not is_study_dir(p.parent))
     )
     jobs = []
     for run_dir in candidates:
@@ -196,7 +197,10 @@ def write_report(path: Path) -> Path:
             shutil.copyfile(source, target)
             trajectories.append((job, target))
     html_path = out / "report.html"
-    html_path.write_text(_html(path, groups, [c for c in curves if c], trajectories, jobs))
+    page = _html(path, groups, [c for c in curves if c], trajectories, jobs)
+    heading = "<h2>Final evaluation</h2>"
+    page = page.replace(heading, study_section(path, out) + heading)
+    html_path.write_text(page)
     return html_path
 
 

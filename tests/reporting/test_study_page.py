@@ -1,0 +1,66 @@
+"""The dashboard's study section: a study dir's summary.json as a table."""
+
+from __future__ import annotations
+
+import json
+
+from circle_agent.reporting.dashboard import find_jobs
+from circle_agent.reporting.study_page import study_rows, study_section
+
+SUMMARY = {
+    "study": "ablation",
+    "reference": "default",
+    "censoring": "censored at the budget",
+    "arms": {
+        "default": {
+            "overrides": ["train.stop_when=circling"],
+            "n": 10,
+            "success_rate": {"value": 1.0, "ci95": [0.72, 1.0], "successes": 10},
+            "metrics": {"frames_to_circling": {"iqm": 71851.0, "ci95": [60117.0, 84352.0]}},
+        },
+        "obs_xy": {
+            "overrides": ["train.stop_when=circling", "env.obs=xy"],
+            "n": 5,
+            "success_rate": {"value": 0.0, "ci95": [0.0, 0.43], "successes": 0},
+            "metrics": {"final_radius_error": {"iqm": 1.65, "ci95": [0.95, 2.32]}},
+        },
+    },
+    "probability_of_improvement": {
+        "frames_to_circling": {"obs_xy": {"value": 0.0, "ci95": [0.0, 0.0]}}
+    },
+}
+
+
+def _study_dir(tmp_path, summary_text: str):
+    study = tmp_path / "study"
+    (study / "figures").mkdir(parents=True)
+    (study / "results.csv").write_text("arm,seed\ndefault,0\n")
+    (study / "summary.json").write_text(summary_text)
+    (study / "figures" / "intervals.png").write_bytes(b"\x89PNG")
+    return study
+
+
+def test_study_rows_give_iqm_intervals_success_and_improvement():
+    rows = {row["arm"]: row for row in study_rows(SUMMARY)}
+    assert rows["default"]["circled"] == "10/10 1 [0.72, 1]"
+    assert rows["default"]["IQM frames to circling"] == "7.19e+04 [6.01e+04, 8.44e+04]"
+    assert rows["obs_xy"]["IQM final radius error (m)"] == "1.65 [0.95, 2.32]"
+    assert rows["obs_xy"]["P(fewer frames than default)"] == "0 [0, 0]"
+    assert rows["default"]["P(fewer frames than default)"] == "-"
+
+
+def test_study_section_copies_figures_and_names_a_damaged_summary(tmp_path):
+    study = _study_dir(tmp_path, json.dumps(SUMMARY))
+    out = tmp_path / "out"
+    out.mkdir()
+    page = study_section(study, out)
+    assert '<table id="study">' in page and "obs_xy" in page
+    assert (out / "study_intervals.png").is_file()
+    (study / "summary.json").write_text('{"arms": ')
+    assert "unreadable" in study_section(study, out)
+    assert study_section(tmp_path, out) == ""  # not a study dir
+
+
+def test_find_jobs_leaves_the_study_summary_out(tmp_path):
+    study = _study_dir(tmp_path, json.dumps(SUMMARY))
+    assert find_jobs(study) == []
