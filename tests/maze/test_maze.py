@@ -134,12 +134,10 @@ def test_maze_cli_2d_with_targets_and_a_bad_target(tmp_path):
 
 @pytest.mark.slow  # a DQN training run to convergence
 def test_dqn_pipeline_learns_the_tabular_greedy_policy_on_the_1d_maze(tmp_path):
-    from circle_agent.envs.factory import maze_layout
-
     from circle_agent import load_policy
     from circle_agent.run.trainer import train
     from circle_agent.tasks.maze.metrics import q_table
-    from tests.conftest import compose_config
+    from tests.conftest import compose_config, task_for
 
     cfg = compose_config(
         [
@@ -161,7 +159,7 @@ def test_dqn_pipeline_learns_the_tabular_greedy_policy_on_the_1d_maze(tmp_path):
     summary = train(cfg, tmp_path)
     assert summary["final_eval"]["optimal"] and summary["final_eval"]["steps"] == 2
     policy, loaded = load_policy(tmp_path / "checkpoints" / "latest.pt")
-    layout = maze_layout(loaded.env)
+    layout = task_for(loaded).layout
     walkable = layout.walkable_states()
     dqn_greedy = q_table(policy, layout).argmax(0)[walkable]
     tabular_greedy = learn_q_table(layout, iterations=300).argmax(0)[walkable]
