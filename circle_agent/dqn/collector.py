@@ -144,6 +144,21 @@ def _async(col, make_env, policy, seed, common) -> SnapshotAsyncCollector:
         return SnapshotAsyncCollector(policy=policy, **_workers(col, make_env, seed), **common)
 
 
+def collected_frames(col: DictConfig) -> int:
+    """``collector.total_frames`` rounded up to whole batches: what a run collects.
+
+    torchrl collects whole batches and rounds ``total_frames`` up itself, with
+    a warning; the collectors are handed the rounded budget instead, so the
+    default (200,000 frames of 256-frame batches: 200,192) collects the same
+    frames without the warning.
+    """
+    return _whole_batches(col.total_frames, col.frames_per_batch)
+
+
+def _whole_batches(frames: int, batch: int) -> int:
+    return -(-frames // batch) * batch
+
+
 def make_collector(
     col: DictConfig,
     make_env: EnvFactory,
@@ -152,7 +167,8 @@ def make_collector(
     total_frames: int | None = None,
     start_frames: int = 0,
 ) -> Collector:
-    """The configured collector of ``total_frames`` (default ``collector.total_frames``).
+    """The configured collector of ``total_frames`` (default :func:`collected_frames`;
+    either is handed to torchrl rounded up to whole batches).
 
     ``start_frames`` > 0 continues a resumed run: the random-action warm-up
     only covers what is left of it, and the envs get a seed of their own.
@@ -160,9 +176,12 @@ def make_collector(
     ``seed + start_frames + i``), before the collector's first reset, so the
     very first episodes are reproducible too.
     """
+    budget = collected_frames(col) if total_frames is None else total_frames
+    if budget <= 0:  # torchrl reads a budget <= 0 as endless collection
+        raise ValueError(f"a collector needs frames to collect, got total_frames={budget}")
     common = dict(
         frames_per_batch=col.frames_per_batch,
-        total_frames=col.total_frames if total_frames is None else total_frames,
+        total_frames=_whole_batches(budget, col.frames_per_batch),
         init_random_frames=max(col.init_random_frames - start_frames, 0),
         device="cpu",
         storing_device="cpu",

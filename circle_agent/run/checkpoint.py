@@ -22,7 +22,6 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-import uuid
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -37,6 +36,7 @@ from torchrl.modules import QValueActor
 from circle_agent.common.options import Option, OptionGroup, require
 from circle_agent.dqn.agent import Agent
 from circle_agent.dqn.network import make_q_network
+from circle_agent.run.storage import StorageError, publish, write_text
 from circle_agent.tasks.registry import make_task
 
 log = logging.getLogger(__name__)
@@ -97,22 +97,16 @@ def training_checkpoint(
     return Checkpoint(format="archive", **components)
 
 
-def _fsync(path: Path) -> None:
-    descriptor = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
-
-
 class RunCheckpoints:
     """The ``checkpoints/`` folder of a run dir: atomic saves, rotation, fallback loads.
 
     A save goes to a temporary file in the same folder, is fsync'ed, then
     renamed over the target (and the folder fsync'ed), so a reader sees the
-    old file or the new one, never half of one. torchrl's
-    ``CheckpointRotation`` does the rotation but renames without an fsync,
-    which a power cut can turn into a truncated file under the final name.
+    old file or the new one, never half of one (``run/storage.py``); a save
+    that fails raises :class:`~circle_agent.run.storage.StorageError` and
+    leaves the previous checkpoints whole. torchrl's ``CheckpointRotation``
+    does the rotation but renames without an fsync, which a power cut can
+    turn into a truncated file under the final name.
     """
 
     def __init__(self, run_dir: Path, keep: int = 3):
@@ -141,32 +135,21 @@ class RunCheckpoints:
         return self._publish(name, link_or_copy)
 
     def _publish(self, name: str, write: Callable[[Path], object]) -> Path:
-        """``write`` a staging file, fsync it, rename it to ``name``, fsync the folder."""
-        self.directory.mkdir(parents=True, exist_ok=True)
-        target = self.directory / name
-        staging = self.directory / f".{name}.{uuid.uuid4().hex}.tmp"
-        try:
-            write(staging)
-            _fsync(staging)
-            os.replace(staging, target)
-        finally:
-            staging.unlink(missing_ok=True)
-        _fsync(self.directory)
-        return target
+        return publish(self.directory / name, write)
 
     def save_step(self, checkpoint: Checkpoint, frames: int) -> Path:
         """``step-<frames>.pt``, then drop all but the newest ``keep`` of them."""
         path = self.save(checkpoint, f"{STEP_PREFIX}{frames:010d}.pt", frames)
         for old in self.step_files()[self.keep :]:
-            old.unlink(missing_ok=True)
+            try:
+                old.unlink(missing_ok=True)
+            except OSError as error:
+                raise StorageError(old, error) from error
         return path
 
     def record_logged(self, frames: int) -> None:
         """Note the last logged step outside the checkpoints (it survives ``kill -9``)."""
-        self.directory.mkdir(parents=True, exist_ok=True)
-        staging = self.directory / f".{LOGGED}.tmp"
-        staging.write_text(str(frames))
-        os.replace(staging, self.directory / LOGGED)
+        write_text(self.directory / LOGGED, str(frames), durable=False)
 
     def last_logged(self) -> int:
         try:
@@ -254,6 +237,13 @@ def read_config(path: str | Path) -> DictConfig:
         return from_container(config)
     except (ValueError, KeyError, OmegaConfBaseException) as error:
         raise CheckpointLoadError(f"{path}: its config does not fit ({_reason(error)})") from None
+
+
+def read_progress(path: str | Path) -> dict[str, Any]:
+    """The ``progress`` component of a checkpoint (frames, counters, evaluation history)."""
+    progress: dict[str, Any] = {}
+    _load(resolve_checkpoint(path), progress=progress)
+    return progress
 
 
 def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValueActor, DictConfig]:

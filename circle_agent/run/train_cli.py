@@ -2,8 +2,13 @@
 
 Hydra composes the config from ``conf/`` (any ``group=option`` or
 ``key=value`` override, ``-m`` for sweeps); the run writes into its Hydra run
-dir. ``resume=RUN_DIR`` continues an interrupted run in its own dir, with its
-own config, up to its original budget.
+dir, locked for the job (``run/lock.py``), and ends with a closing summary
+on stdout (``run/closing.py``). ``resume=RUN_DIR`` continues an interrupted
+run in its own dir, with its own config, up to its budget; beside it only
+``collector.total_frames`` and ``train.stop_when`` may change (``run/resume.py``).
+A run that has nothing left to collect says so in one line and exits 0.
+A file of the run that cannot be written stops it with one line naming the
+file (exit 1); the checkpoints written before stay whole.
 """
 
 from __future__ import annotations
@@ -18,19 +23,22 @@ from omegaconf import DictConfig
 
 from circle_agent.run.checkpoint import CheckpointLoadError
 from circle_agent.run.cli import hydra_entry_point, task_started
+from circle_agent.run.closing import closing_summary
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
+from circle_agent.run.lock import RunDirLocked
 from circle_agent.run.resume import ResumeError, prepare_resume
+from circle_agent.run.storage import StorageError
 from circle_agent.run.trainer import train
 from circle_agent.run.workarounds import pandas_probe_skipped
 
 
-def _fail(message: str) -> None:
-    """One line on stderr and exit 2 -- or, inside a sweep, an exception that
+def _fail(message: str, code: int = 2) -> None:
+    """One line on stderr and exit ``code`` -- or, inside a sweep, an exception that
     fails this job only (the sweep goes on and reports it at the end)."""
     if HydraConfig.get().mode == RunMode.MULTIRUN:
         raise ConfigError(message) from None
     print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    raise SystemExit(code)
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
@@ -42,13 +50,27 @@ def hydra_main(cfg: DictConfig) -> float | None:
     resuming = bool(cfg.resume)
     try:
         if resuming:
-            cfg, run_dir = prepare_resume(cfg)
+            resume = prepare_resume(cfg, list(hydra_cfg.overrides.task))
+            cfg, run_dir = resume.cfg, resume.run_dir
         validate(cfg)
     except (ConfigError, ResumeError, CheckpointLoadError) as error:
         _fail(str(error))
+    if resuming and resume.finished():
+        print(resume.finished())
+        return None
     run_name = hydra_cfg.job.override_dirname or "default"
-    with pandas_probe_skipped():
-        summary = train(cfg, run_dir, run_name, resume=resuming)
+    try:
+        with pandas_probe_skipped():
+            summary = train(cfg, run_dir, run_name, resume=resuming)
+    except RunDirLocked as error:
+        _fail(str(error))
+    except StorageError as error:
+        _fail(str(error), code=1)
+    except OSError as error:  # another file of the run (scalars, figures, logs)
+        if error.filename is None:
+            raise
+        _fail(str(StorageError(error.filename, error)), code=1)
+    print(closing_summary(summary, run_dir, cfg.logger.kind), flush=True)
     return summary["final_score"]
 
 

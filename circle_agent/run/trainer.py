@@ -8,6 +8,8 @@ The loop: collect a batch with the epsilon-greedy policy, store its
 transitions, take ``optim.updates_per_batch`` gradient steps on replayed
 batches, evaluate greedily every ``eval.interval`` frames, log, checkpoint.
 SIGINT and SIGTERM end the loop after the current batch with a checkpoint.
+A checkpoint or summary that cannot be written raises
+:class:`~circle_agent.run.storage.StorageError`; the files saved before stay whole.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tqdm import tqdm
 
-from circle_agent.dqn.collector import make_collector, sync_weights
+from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
 from circle_agent.dqn.network import q_value_net
 from circle_agent.dqn.replay_buffer import (
@@ -49,6 +51,7 @@ from circle_agent.run.checkpoint import (
 )
 from circle_agent.run.config import to_container
 from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import (
     SCALARS_CSV,
     append_scalars,
@@ -59,8 +62,11 @@ from circle_agent.run.loggers import (
     run_id,
 )
 from circle_agent.run.progress import Progress, StopRequest, TrainingStats, eval_metrics
+from circle_agent.run.storage import write_text
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.registry import make_task
+
+SUMMARY_JSON = "summary.json"
 
 LOG_INTERVAL_FRAMES = 1_000
 """Training scalars are averaged and logged about this often."""
@@ -103,6 +109,13 @@ class Trainer:
         self.checkpoints = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
         self.history = EvaluationHistory()
         self.resumed_from = self._restore() if resume else None
+        self.budget = collected_frames(cfg.collector)
+        """Frames the run ends at: ``collector.total_frames`` in whole batches."""
+        if self.progress.frames >= self.budget:
+            raise ValueError(
+                f"{self.run_dir}: {self.progress.frames} frames already, nothing left of "
+                f"the {cfg.collector.total_frames}-frame budget"
+            )
         self.figures = RunFigures(
             task, cfg.figures, self.run_dir, self.progress.frames if resume else None
         )
@@ -117,13 +130,12 @@ class Trainer:
             config=to_container(cfg),
         )
         self.progress.logger_run_id = run_id(self.logger)
-        remaining = cfg.collector.total_frames - self.progress.frames
         self.collector = make_collector(
             cfg.collector,
             task.make_env,
             self.policy,
             cfg.seed,
-            total_frames=remaining,
+            total_frames=self.budget - self.progress.frames,
             start_frames=self.progress.frames,
         )
         self._start = started - self.progress.wall_time_s
@@ -161,7 +173,7 @@ class Trainer:
         next_checkpoint = _next_multiple(self.progress.frames, cfg.checkpoint.interval)
         next_log = self.progress.frames + LOG_INTERVAL_FRAMES
         progress_bar = tqdm(
-            total=cfg.collector.total_frames,
+            total=self.budget,
             initial=self.progress.frames,
             disable=not cfg.train.progress_bar,
             unit="frame",
@@ -172,7 +184,7 @@ class Trainer:
             with StopRequest() as stop:
                 for data in self.collector:
                     self._learn_from(data)
-                    final = self.progress.frames >= cfg.collector.total_frames
+                    final = self.progress.frames >= self.budget
                     metrics: dict[str, float] = {}
                     if self.progress.frames >= next_eval or final:
                         next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
@@ -211,7 +223,7 @@ class Trainer:
             self.evaluator.close()
             close_logger(self.logger)
         summary = self._summary()
-        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_text(self.run_dir / SUMMARY_JSON, json.dumps(summary, indent=2) + "\n")
         if stopped_by is not None:
             name = signal.Signals(stopped_by).name
             print(
@@ -346,5 +358,10 @@ def _next_multiple(frames: int, interval: int) -> int:
 def train(
     cfg: DictConfig, run_dir: Path, run_name: str = "circle_agent", resume: bool = False
 ) -> dict[str, Any]:
-    """Run (or, with ``resume``, continue) one training job; returns the summary."""
-    return Trainer(cfg, run_dir, run_name, resume=resume).run()
+    """Run (or, with ``resume``, continue) one training job; returns the summary.
+
+    The run dir is locked for the job (``run/lock.py``): a second trainer on it
+    raises :class:`~circle_agent.run.lock.RunDirLocked`.
+    """
+    with RunDirLock(run_dir):
+        return Trainer(cfg, run_dir, run_name, resume=resume).run()
