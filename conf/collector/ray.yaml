@@ -8,7 +8,7 @@ defaults:
 
 kind: ray
 frames_per_batch: 256
-total_frames: 200000
+total_frames: 200000       # rounded up to whole batches (200,192 frames), as torchrl does
 init_random_frames: 1024
 num_workers: 2
 address: null             # null: RAY_ADDRESS if set, else a Ray started for this run; auto | HOST:PORT

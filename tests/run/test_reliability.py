@@ -15,6 +15,7 @@ import torch
 from torchrl.checkpoint import Checkpoint
 
 from circle_agent.run.checkpoint import RunCheckpoints
+from circle_agent.run.lock import LOCK_FILE
 from circle_agent.run.trainer import NonFiniteError, Trainer, train
 from tests.conftest import REPO_ROOT, compose_config, q_network_for, run_module
 
@@ -70,6 +71,7 @@ def test_sigterm_checkpoints_and_resume_continues_to_the_budget(tmp_path):
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 128 + signal.SIGTERM
     assert f"resume={run_dir}" in stderr
+    assert not (run_dir / LOCK_FILE).exists()  # released on the signal's stop
     stopped = json.loads((run_dir / "summary.json").read_text())
     assert 0 < stopped["frames"] < BUDGET
     newest = RunCheckpoints(run_dir).step_files()[0]
@@ -92,11 +94,13 @@ def test_sigkill_then_a_corrupt_newest_checkpoint_falls_back(tmp_path):
     process.kill()
     process.communicate(timeout=60)
     assert process.returncode == -signal.SIGKILL
+    assert (run_dir / LOCK_FILE).exists()  # left behind, its pid gone
     newest = RunCheckpoints(run_dir).resume_candidates()[0]
     newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
 
     result, summary = resume(run_dir)
     assert f"skipping unreadable checkpoint {newest}" in result.stdout + result.stderr
+    assert f"taking over the stale lock {run_dir / LOCK_FILE}" in result.stdout + result.stderr
     assert summary["resumed_from"] != str(newest)
     assert summary["frames"] == BUDGET
 
