@@ -12,9 +12,17 @@ from omegaconf import OmegaConf
 
 from circle_agent.run.checkpoint import RunCheckpoints, read_config
 from circle_agent.run.lock import LOCK_FILE
-from circle_agent.run.resume import Resume, ResumeError, check_overrides
+from circle_agent.run.resume import Resume, ResumeError, check_overrides, prepare_resume
 from circle_agent.run.trainer import train
-from tests.conftest import REPO_ROOT, TINY_RUN, compose_config, run_module
+from tests.conftest import (
+    REPO_ROOT,
+    TINY_RUN,
+    agent_for,
+    checkpoint_for,
+    compose_config,
+    exploration_for,
+    run_module,
+)
 
 BUDGET = 640  # TINY_RUN's collector.total_frames
 
@@ -97,3 +105,17 @@ def test_a_run_is_finished_at_its_budget_or_at_the_success_it_stops_on(
     assert (line is not None) == finished
     if finished:
         assert line.startswith("run dir run is finished: 320 frames")
+
+
+def test_the_budget_overrides_land_on_the_saved_config(tmp_path):
+    saved = compose_config([*TINY_RUN, "seed=5"])
+    progress = {"frames": 320, "first_success_frames": None}
+    agent, exploration = agent_for(saved), exploration_for(saved)
+    path = tmp_path / "checkpoints" / f"step-{320:010d}.pt"
+    checkpoint_for(agent, exploration, progress, saved).save(path)
+    overrides = [f"resume={tmp_path}", "train.stop_when=circling", "collector.total_frames=960"]
+    resume = prepare_resume(compose_config(overrides), overrides)
+    assert resume.checkpoint == path and resume.frames == 320 and resume.finished() is None
+    assert resume.cfg.seed == 5 and resume.cfg.env.num_robots == 16  # the run's own
+    assert resume.cfg.collector.total_frames == 960
+    assert resume.cfg.train.stop_when.name == "circling"
