@@ -9,7 +9,10 @@ from circle_agent.run.checkpoint import BEST, CHECKPOINT_DIR
 
 
 def _value(value: Any) -> str:
-    return f"{value:.3g}" if isinstance(value, float) else str(value)
+    """Floats to three significant digits, large ones (a return, seconds) whole."""
+    if not isinstance(value, float):
+        return str(value)
+    return f"{value:.0f}" if abs(value) >= 100 else f"{value:.3g}"
 
 
 def _first_success(summary: dict[str, Any]) -> str:
