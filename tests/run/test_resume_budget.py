@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
 
+from circle_agent.dqn.collector import collected_frames
+from circle_agent.dqn.exploration import make_exploration_policy
 from circle_agent.run.checkpoint import RunCheckpoints, read_config
 from circle_agent.run.lock import LOCK_FILE
 from circle_agent.run.resume import Resume, ResumeError, check_overrides, prepare_resume
@@ -19,8 +22,10 @@ from tests.conftest import (
     TINY_RUN,
     agent_for,
     checkpoint_for,
+    collector_for,
     compose_config,
     exploration_for,
+    q_network_for,
     run_module,
 )
 
@@ -119,3 +124,18 @@ def test_the_budget_overrides_land_on_the_saved_config(tmp_path):
     assert resume.cfg.seed == 5 and resume.cfg.env.num_robots == 16  # the run's own
     assert resume.cfg.collector.total_frames == 960
     assert resume.cfg.train.stop_when.name == "circling"
+
+
+def test_collectors_get_whole_batches_and_never_an_endless_budget():
+    cfg = compose_config([*TINY_RUN, "collector=sync", "collector.total_frames=100"])
+    policy = make_exploration_policy(q_network_for(cfg), exploration_for(cfg))
+    assert collected_frames(cfg.collector) == 128  # 4 batches of 32
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        collector = collector_for(cfg, policy)
+    collector.shutdown()
+    assert collector.total_frames == 128
+    assert not [w for w in caught if "total_frames" in str(w.message)]
+    for left in (0, -32):  # torchrl would collect for ever
+        with pytest.raises(ValueError, match=f"total_frames={left}"):
+            collector_for(cfg, policy, total_frames=left)
