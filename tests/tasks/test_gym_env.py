@@ -3,6 +3,10 @@ reward as the dm_control task."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -69,8 +73,33 @@ def test_torchrl_gymenv_can_use_it():
     from torchrl.envs import GymEnv
     from torchrl.envs.utils import check_env_specs
 
-    import circle_agent.tasks.turtlebot.gym_env  # noqa: F401  (registers the id)
+    import circle_agent  # noqa: F401  (registers the id)
 
     env = GymEnv("circle_agent/TurtleBotCircle-v0")
     check_env_specs(env)
     assert env.rollout(5)["observation"].shape == (5, 4)
+
+
+_HEAVY = ("torch", "dm_control", "mujoco", "gymnasium")
+
+
+@pytest.mark.parametrize("gymnasium_first", [False, True])
+def test_import_circle_agent_registers_the_bare_id_and_stays_light(gymnasium_first):
+    """In a fresh interpreter: the package import loads no heavy library, and
+    ``gymnasium.make`` of the bare id works whether Gymnasium comes after or before."""
+    code = f"""
+import json, sys
+{"import gymnasium" if gymnasium_first else ""}
+import circle_agent
+loaded = sorted({{m.split(".")[0] for m in sys.modules}} & set({_HEAVY!r}))
+import gymnasium
+env = gymnasium.make("circle_agent/TurtleBotCircle-v0", obs="xy")
+obs, _ = env.reset(seed=0)
+print(json.dumps({{"loaded": loaded, "obs": obs.tolist(), "n": int(env.action_space.n)}}))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["loaded"] == (["gymnasium"] if gymnasium_first else [])
+    assert result["obs"] == [0.0, 0.0] and result["n"] == 21

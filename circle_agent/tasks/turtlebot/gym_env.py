@@ -5,9 +5,8 @@
         "circle_agent.tasks.turtlebot.gym_env:circle_agent/TurtleBotCircle-v0", discrete=True
     )
 
-(the ``module:`` prefix makes Gymnasium import this module, which registers
-the id; after ``import circle_agent.tasks.turtlebot.gym_env`` the bare id
-works). Keyword arguments are those of :func:`~.domain.load` plus
+(``import circle_agent`` registers the bare id, see ``tasks/gym_ids.py``; the
+``module:`` prefix still works). Keyword arguments are those of :func:`~.domain.load` plus
 ``discrete`` (21 actions on the omega grid, or the continuous omega),
 ``n_actions``, ``obs`` (``xy`` or ``xy_heading``) and ``position_scale``.
 The robot steps through the project's one step path (:class:`~.robots.Robots`),
@@ -24,6 +23,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
+from circle_agent.tasks.gym_ids import register_ids
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import omega_grid
 from circle_agent.tasks.turtlebot.observation import PolicyObservation
@@ -93,12 +93,4 @@ class TurtleBotCircleEnv(gymnasium.Env):
         return self._robots.physics
 
 
-def register() -> None:
-    """Register ``circle_agent/TurtleBotCircle-v0`` with Gymnasium (done on import)."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=ENV_ID, entry_point="circle_agent.tasks.turtlebot.gym_env:TurtleBotCircleEnv"
-        )
-
-
-register()
+register_ids()  # the ids of tasks/gym_ids.py, also for ``module:id`` without the package hook
