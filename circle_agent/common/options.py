@@ -11,11 +11,12 @@ and rebuilds a saved config, all from these registries.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, ListConfig
 
 
 class ConfigError(ValueError):
@@ -26,6 +27,20 @@ def require(ok: bool, key: str, rule: str, value: Any) -> None:
     """Raise :class:`ConfigError` ``"<key> must be <rule> (got <value>)"`` unless ``ok``."""
     if not ok:
         raise ConfigError(f"{key} must be {rule} (got {value!r})")
+
+
+def require_finite(key: str, node: Any) -> None:
+    """Every float in ``node`` (a value, a list or a group, walked) is finite: NumPy,
+    torch and MuJoCo take ``nan`` and ``inf`` without a word, or fail deep inside."""
+    if isinstance(node, DictConfig):
+        for name in node:
+            if not node._get_node(name)._is_missing():
+                require_finite(f"{key}.{name}", node[name])
+    elif isinstance(node, ListConfig):
+        for index, item in enumerate(node):
+            require_finite(f"{key}[{index}]", item)
+    elif isinstance(node, float):
+        require(math.isfinite(node), key, "a finite number", node)
 
 
 @dataclass(frozen=True)
@@ -68,6 +83,7 @@ class OptionGroup:
         return next(iter(self.options.values())).schema
 
     def validate(self, group_cfg: DictConfig) -> None:
+        require_finite(self.name, group_cfg)
         if self.check is not None:
             self.check(group_cfg)
         check = self.option(group_cfg).check

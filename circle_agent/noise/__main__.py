@@ -15,7 +15,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from circle_agent.common.options import ConfigError
 from circle_agent.noise import pictures
+from circle_agent.noise.config import check_noise
 from circle_agent.run.cli import hydra_entry_point, run_by_name, task_started
 from circle_agent.run.config import CONF_DIR, to_container
 from circle_agent.run.loggers import close_logger, log_images, make_logger
@@ -26,9 +28,11 @@ def hydra_main(cfg: DictConfig) -> None:
     task_started()
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     ants = cfg.ants
-    if ants.count < 1 or ants.steps < 1 or cfg.octaves < 1:
-        print("error: ants.count, ants.steps and octaves must be >= 1", file=sys.stderr)
-        raise SystemExit(2)
+    try:
+        check_noise(cfg)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
     paths = pictures.ant_paths(
         cfg.seed, ants.count, ants.steps, ants.frequency, ants.step_size, ants.time_scale
     )

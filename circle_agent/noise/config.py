@@ -5,8 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, DictConfig
 
+from circle_agent.common.options import require, require_finite
 from circle_agent.run.loggers import LoggerConfig
 
 
@@ -30,6 +31,18 @@ class NoiseConfig:
     octaves: int = 1
     ants: NoiseAntsConfig = field(default_factory=NoiseAntsConfig)
     logger: LoggerConfig = MISSING
+
+
+def check_noise(cfg: DictConfig) -> None:
+    """The values the noise and the ants need; raises ``ConfigError`` naming the key."""
+    require_finite("ants", cfg.ants)
+    require(cfg.seed >= 0, "seed", ">= 0", cfg.seed)
+    require(cfg.octaves >= 1, "octaves", ">= 1", cfg.octaves)
+    for key in ("count", "steps"):
+        require(cfg.ants[key] >= 1, f"ants.{key}", ">= 1", cfg.ants[key])
+    for key in ("frequency", "step_size"):
+        require(cfg.ants[key] > 0, f"ants.{key}", "> 0", cfg.ants[key])
+    require(cfg.ants.time_scale >= 0, "ants.time_scale", ">= 0", cfg.ants.time_scale)
 
 
 def register() -> None:

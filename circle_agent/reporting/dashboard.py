@@ -21,7 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from circle_agent.reporting.plots import plt, save_figure
 from circle_agent.run.loggers import SCALARS_CSV, read_scalars
@@ -33,6 +35,9 @@ CURVES = {
     "train/episode_return": "training episode return",
 }
 TABLE = ["return", "radius_error", "center_offset", "laps", "circling"]
+DAMAGED = (OSError, ValueError, TypeError, KeyError, yaml.YAMLError, OmegaConfBaseException)
+"""What reading a damaged or half-written file raises (``UnicodeDecodeError`` and
+``json.JSONDecodeError`` are ``ValueError``\\ s)."""
 
 
 @dataclass
@@ -46,6 +51,8 @@ class Job:
     wandb_runs: list[Path] = field(default_factory=list)
     shared: frozenset[str] = frozenset()
     """Overrides every job of the report has; left out of group names."""
+    problems: list[str] = field(default_factory=list)
+    """``"<file>: <what is wrong>"`` for each damaged file of the job read around."""
 
     @property
     def group(self) -> str:
@@ -61,38 +68,65 @@ class Job:
         return next((o.split("=", 1)[1] for o in self.overrides if o.startswith("seed=")), "0")
 
 
-def find_jobs(path: Path) -> list[Job]:
+def find_jobs(path: Path, problems: list[str] | None = None) -> list[Job]:
     """The run dirs at or below ``path``: a run dir, a sweep dir of run dirs, or a
-    folder of sweeps (e.g. ``outputs/multirun``, to compare sweeps in one report)."""
+    folder of sweeps (e.g. ``outputs/multirun``, to compare sweeps in one report).
+
+    A job whose ``summary.json`` or ``.hydra/overrides.yaml`` does not read is
+    left out and named in ``problems`` (``"<file>: <error>"``); unreadable rows
+    of a ``scalars.csv`` are skipped and named in the job's ``problems``.
+    """
+    problems = [] if problems is None else problems
     candidates = (
         [path]
         if (path / "summary.json").is_file()
         else sorted(p.parent for p in path.rglob("summary.json"))
     )
-    jobs = []
-    for run_dir in candidates:
-        overrides_file = run_dir / ".hydra" / "overrides.yaml"
-        overrides = (
-            OmegaConf.to_container(OmegaConf.load(overrides_file))
-            if overrides_file.exists()
-            else []
-        )
-        overrides = [o for o in overrides if not o.startswith("hydra.")]
-        scalars_file = run_dir / SCALARS_CSV
-        jobs.append(
-            Job(
-                path=run_dir,
-                overrides=overrides,
-                scalars=read_scalars(scalars_file) if scalars_file.exists() else {},
-                summary=json.loads((run_dir / "summary.json").read_text()),
-                wandb_runs=sorted((run_dir / "wandb").glob("offline-run-*")),
-            )
-        )
+    jobs = [job for job in (_read_job(run_dir, problems) for run_dir in candidates) if job]
     if len(jobs) > 1:
         shared = frozenset.intersection(*(frozenset(job.overrides) for job in jobs))
         for job in jobs:
             job.shared = shared
     return jobs
+
+
+def _read_job(run_dir: Path, problems: list[str]) -> Job | None:
+    file = run_dir / "summary.json"
+    try:
+        summary = json.loads(file.read_text())
+        if not isinstance(summary, dict):
+            raise ValueError(f"expected a JSON object, got {type(summary).__name__}")
+        file = run_dir / ".hydra" / "overrides.yaml"
+        overrides = OmegaConf.to_container(OmegaConf.load(file)) if file.exists() else []
+        if not isinstance(overrides, list):
+            raise ValueError(f"expected a list of overrides, got {type(overrides).__name__}")
+        overrides = [str(o) for o in overrides if not str(o).startswith("hydra.")]
+    except DAMAGED as error:
+        problems.append(f"{file}: {_first_line(error)} (job left out)")
+        return None
+    job = Job(
+        path=run_dir,
+        overrides=overrides,
+        scalars={},
+        summary=summary,
+        wandb_runs=sorted((run_dir / "wandb").glob("offline-run-*")),
+    )
+    file = run_dir / SCALARS_CSV
+    if file.exists():
+        bad_rows: list[int] = []
+        try:
+            job.scalars = read_scalars(file, bad_rows)
+        except DAMAGED as error:
+            job.problems.append(f"{file}: {_first_line(error)} (no curves for this job)")
+        if bad_rows:
+            lines = ", ".join(map(str, bad_rows[:5])) + (" ..." if len(bad_rows) > 5 else "")
+            job.problems.append(f"{file}: unreadable rows skipped (line {lines})")
+    return job
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {text[0] if text else ''}"
 
 
 def group_jobs(jobs: list[Job]) -> dict[str, list[Job]]:
@@ -160,14 +194,24 @@ def episodes_to_first_circling(job: Job) -> int | None:
     episodes_csv = job.path / "figures" / "episodes.csv"
     if frames is None or not episodes_csv.exists():
         return None
-    rows = episodes_csv.read_text().splitlines()[1:]
-    return sum(1 for row in rows if int(row.split(",")[0]) <= frames)
+    try:
+        rows = episodes_csv.read_text().splitlines()[1:]
+        return sum(1 for row in rows if int(row.split(",")[0]) <= frames)
+    except DAMAGED as error:
+        job.problems.append(f"{episodes_csv}: {_first_line(error)} (no episode count)")
+        return None
 
 
 def policy_spread(job: Job) -> float | None:
     """Standard deviation of the final policy map's omegas: near 0 for a constant omega."""
     path = job.path / "figures" / "policy_map_final.npy"
-    return float(np.load(path).std()) if path.exists() else None
+    if not path.exists():
+        return None
+    try:
+        return float(np.load(path).std())
+    except DAMAGED as error:
+        job.problems.append(f"{path}: {_first_line(error)} (no policy map spread)")
+        return None
 
 
 def _stats(values: list[float]) -> str:
@@ -178,9 +222,11 @@ def _stats(values: list[float]) -> str:
 
 def write_report(path: Path) -> Path:
     """Build ``path/report/report.html``; returns its path."""
-    jobs = find_jobs(path)
+    problems: list[str] = []
+    jobs = find_jobs(path, problems)
     if not jobs:
-        raise FileNotFoundError(f"{path}: no run dir (no summary.json) at or below it")
+        found = f" ({len(problems)} damaged: {problems[0]})" if problems else ""
+        raise FileNotFoundError(f"{path}: no readable run dir (summary.json) at or below it{found}")
     out = path / REPORT_DIR
     out.mkdir(parents=True, exist_ok=True)
     groups = group_jobs(jobs)
@@ -195,13 +241,17 @@ def write_report(path: Path) -> Path:
             target = out / f"trajectory_{index}.png"
             shutil.copyfile(source, target)
             trajectories.append((job, target))
+    rows = group_table(groups)  # reads the jobs' figures/ files, noting damaged ones
+    problems += [problem for job in jobs for problem in job.problems]
+    for problem in problems:
+        print(f"warning: {problem}", file=sys.stderr)
     html_path = out / "report.html"
-    html_path.write_text(_html(path, groups, [c for c in curves if c], trajectories, jobs))
+    page = _html(path, rows, groups, [c for c in curves if c], trajectories, jobs, problems)
+    html_path.write_text(page)
     return html_path
 
 
-def _html(path, groups, curves, trajectories, jobs) -> str:
-    rows = group_table(groups)
+def _html(path, rows, groups, curves, trajectories, jobs, problems) -> str:
     columns = list(rows[0])
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "".join(
@@ -221,6 +271,7 @@ def _html(path, groups, curves, trajectories, jobs) -> str:
         for job in jobs
         for run in job.wandb_runs
     )
+    damaged = "".join(f"<li><code>{html.escape(p)}</code></li>" for p in problems)
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>circle_agent report: {html.escape(str(path))}</title>
 <style>
@@ -243,6 +294,8 @@ Values: median [min, max] over the seeds of a group, final evaluation.</p>
 {trajectory_html}
 <h2>Offline wandb runs</h2>
 <ul>{links or "<li>none (logger=csv or none)</li>"}</ul>
+<h2>Damaged files</h2>
+<ul id="damaged">{damaged or "<li>none</li>"}</ul>
 <script>
 window.addEventListener("load", () => {{
   const images = [...document.images];
@@ -254,12 +307,27 @@ window.addEventListener("load", () => {{
 """
 
 
+def _parser():
+    from circle_agent.run.help import command_parser
+
+    parser = command_parser(
+        "python -m circle_agent.report",
+        "The offline dashboard of a run dir or a sweep dir: writes PATH/report/report.html\n"
+        "(learning curves per group of overrides, the final evaluations, trajectories, the\n"
+        "wandb sync commands) and prints its path. A damaged job file is named and skipped.",
+        [
+            "python -m circle_agent.report outputs/multirun/2026-12-12/10-00-00   # a sweep",
+            "python -m circle_agent.report outputs/multirun           # every sweep below it",
+            "python -m circle_agent.report outputs/2026-12-12/10-00-00   # one run",
+        ],
+    )
+    parser.add_argument("path", metavar="RUN_OR_SWEEP_DIR", help="a run dir or a sweep dir")
+    return parser
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print("error: usage: python -m circle_agent.report RUN_OR_SWEEP_DIR", file=sys.stderr)
-        return 2
-    path = Path(args[0]).expanduser()
+    args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
+    path = Path(args.path).expanduser()
     try:
         report = write_report(path)
     except (FileNotFoundError, NotADirectoryError) as error:

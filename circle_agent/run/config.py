@@ -20,7 +20,7 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from circle_agent.common.options import ConfigError, OptionGroup, require
+from circle_agent.common.options import ConfigError, OptionGroup, require, require_finite
 from circle_agent.dqn.agent import LOSSES, OPTIMS, LossConfig, OptimConfig
 from circle_agent.dqn.collector import COLLECTORS, CollectorConfig
 from circle_agent.dqn.exploration import EXPLORATIONS, ExplorationConfig
@@ -147,7 +147,9 @@ def validate(cfg: DictConfig) -> DictConfig:
                 cfg.eval.video,
             )
         group.validate(cfg[group.name])
+    require(0 <= cfg.seed < 2**32, "seed", ">= 0 and < 2**32 (NumPy's seed range)", cfg.seed)
     require(cfg.train.num_threads >= 1, "train.num_threads", ">= 1", cfg.train.num_threads)
+    require_finite("figures", cfg.figures)
     check_figures(cfg.figures)
     return cfg
 

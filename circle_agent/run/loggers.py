@@ -99,12 +99,27 @@ def append_scalars(path: Path, step: int, metrics: dict[str, float]) -> None:
         writer.writerows([step, name, f"{float(value):.8g}"] for name, value in metrics.items())
 
 
-def read_scalars(path: Path) -> dict[str, list[tuple[int, float]]]:
-    """``{name: [(step, value), ...]}`` from :func:`append_scalars` output."""
+def read_scalars(
+    path: Path, bad_rows: list[int] | None = None
+) -> dict[str, list[tuple[int, float]]]:
+    """``{name: [(step, value), ...]}`` from :func:`append_scalars` output.
+
+    A row that does not parse (e.g. the half-written last line of a killed run)
+    raises ``ValueError``, or, given a ``bad_rows`` list, is skipped and its line
+    number appended there.
+    """
     series: dict[str, list[tuple[int, float]]] = {}
     with path.open(newline="") as file:
-        for row in csv.DictReader(file):
-            series.setdefault(row["name"], []).append((int(row["step"]), float(row["value"])))
+        reader = csv.DictReader(file)
+        for row in reader:
+            try:
+                point = (int(row["step"]), float(row["value"]))
+            except (KeyError, TypeError, ValueError) as error:
+                if bad_rows is None:
+                    raise ValueError(f"{path}: line {reader.line_num}: {error}") from None
+                bad_rows.append(reader.line_num)
+                continue
+            series.setdefault(row["name"], []).append(point)
     return series
 
 

@@ -74,6 +74,11 @@ def greedy_rollout(policy: TensorDictModuleBase, env: EnvBase, steps: int) -> Te
 # ---------------------------------------------------------------- the eval group
 
 
+VIDEO_MIN_SIZE, VIDEO_MAX_SIZE = 64, 1920
+"""Video frame sizes, pixels; MuJoCo renders up to ``offwidth`` x ``offheight`` of the
+MJCF's ``<visual><global>`` (1920 x 1920 in ``tasks/turtlebot/turtlebot.xml``)."""
+
+
 class EvalRollout(Enum):
     """How greedy evaluations are stepped (the TurtleBot's ``Evaluator``)."""
 
@@ -93,8 +98,8 @@ class EvalConfig:
     circling_min_laps: float = 1.0
     video: bool = False
     video_every: int = 10
-    video_width: int = 320
-    video_height: int = 240
+    video_width: int = 480
+    video_height: int = 480
 
 
 def _check_eval(ev: DictConfig) -> None:
@@ -112,13 +117,21 @@ def _check_eval(ev: DictConfig) -> None:
         "> 0",
         ev.circling_max_radius_error,
     )
-    if ev.video:
-        require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)
-        if os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa", "glfw"):
-            raise ConfigError(
-                "eval.video=true needs MUJOCO_GL=osmesa (or egl on a GPU) set before the run "
-                f"starts (got MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r})"
-            )
+    require(ev.circling_min_laps >= 0, "eval.circling_min_laps", ">= 0", ev.circling_min_laps)
+    require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)
+    for key in ("video_width", "video_height"):
+        size = ev[key]
+        require(
+            VIDEO_MIN_SIZE <= size <= VIDEO_MAX_SIZE,
+            f"eval.{key}",
+            f">= {VIDEO_MIN_SIZE} and <= {VIDEO_MAX_SIZE} (the MJCF's offscreen buffer)",
+            size,
+        )
+    if ev.video and os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa", "glfw"):
+        raise ConfigError(
+            "eval.video=true needs MUJOCO_GL=osmesa (or egl on a GPU) set before the run "
+            f"starts (got MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r})"
+        )
 
 
 EVAL = OptionGroup("eval", {"eval": Option(EvalConfig, check=_check_eval)}, tag=None)

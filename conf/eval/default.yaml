@@ -11,5 +11,5 @@ circling_max_radius_error: 0.25   # circling: mean |r - R| <= 0.25 m ...
 circling_min_laps: 1.0            # ... and at least one lap around the origin
 video: false                      # true: a GIF of the final evaluation (needs MUJOCO_GL=osmesa or egl)
 video_every: 10                   # render every 10th step
-video_width: 320
-video_height: 240
+video_width: 480                  # pixels, 64-1920
+video_height: 480

@@ -16,7 +16,7 @@
   <option timestep="0.01" integrator="implicitfast"/>
 
   <visual>
-    <global offwidth="640" offheight="480"/>
+    <global offwidth="1920" offheight="1920"/>
     <quality shadowsize="2048"/>
     <headlight ambient=".4 .4 .4" diffuse=".8 .8 .8" specular=".1 .1 .1"/>
   </visual>
