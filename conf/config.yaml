@@ -16,6 +16,7 @@ defaults:
   - checkpoint: default
   - _self_
   - experiment: null
+  - override hydra/help: train
 
 seed: 0
 resume: null          # resume=RUN_DIR continues that run, in that dir, with its config

@@ -4,6 +4,7 @@ defaults:
   - maze: 1d
   - logger: wandb
   - _self_
+  - override hydra/help: maze
 
 iterations: 1000   # steps of the random walk
 gamma: 0.9

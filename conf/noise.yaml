@@ -3,6 +3,7 @@ defaults:
   - noise_schema
   - logger: wandb
   - _self_
+  - override hydra/help: noise
 
 seed: 0
 octaves: 1           # > 1: fractal sum, each octave twice the frequency, half the amplitude

@@ -29,6 +29,9 @@ Rows:
 Rows 1-5 take turns, one repeat of each per round, so that their ratios to row 1
 hold through the speed swings of a shared machine. Then the replay buffer's
 memory at capacity and the process's peak RSS.
+
+Usage: ``python -m circle_agent.bench [repeats=N] [steps=N] [train_frames=N] [key=value ...]``.
+Example: ``python -m circle_agent.bench env.num_robots=16 repeats=1 steps=500``.
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ import io
 import sys
 from collections.abc import Callable
 
+from circle_agent.run import help as _help  # noqa: F401  (the resolver of the --help templates)
+
 _held: dict[str, object] = {}
 _NOISE = ("Set the environment variable HYDRA_FULL_ERROR", "To append to your config use")
 

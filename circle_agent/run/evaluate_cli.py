@@ -26,6 +26,7 @@ from circle_agent.run.checkpoint import (
     resolve_checkpoint,
 )
 from circle_agent.run.config import ConfigError, validate
+from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task
 
 
@@ -44,10 +45,32 @@ def _parse_overrides(args: list[str]) -> tuple[str, list[str]]:
     return checkpoint, overrides
 
 
+_PARSER = command_parser(
+    "python -m circle_agent.evaluate",
+    "Greedy evaluation of a trained policy: eval.steps steps of one robot from the origin.\n"
+    "Prints the metrics as one JSON line and writes eval.json and eval_trajectory.png\n"
+    "(eval.video=true: eval_rollout.gif) beside the checkpoint. Exit code 2 and one line\n"
+    "for a missing or unreadable checkpoint or a bad override.",
+    [
+        "python -m circle_agent.evaluate checkpoint=outputs/2026-12-12/10-00-00   # its best.pt",
+        "python -m circle_agent.evaluate checkpoint=RUN_DIR/checkpoints/latest.pt eval.steps=5000",
+        "MUJOCO_GL=osmesa python -m circle_agent.evaluate checkpoint=RUN_DIR eval.video=true",
+    ],
+)
+_PARSER.add_argument(
+    "overrides",
+    nargs="*",
+    metavar="key=value",
+    help="checkpoint=PATH (a checkpoint file or a run dir: its checkpoints/best.pt), "
+    "then any config key of the run, e.g. eval.steps=5000",
+)
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point (``circle-agent-eval``); returns the exit code."""
+    args = _PARSER.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        checkpoint, overrides = _parse_overrides(sys.argv[1:] if argv is None else argv)
+        checkpoint, overrides = _parse_overrides(args.overrides)
         path = resolve_checkpoint(checkpoint)
         cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
         validate(cfg)

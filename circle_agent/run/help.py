@@ -1,0 +1,48 @@
+"""``--help`` for every command: argparse for the plain CLIs, a resolver for Hydra's.
+
+:func:`command_parser` is argparse with the project's error style (one
+``error: ...`` line, exit 2) and the examples shown under the options.
+Hydra apps keep Hydra's ``--help``; their template (``conf/hydra/help/``)
+lists only the groups the app uses, through the ``config_groups`` resolver,
+since Hydra's own ``$APP_CONFIG_GROUPS`` lists every folder of ``conf/``
+(the ``schema/`` groups and the other apps' groups included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+from omegaconf import OmegaConf
+
+
+class _OneLineErrors(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        print(f"error: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def command_parser(prog: str, description: str, examples: list[str]) -> argparse.ArgumentParser:
+    """An ``ArgumentParser`` whose help shows ``description`` and ``examples`` verbatim."""
+    epilog = "examples:\n" + "\n".join(f"  {line}" for line in examples)
+    return _OneLineErrors(
+        prog=prog,
+        description=description,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+
+
+def config_groups(*groups: str) -> str:
+    """``group: option, option`` lines for ``groups``, the options read from ``conf/``."""
+    from circle_agent.run.config import CONF_DIR
+
+    lines = []
+    for group in groups:
+        options = sorted(path.stem for path in (CONF_DIR / group).glob("*.yaml"))
+        lines.append(f"  {group}: {', '.join(options)}")
+    return "\n".join(lines)
+
+
+OmegaConf.register_new_resolver("config_groups", config_groups, replace=True)
