@@ -5,6 +5,8 @@ from __future__ import annotations
 import ctypes.util
 import itertools
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -23,6 +25,13 @@ from tests.conftest import (
 HAS_OSMESA = ctypes.util.find_library("OSMesa") is not None
 
 
+def require_osmesa() -> None:
+    if not HAS_OSMESA:
+        if os.environ.get("CIRCLE_AGENT_REQUIRE_RENDERING"):
+            pytest.fail("libOSMesa is required (.ci/run installs libosmesa6)")
+        pytest.skip("libOSMesa not installed")
+
+
 @pytest.fixture
 def checkpoint_dir(tmp_path):
     cfg = compose_config([])
@@ -32,10 +41,7 @@ def checkpoint_dir(tmp_path):
 
 
 def test_rendered_rollout_has_the_expected_frames(checkpoint_dir):
-    if not HAS_OSMESA:
-        if os.environ.get("CIRCLE_AGENT_REQUIRE_RENDERING"):
-            pytest.fail("libOSMesa is required (.ci/run installs libosmesa6)")
-        pytest.skip("libOSMesa not installed")
+    require_osmesa()
     result = run_module(
         "circle_agent.evaluate",
         [
@@ -54,7 +60,7 @@ def test_rendered_rollout_has_the_expected_frames(checkpoint_dir):
     frames = [np.asarray(frame.convert("RGB")) for frame in ImageSequence.Iterator(gif)]
     steps = 60 + 1  # the start and 60 steps, unless the robot left early
     assert len(frames) == (steps + 9) // 10
-    assert frames[0].shape == (240, 320, 3)
+    assert frames[0].shape == (480, 480, 3)  # the default eval.video_width x _height
     changes = [np.abs(a.astype(int) - b.astype(int)).sum() for a, b in itertools.pairwise(frames)]
     assert all(change > 0 for change in changes)  # the robot moves from frame to frame
 
@@ -68,3 +74,61 @@ def test_video_without_a_renderer_is_a_clear_error(checkpoint_dir):
     )
     assert result.returncode == 2
     assert "MUJOCO_GL=osmesa" in result.stderr.strip().splitlines()[-1]
+
+
+def ring_pixels(frame: np.ndarray) -> np.ndarray:
+    """The target ring's green (MJCF material ``target``, lit)."""
+    r, g, b = (frame[..., i].astype(int) for i in range(3))
+    return (g > 180) & (r < 150) & (b < 150)
+
+
+def trail_pixels(frame: np.ndarray) -> np.ndarray:
+    """The trail's light blue (``video.TRAIL_RGBA``, lit)."""
+    r, g, b = (frame[..., i].astype(int) for i in range(3))
+    return (b > 200) & (g > 150) & (r < 150)
+
+
+_RENDER_A_STRAIGHT_DRIVE = """
+import sys
+import numpy as np
+from tests.conftest import compose_config
+from circle_agent.reporting.video import render_rollout
+
+cfg = compose_config(["eval.video_every=50"])
+positions = np.column_stack([np.linspace(0.0, 2.0, 101), np.zeros(101)])
+headings = np.tile([1.0, 0.0], (101, 1))
+np.save(sys.argv[1], np.stack(render_rollout(cfg.env, cfg.eval, positions, headings)))
+"""
+
+
+def test_frames_show_the_whole_ring_with_a_margin_and_the_path_as_a_trail(tmp_path):
+    """A straight drive from the origin to (2, 0) m, rendered at the default size (in a
+    process of its own: MuJoCo picks its GL backend at import): the ring (radius
+    3 m) spans the frame with a margin on every side, and the trail grows along +x
+    from the frame's centre."""
+    require_osmesa()
+    from circle_agent.reporting.video import RING_MARGIN
+
+    out = tmp_path / "frames.npy"
+    result = subprocess.run(
+        [sys.executable, "-c", _RENDER_A_STRAIGHT_DRIVE, str(out)],
+        cwd=REPO_ROOT,
+        env={**os.environ, "MUJOCO_GL": "osmesa"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    frames = np.load(out)
+    assert frames.shape == (3, 480, 480, 3)
+    ys, xs = np.nonzero(ring_pixels(frames[0]))
+    for low, high in ((xs.min(), xs.max()), (ys.min(), ys.max())):
+        assert low > 20 and high < 460  # inside the frame, with a margin
+        # The ring's diameter over the frame's side: 1 / RING_MARGIN, within a few pixels.
+        np.testing.assert_allclose((high - low) / 480, 1 / RING_MARGIN, atol=0.02)
+    trails = [trail_pixels(frame) for frame in frames]
+    assert trails[0].sum() < trails[1].sum() < trails[2].sum()  # the path so far, growing
+    ys, xs = np.nonzero(trails[2])
+    metres_per_pixel = 2 * RING_MARGIN * 3.0 / 480
+    assert abs(ys.mean() - 240) < 3  # along y = 0 ...
+    assert xs.min() < 250 and abs(xs.max() * metres_per_pixel - (2.0 + RING_MARGIN * 3.0)) < 0.3
