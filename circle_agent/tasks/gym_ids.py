@@ -32,24 +32,38 @@ def register_ids() -> None:
 
 
 class _RegisterAfterImport(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Finds ``gymnasium`` with the normal finders, runs it, then registers the ids."""
+    """Finds ``gymnasium`` with the other finders, runs it, then registers the ids.
+
+    A spec found but never executed (``importlib.util.find_spec`` probes, as
+    torchrl makes) leaves the hook in place; it leaves ``sys.meta_path`` once
+    Gymnasium has been imported through it.
+    """
+
+    def __init__(self) -> None:
+        self._finding = False
+        self._loaders: dict[str, importlib.abc.Loader] = {}
 
     def find_spec(self, fullname: str, path: Any = None, target: Any = None):
-        if fullname != "gymnasium":
+        if fullname != "gymnasium" or self._finding:
             return None
-        sys.meta_path.remove(self)  # one shot; also keeps the lookup below from recursing
-        spec = importlib.util.find_spec(fullname)  # by the other finders
+        self._finding = True
+        try:
+            spec = importlib.util.find_spec(fullname)  # by the other finders
+        finally:
+            self._finding = False
         if spec is None or spec.loader is None:
             return spec
-        self._loader = spec.loader
+        self._loaders[spec.name] = spec.loader
         spec.loader = self
         return spec
 
     def create_module(self, spec):
-        return self._loader.create_module(spec)
+        return self._loaders[spec.name].create_module(spec)
 
     def exec_module(self, module) -> None:
-        self._loader.exec_module(module)
+        self._loaders[module.__spec__.name].exec_module(module)
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
         register_ids()
 
 

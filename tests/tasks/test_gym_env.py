@@ -88,9 +88,10 @@ def test_import_circle_agent_registers_the_bare_id_and_stays_light(gymnasium_fir
     """In a fresh interpreter: the package import loads no heavy library, and
     ``gymnasium.make`` of the bare id works whether Gymnasium comes after or before."""
     code = f"""
-import json, sys
+import importlib.util, json, sys
 {"import gymnasium" if gymnasium_first else ""}
 import circle_agent
+importlib.util.find_spec("gymnasium")  # a probe (torchrl makes one) leaves the hook in place
 loaded = sorted({{m.split(".")[0] for m in sys.modules}} & set({_HEAVY!r}))
 import gymnasium
 env = gymnasium.make("circle_agent/TurtleBotCircle-v0", obs="xy")

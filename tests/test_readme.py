@@ -1,0 +1,160 @@
+"""Every code block of README.md does what it says.
+
+- ``python`` blocks run, with the README's example run dir replaced by a run dir
+  holding a checkpoint made here (untrained weights: the shapes and the calls
+  are what is checked, not what a policy learned).
+- ``bash`` blocks: each ``python -m circle_agent.<hydra app> ...`` command
+  composes: ``--cfg job`` on the same overrides exits 0, once per job of a sweep
+  (``-m``: the jobs expanded by Hydra's basic sweeper), and the training
+  config it composes passes the project's checks. Other ``circle_agent``
+  commands answer ``--help``. Commands of other programs (``pip``, ``ray``)
+  are left out, each named in the test's parameters.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import io
+import re
+import shlex
+import sys
+
+import pytest
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+
+from circle_agent.run.checkpoint import BEST, CHECKPOINT_DIR
+from tests.conftest import (
+    REPO_ROOT,
+    agent_for,
+    checkpoint_for,
+    compose_config,
+    exploration_for,
+)
+
+README = (REPO_ROOT / "README.md").read_text()
+BLOCK = re.compile(r"^( *)```(\w*)\n(.*?)^\1```", re.DOTALL | re.MULTILINE)
+EXAMPLE_RUN_DIR = "outputs/2026-12-12/10-00-00"
+HYDRA_APPS = {
+    "circle_agent.train": "circle_agent.train",
+    "circle_agent.noise": "circle_agent.noise.__main__",
+    "circle_agent.maze": "circle_agent.maze.__main__",
+}
+HELP_MAINS = {
+    "circle_agent.evaluate": "circle_agent.run.evaluate_cli",
+    "circle_agent.report": "circle_agent.reporting.dashboard",
+    "circle_agent.bench": "circle_agent.bench.__main__",
+}
+
+
+def blocks(language: str) -> list[tuple[int, str]]:
+    """``(line number, code)`` of the README's blocks in ``language``."""
+    found = []
+    for match in BLOCK.finditer(README):
+        if match.group(2) == language:
+            line = README[: match.start()].count("\n") + 1
+            indent = len(match.group(1))
+            found.append((line, "\n".join(row[indent:] for row in match.group(3).splitlines())))
+    return found
+
+
+def commands() -> list[tuple[str, list[str]]]:
+    """Every command of the bash blocks, as ``(README line, argv)`` without env prefixes."""
+    found = []
+    for line, code in blocks("bash"):
+        for text in code.replace("\\\n", " ").splitlines():
+            for part in text.split("&&"):
+                argv = shlex.split(part, comments=True)
+                while argv and re.match(r"^[A-Z_]+=", argv[0]):
+                    argv = argv[1:]  # MUJOCO_GL=osmesa, RAY_ADDRESS=...
+                if argv:
+                    found.append((f"README.md:{line}", argv))
+    return found
+
+
+def test_the_readme_has_the_blocks_this_test_reads():
+    assert len(blocks("python")) >= 2 and len(blocks("bash")) >= 10
+    assert any(argv[:3] == ["python", "-m", "circle_agent.train"] for _, argv in commands())
+
+
+# ------------------------------------------------------------------ python blocks
+
+
+@pytest.fixture(scope="module")
+def example_run_dir(tmp_path_factory):
+    cfg = compose_config(["eval.steps=50", "eval.window_start=10"])
+    run_dir = tmp_path_factory.mktemp("run")
+    checkpoint_for(agent_for(cfg), exploration_for(cfg), {}, cfg).save(
+        run_dir / CHECKPOINT_DIR / BEST
+    )
+    return run_dir
+
+
+@pytest.mark.parametrize(("line", "code"), blocks("python"), ids=lambda v: str(v)[:40])
+def test_python_block_runs(line, code, example_run_dir, capsys):
+    namespace: dict = {"__name__": f"readme_line_{line}"}
+    exec(
+        compile(code.replace(EXAMPLE_RUN_DIR, str(example_run_dir)), f"README:{line}", "exec"),
+        namespace,
+    )
+    if "load_policy" in code:  # the evaluation env: one robot, eval.steps steps
+        assert tuple(namespace["xy"].shape) == (50, 2)
+        assert '"steps": 50' in capsys.readouterr().out.replace("'", '"')
+    if "gym.make" in code:
+        assert namespace["observation"].tolist() == [0.0, 0.0, 1.0, 0.0]
+
+
+# ------------------------------------------------------------------ bash blocks
+
+
+def _hydra_jobs(args: list[str]) -> list[list[str]]:
+    """The jobs of a command line: one, or a sweep's as Hydra's basic sweeper expands them."""
+    sweep = "-m" in args or "--multirun" in args
+    overrides = [a for a in args if a not in ("-m", "--multirun", "--cfg", "job")]
+    if not sweep:
+        return [overrides]
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
+
+
+def _run_main(module: str, argv: list[str]) -> tuple[int, str]:
+    main = importlib.import_module(module).main
+    saved = sys.argv
+    sys.argv, out = [module, *argv], io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            code = main() if module not in HELP_MAINS.values() else main(argv)
+    except SystemExit as exit_:
+        code = exit_.code
+    finally:
+        sys.argv = saved
+    return code or 0, out.getvalue()
+
+
+def _circle_agent_commands():
+    for where, argv in commands():
+        if argv[:2] == ["python", "-m"] and argv[2].startswith("circle_agent."):
+            yield pytest.param(argv[2], argv[3:], id=f"{where}:{' '.join(argv[2:])[:60]}")
+
+
+def test_commands_of_other_programs_are_only_pip_ray_and_wandb():
+    others = {argv[0] for _, argv in commands() if argv[:2] != ["python", "-m"]}
+    assert others <= {"pip", "ray", "wandb"}, others
+
+
+@pytest.mark.parametrize(("module", "args"), list(_circle_agent_commands()))
+def test_bash_command_composes_or_answers_help(module, args, capsys):
+    if module in HYDRA_APPS:
+        for job in _hydra_jobs(args):
+            code, out = _run_main(HYDRA_APPS[module], [*job, "--cfg", "job"])
+            assert code == 0, (job, capsys.readouterr().err)
+            assert out.startswith(("seed:", "maze:", "iterations:"))
+            if module == "circle_agent.train":
+                from circle_agent.run.config import validate
+
+                validate(compose_config([o for o in job if not o.startswith("hydra")]))
+    else:
+        assert module in HELP_MAINS, f"{module}: a README command this test does not know"
+        code, out = _run_main(HELP_MAINS[module], ["--help"])
+        assert code == 0 and "usage" in out.lower()
