@@ -32,6 +32,7 @@ from circle_agent.run.checkpoint import (
     resolve_checkpoint,
 )
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
+from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task
 
 ORACLE_OUT = Path("outputs/oracle")
@@ -90,10 +91,34 @@ def _load(own: dict[str, str], overrides: list[str]):
     return policy, cfg, make_task(cfg), path.parent, path.name
 
 
+_PARSER = command_parser(
+    "python -m circle_agent.evaluate",
+    "Greedy evaluation of a trained policy: eval.steps steps of one robot from the origin.\n"
+    "Prints the metrics as one JSON line and writes eval.json and eval_trajectory.png\n"
+    "(eval.video=true: eval_rollout.gif) beside the checkpoint. Exit code 2 and one line\n"
+    "for a missing or unreadable checkpoint or a bad override.",
+    [
+        "python -m circle_agent.evaluate checkpoint=outputs/2026-12-12/10-00-00   # its best.pt",
+        "python -m circle_agent.evaluate checkpoint=RUN_DIR/checkpoints/latest.pt eval.steps=5000",
+        "MUJOCO_GL=osmesa python -m circle_agent.evaluate checkpoint=RUN_DIR eval.video=true",
+        "python -m circle_agent.evaluate policy=oracle out=outputs/oracle   # the reference",
+    ],
+)
+_PARSER.add_argument(
+    "overrides",
+    nargs="*",
+    metavar="key=value",
+    help="checkpoint=PATH (a checkpoint file or a run dir: its checkpoints/best.pt), "
+    "or policy=oracle [out=DIR] (the task's hand-written controller on the config composed "
+    "from conf/), then any config key of the run, e.g. eval.steps=5000",
+)
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point (``circle-agent-eval``); returns the exit code."""
+    args = _PARSER.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        own, overrides = _parse_overrides(sys.argv[1:] if argv is None else argv)
+        own, overrides = _parse_overrides(args.overrides)
         policy, cfg, task, out, name = _load(own, overrides)
     except (CheckpointLoadError, ConfigError) as error:
         print(f"error: {error}", file=sys.stderr)
