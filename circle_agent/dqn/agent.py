@@ -3,7 +3,8 @@
 Factories in the style of TorchRL's ``sota-implementations/dqn/utils_*.py``:
 each takes its config group (``loss``, ``optim``: :data:`LOSSES`,
 :data:`OPTIMS`) and what it works on, and returns a torchrl/torch object;
-the training loop only wires them together.
+the training loop only wires them together. torchrl is imported when a part
+is built, so that the config loads without it.
 """
 
 from __future__ import annotations
@@ -12,19 +13,20 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import torch
 from omegaconf import DictConfig
-from tensordict import TensorDictBase
 from torch import nn
-from torchrl.modules import QValueActor
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
-from torchrl.objectives.utils import TargetNetUpdater
 
 from circle_agent.common.options import Option, OptionGroup, require
-from circle_agent.dqn.loss import TensorDQNLoss
 from circle_agent.dqn.network import action_spec
-from circle_agent.dqn.soft_update import ForeachSoftUpdate
+
+if TYPE_CHECKING:
+    from tensordict import TensorDictBase
+    from torchrl.modules import QValueActor
+    from torchrl.objectives import DQNLoss
+    from torchrl.objectives.utils import TargetNetUpdater
 
 
 class LossFunction(Enum):
@@ -91,6 +93,10 @@ def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
     ``loss.fast`` (default) gives ``TensorDQNLoss``, the same loss computed on
     plain tensors.
     """
+    from torchrl.objectives import DQNLoss
+
+    from circle_agent.dqn.loss import TensorDQNLoss
+
     loss_class = TensorDQNLoss if loss_cfg.fast else DQNLoss
     loss = loss_class(
         value_network=q_network,
@@ -114,6 +120,10 @@ def make_target_updater(loss_cfg: DictConfig, loss: DQNLoss) -> TargetNetUpdater
     then restarts from 0, i.e. every ``interval + 1`` steps; it is given
     ``N - 1`` so that the copy happens every ``loss.hard_update_interval`` updates.
     """
+    from torchrl.objectives import HardUpdate, SoftUpdate
+
+    from circle_agent.dqn.soft_update import ForeachSoftUpdate
+
     if loss_cfg.target_update.name == "soft":
         soft_update = ForeachSoftUpdate if loss_cfg.fast else SoftUpdate
         return soft_update(loss, tau=loss_cfg.tau)

@@ -1,7 +1,8 @@
 """Data collectors: torchrl ``Collector`` (``collector=sync``), ``MultiSyncCollector``
 (``multi``), ``MultiAsyncCollector`` (``async``) or ``RayCollector`` (``ray``).
 
-The ``collector`` config group (schemas, checks, builders) is :data:`COLLECTORS`.
+The ``collector`` config group (schemas, checks, builders) is :data:`COLLECTORS`;
+torchrl is imported when a collector is built, so that the config loads without it.
 A collector is given the task's env factory (``make_env(seed=...)``), never the
 whole config.
 """
@@ -9,7 +10,6 @@ whole config.
 from __future__ import annotations
 
 import contextlib
-import copy
 import ctypes
 import functools
 import multiprocessing
@@ -19,18 +19,22 @@ import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import torch
 from omegaconf import DictConfig
-from tensordict import TensorDict
-from tensordict.nn import TensorDictModuleBase
-from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
-from torchrl.collectors.distributed import RayCollector
-from torchrl.envs import EnvBase
 
 from circle_agent.common.options import Option, OptionGroup, require
 
-EnvFactory = Callable[..., EnvBase]
+if TYPE_CHECKING:
+    from tensordict.nn import TensorDictModuleBase
+    from torchrl.collectors import Collector, MultiSyncCollector
+    from torchrl.collectors.distributed import RayCollector
+    from torchrl.envs import EnvBase
+
+    from circle_agent.dqn.snapshot_collector import SnapshotAsyncCollector
+
+EnvFactory = Callable[..., "EnvBase"]
 """``make_env(seed=...)``: a seeded training env (the task's ``make_env``)."""
 
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
@@ -93,34 +97,9 @@ def start_method(method: str) -> Iterator[None]:
         multiprocessing.set_start_method(previous, force=True)
 
 
-class SnapshotAsyncCollector(MultiAsyncCollector):
-    """``MultiAsyncCollector`` whose worker acts with a snapshot of the learner's weights.
-
-    torchrl moves the policy it is given into shared memory and its worker
-    reads those weights while it collects: handed the learner's own policy,
-    the worker would see each Adam step the moment it lands, part-way through
-    a batch, and a run would depend on the timing of the two processes. This
-    collector hands torchrl a copy of the policy and writes the learner's
-    weights (epsilon included) into it only in ``update_policy_weights_()``,
-    which torchrl's iterator calls between two batches, while the worker
-    waits (``update_at_each_batch``): every batch is collected with one set
-    of weights, and the same seed gives the same run.
-    """
-
-    def __init__(self, create_env_fn: list, policy: TensorDictModuleBase, **kwargs) -> None:
-        self._learner_weights = TensorDict.from_module(policy)
-        snapshot = copy.deepcopy(policy)
-        self._snapshot_weights = TensorDict.from_module(snapshot)
-        super().__init__(create_env_fn, policy=snapshot, update_at_each_batch=True, **kwargs)
-
-    def update_policy_weights_(self, *args, **kwargs) -> None:
-        if not args and not kwargs:
-            with torch.no_grad():
-                self._snapshot_weights.update_(self._learner_weights)
-        super().update_policy_weights_(*args, **kwargs)
-
-
 def _sync(col, make_env, policy, seed, common) -> Collector:
+    from torchrl.collectors import Collector
+
     return Collector(create_env_fn=make_env(seed=seed), policy=policy, **common)
 
 
@@ -133,11 +112,15 @@ def _workers(col: DictConfig, make_env: EnvFactory, seed: int) -> dict:
 
 
 def _multi(col, make_env, policy, seed, common) -> MultiSyncCollector:
+    from torchrl.collectors import MultiSyncCollector
+
     with start_method(col.start_method.name):
         return MultiSyncCollector(policy=policy, **_workers(col, make_env, seed), **common)
 
 
 def _async(col, make_env, policy, seed, common) -> SnapshotAsyncCollector:
+    from circle_agent.dqn.snapshot_collector import SnapshotAsyncCollector
+
     # The learner's weights go to the worker right before it starts a
     # batch, never while it collects (see conf/collector/async.yaml).
     with start_method(col.start_method.name):
@@ -174,6 +157,9 @@ def sync_weights(collector: Collector) -> None:
     """Send the learner's weights to collectors that need them pushed after each
     batch (``multi``, ``ray``); ``sync`` shares them and ``async`` takes its
     snapshot itself, between two of its batches."""
+    from torchrl.collectors import MultiSyncCollector
+    from torchrl.collectors.distributed import RayCollector
+
     if isinstance(collector, MultiSyncCollector | RayCollector):
         collector.update_policy_weights_()
 
@@ -187,6 +173,8 @@ def _ray(
     the policy; ``update_policy_weights_()`` sends the learner's weights
     (epsilon included) to every actor.
     """
+    from torchrl.collectors.distributed import RayCollector
+
     env_fns = _worker_envs(make_env, col.num_workers, seed)
     init = {"address": col.address} if col.address else {}
     collector = RayCollector(

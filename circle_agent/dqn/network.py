@@ -9,14 +9,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import torch
 from omegaconf import DictConfig
 from torch import nn
-from torchrl.data import Categorical, Composite
-from torchrl.modules import MLP, QValueActor
 
 from circle_agent.common.options import Option, OptionGroup, require
+
+if TYPE_CHECKING:  # torchrl is imported when a network is built: the config loads without it
+    from torchrl.data import Categorical
+    from torchrl.modules import QValueActor
 
 POLICY_OBSERVATION_KEY = "observation"
 """What the Q network reads (every task's env writes it)."""
@@ -45,11 +48,16 @@ def _check_network(network: DictConfig) -> None:
 
 def action_spec(n_actions: int) -> Categorical:
     """The discrete action spec of one env (one index per action)."""
+    from torchrl.data import Categorical
+
     return Categorical(n_actions, shape=(), dtype=torch.int64)
 
 
 def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -> QValueActor:
     """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax."""
+    from torchrl.data import Composite
+    from torchrl.modules import MLP, QValueActor
+
     mlp = MLP(
         in_features=observation_size,
         out_features=n_actions,
@@ -72,6 +80,8 @@ def q_value_net(q_network: QValueActor | nn.Module) -> nn.Module:
 
     The one place that knows where torchrl keeps it (``module[0].module``).
     """
+    from torchrl.modules import QValueActor
+
     if isinstance(q_network, QValueActor):
         return q_network.module[0].module
     return q_network

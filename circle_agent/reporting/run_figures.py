@@ -10,6 +10,7 @@
 
 The finished episodes are also kept as ``figures/episodes.csv`` (frames,
 episode index, return, length, epsilon), appended as the run goes.
+Matplotlib is imported when a figure is drawn, not when a run starts.
 """
 
 from __future__ import annotations
@@ -17,23 +18,19 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from omegaconf import DictConfig
-from tensordict import TensorDictBase
 
 from circle_agent.common.options import require
 from circle_agent.dqn.exploration import EPSILON_KEY
-from circle_agent.reporting.plots import (
-    plot_episode_returns,
-    plot_epsilon_per_episode,
-    plot_policy_map,
-    plot_reward_profile,
-)
-from circle_agent.reporting.policy_maps import policy_map
-from circle_agent.reporting.video import save_video
-from circle_agent.tasks.base import Task
-from circle_agent.tasks.evaluation import Evaluation
+
+if TYPE_CHECKING:
+    from tensordict import TensorDictBase
+
+    from circle_agent.tasks.base import Task
+    from circle_agent.tasks.evaluation import Evaluation
 
 FIGURES_DIR = "figures"
 EPISODES_CSV = "episodes.csv"
@@ -137,6 +134,9 @@ class RunFigures:
 
     def _policy_map(self, q_network, name: str, when: str) -> Path | None:
         """The map of the task's greedy action values; ``None`` for a task without one."""
+        from circle_agent.reporting.plots import plot_policy_map
+        from circle_agent.reporting.policy_maps import policy_map
+
         figures = self.figures
         drawn = policy_map(q_network, self.task, figures.policy_map_resolution, figures.extent)
         if drawn is None:
@@ -155,6 +155,13 @@ class RunFigures:
 
     def final(self, q_network, last_eval: Evaluation | None) -> dict[str, Path]:
         """All end-of-run figures; returns ``{wandb image name: path}``."""
+        from circle_agent.reporting.plots import (
+            plot_episode_returns,
+            plot_epsilon_per_episode,
+            plot_reward_profile,
+        )
+        from circle_agent.reporting.video import save_video
+
         rows = self._rows()
         returns = np.array([float(row["return"]) for row in rows])
         drawn = {

@@ -27,17 +27,19 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
-from torchrl.checkpoint import Checkpoint, CheckpointError, GlobalRNGState
-from torchrl.modules import QValueActor
 
 from circle_agent.common.options import Option, OptionGroup, require
 from circle_agent.dqn.agent import Agent
 from circle_agent.dqn.network import make_q_network
 from circle_agent.tasks.registry import make_task
+
+if TYPE_CHECKING:  # torchrl is imported when a checkpoint is made or read
+    from torchrl.checkpoint import Checkpoint
+    from torchrl.modules import QValueActor
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +49,12 @@ BEST = "best.pt"
 STEP_PREFIX = "step-"
 LOGGED = "last_logged_step"
 
-_READ_ERRORS = (CheckpointError, OSError, ValueError, KeyError, RuntimeError, zipfile.BadZipFile)
+
+def _read_errors() -> tuple[type[BaseException], ...]:
+    """What reading a damaged or foreign checkpoint raises."""
+    from torchrl.checkpoint import CheckpointError
+
+    return (CheckpointError, OSError, ValueError, KeyError, RuntimeError, zipfile.BadZipFile)
 
 
 class CheckpointLoadError(ValueError):
@@ -82,6 +89,8 @@ def training_checkpoint(
 ) -> Checkpoint:
     """The set of components that make up a training checkpoint (``config``: the
     resolved config as plain data, ``run.config.to_container``)."""
+    from torchrl.checkpoint import Checkpoint, GlobalRNGState
+
     components = dict(
         q_network=agent.q_network,
         loss=agent.loss,
@@ -188,7 +197,7 @@ class RunCheckpoints:
         for path in self.resume_candidates():
             try:
                 checkpoint.load(path, components=components)
-            except _READ_ERRORS as error:
+            except _read_errors() as error:
                 log.warning("skipping unreadable checkpoint %s (%s)", path, _reason(error))
                 continue
             return path
@@ -204,8 +213,10 @@ def _frames_of(path: Path) -> int:
     if path.name.startswith(STEP_PREFIX):
         return int(path.stem.removeprefix(STEP_PREFIX))
     try:
+        from torchrl.checkpoint import Checkpoint
+
         return int(Checkpoint.manifest(path).get("metadata", {}).get("frames", -1))
-    except _READ_ERRORS:
+    except _read_errors():
         return -1
 
 
@@ -234,9 +245,11 @@ def resolve_checkpoint(path: str | Path) -> Path:
 
 
 def _load(path: Path, **components: Any) -> None:
+    from torchrl.checkpoint import Checkpoint
+
     try:
         Checkpoint(**components).load(path, components=list(components))
-    except _READ_ERRORS as error:
+    except _read_errors() as error:
         raise CheckpointLoadError(
             f"{path}: not a readable checkpoint ({_reason(error)})"
         ) from error

@@ -1,6 +1,8 @@
 """Metric loggers: torchrl ``WandbLogger`` (always offline), ``CSVLogger`` or none.
 
-The ``logger`` config group (schemas, builders) is :data:`LOGGERS`.
+The ``logger`` config group (schemas, builders) is :data:`LOGGERS`. torchrl's
+loggers (and wandb) are imported when one is built, so that the config loads
+without them.
 """
 
 from __future__ import annotations
@@ -9,12 +11,14 @@ import csv
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omegaconf import MISSING, DictConfig
-from torchrl.record.loggers import CSVLogger, Logger, WandbLogger
 
 from circle_agent.common.options import Option, OptionGroup
+
+if TYPE_CHECKING:
+    from torchrl.record.loggers import CSVLogger, Logger, WandbLogger
 
 
 @dataclass
@@ -37,6 +41,7 @@ def _wandb(logger: DictConfig, run_dir: Path, run_name: str, run_id, config) -> 
     os.environ["WANDB_MODE"] = "offline"
     os.environ.setdefault("WANDB_SILENT", "true")
     import wandb
+    from torchrl.record.loggers import WandbLogger
 
     return WandbLogger(
         exp_name=run_name,
@@ -53,6 +58,8 @@ def _wandb(logger: DictConfig, run_dir: Path, run_name: str, run_id, config) -> 
 
 
 def _csv(logger: DictConfig, run_dir: Path, *_) -> CSVLogger:
+    from torchrl.record.loggers import CSVLogger
+
     return CSVLogger(exp_name="csv", log_dir=str(run_dir))
 
 
@@ -108,9 +115,17 @@ def read_scalars(path: Path) -> dict[str, list[tuple[int, float]]]:
     return series
 
 
+def _is_wandb(logger: Logger | None) -> bool:
+    if logger is None:
+        return False
+    from torchrl.record.loggers import WandbLogger
+
+    return isinstance(logger, WandbLogger)
+
+
 def log_images(logger: Logger | None, images: dict[str, Path], step: int | None = None) -> None:
     """Log PNG files as images (wandb); other loggers keep them as files in the run dir."""
-    if isinstance(logger, WandbLogger):
+    if _is_wandb(logger):
         import wandb
 
         payload = {name: wandb.Image(str(path)) for name, path in images.items()}
@@ -119,12 +134,12 @@ def log_images(logger: Logger | None, images: dict[str, Path], step: int | None 
 
 def run_id(logger: Logger | None) -> str | None:
     """The wandb run id (to continue the same run after a resume), else ``None``."""
-    return logger.experiment.id if isinstance(logger, WandbLogger) else None
+    return logger.experiment.id if _is_wandb(logger) else None
 
 
 def log_video(logger: Logger | None, name: str, path: Path, step: int | None = None) -> None:
     """Log a GIF/MP4 file as a wandb video (other loggers keep the file in the run dir)."""
-    if isinstance(logger, WandbLogger):
+    if _is_wandb(logger):
         import wandb
 
         logger.experiment.log(_with_step({name: wandb.Video(str(path))}, step))
@@ -138,5 +153,5 @@ def _with_step(payload: dict, step: int | None) -> dict:
 
 def close_logger(logger: Logger | None) -> None:
     """Finish the wandb run (so the next job of a multirun starts its own)."""
-    if isinstance(logger, WandbLogger):
+    if _is_wandb(logger):
         logger.experiment.finish()

@@ -3,7 +3,9 @@
 Hydra composes the config from ``conf/`` (any ``group=option`` or
 ``key=value`` override, ``-m`` for sweeps); the run writes into its Hydra run
 dir. ``resume=RUN_DIR`` continues an interrupted run in its own dir, with its
-own config, up to its original budget.
+own config, up to its original budget. The training loop (torchrl, dm_control)
+is imported when the job starts, so that ``--help`` and Hydra's config errors
+come without it.
 """
 
 from __future__ import annotations
@@ -19,9 +21,6 @@ from omegaconf import DictConfig
 from circle_agent.run.checkpoint import CheckpointLoadError
 from circle_agent.run.cli import hydra_entry_point, task_started
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
-from circle_agent.run.resume import ResumeError, prepare_resume
-from circle_agent.run.trainer import train
-from circle_agent.run.workarounds import pandas_probe_skipped
 
 
 def _fail(message: str) -> None:
@@ -37,6 +36,10 @@ def _fail(message: str) -> None:
 def hydra_main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
     task_started()
+    from circle_agent.run.resume import ResumeError, prepare_resume
+    from circle_agent.run.trainer import train
+    from circle_agent.run.workarounds import pandas_probe_skipped
+
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     resuming = bool(cfg.resume)

@@ -14,16 +14,18 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import torch
 from omegaconf import MISSING, DictConfig
-from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
-from torchrl.envs import EnvBase
 
 from circle_agent.common.options import require
 from circle_agent.tasks.evaluation import Evaluation, greedy_rollout
+
+if TYPE_CHECKING:
+    from tensordict import TensorDictBase
+    from tensordict.nn import TensorDictModuleBase
+    from torchrl.envs import EnvBase
 
 
 @dataclass

@@ -14,16 +14,18 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from enum import Enum
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import torch
 from omegaconf import DictConfig
-from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
-from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 
 from circle_agent.common.options import ConfigError, Option, OptionGroup, require
+
+if TYPE_CHECKING:  # torchrl is imported by the rollout: the config loads without it
+    from tensordict import TensorDictBase
+    from tensordict.nn import TensorDictModuleBase
+    from torchrl.envs import EnvBase
 
 
 class TaskMetrics(Protocol):
@@ -66,6 +68,8 @@ class Evaluation:
 
 def greedy_rollout(policy: TensorDictModuleBase, env: EnvBase, steps: int) -> TensorDictBase:
     """One greedy episode of ``policy`` in the TorchRL ``env``, ``steps`` at most, ``[T]``."""
+    from torchrl.envs import ExplorationType, set_exploration_type
+
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(steps, policy, break_when_any_done=True)
     return rollout.reshape(-1)  # one episode; batched envs give [1, T]

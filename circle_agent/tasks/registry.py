@@ -5,13 +5,42 @@
 
 from __future__ import annotations
 
+import importlib
+from dataclasses import dataclass
+from typing import Any
+
 from omegaconf import DictConfig
 
 from circle_agent.common.options import Option, OptionGroup
 from circle_agent.tasks.base import Task
-from circle_agent.tasks.maze.task import MazeEnvConfig, MazeTask, check_maze_env
+from circle_agent.tasks.maze.config import MazeEnvConfig, check_maze_env
 from circle_agent.tasks.turtlebot.config import TurtleBotEnvConfig, check_turtlebot_env
-from circle_agent.tasks.turtlebot.task import TurtleBotTask
+
+
+@dataclass(frozen=True)
+class LazyTask:
+    """A task class by its address, imported when first built or asked about.
+
+    The schemas and checks of every task load without its simulator
+    (dm_control, torchrl), so that ``--help`` and a config check stay fast.
+    """
+
+    module: str
+    name: str
+
+    def load(self) -> type[Task]:
+        return getattr(importlib.import_module(self.module), self.name)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Task:
+        return self.load()(*args, **kwargs)
+
+    @property
+    def renders_video(self) -> bool:
+        return self.load().renders_video
+
+
+TurtleBotTask = LazyTask("circle_agent.tasks.turtlebot.task", "TurtleBotTask")
+MazeTask = LazyTask("circle_agent.tasks.maze.task", "MazeTask")
 
 TASKS = OptionGroup(
     "env",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -11,34 +10,15 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import TransformedEnv
 
-from circle_agent.common.options import ConfigError
-from circle_agent.tasks.base import EnvConfig, Task, check_episodes
+from circle_agent.tasks.base import Task
 from circle_agent.tasks.evaluation import Evaluation
+from circle_agent.tasks.maze.config import MazeEnvConfig, check_maze_env
 from circle_agent.tasks.maze.env import MazeEnv
 from circle_agent.tasks.maze.layouts import MazeLayout, make_layout
 from circle_agent.tasks.maze.metrics import MazeMetrics, q_table, shortest_steps
-from circle_agent.tasks.maze.pictures import plot_q_table
 from circle_agent.tasks.transforms import finish_env
 
-
-@dataclass
-class MazeEnvConfig(EnvConfig):
-    """A maze of the talk (``circle_agent/maze``), trained through the DQN pipeline."""
-
-    name: str = "maze"
-    layout: str = "1d"
-    targets: list[list[int]] = field(default_factory=lambda: [[5, 0]])
-    random_start: bool = True
-    max_steps: int = 20
-    num_robots: int = 8
-
-
-def check_maze_env(env: DictConfig) -> None:
-    try:
-        make_layout(env.layout, env.targets)
-    except ValueError as error:
-        raise ConfigError(f"env.{str(error).removeprefix('maze.')}") from None
-    check_episodes(env)
+__all__ = ["MazeEnvConfig", "MazeTask", "check_maze_env"]
 
 
 class MazeTask(Task):
@@ -81,4 +61,6 @@ class MazeTask(Task):
         self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
     ) -> Path:
         """The Q table the policy has learned."""
+        from circle_agent.tasks.maze.pictures import plot_q_table  # matplotlib: when drawn
+
         return plot_q_table(self.layout, q_table(policy, self.layout), path)

@@ -18,7 +18,6 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import DMControlWrapper, DoubleToFloat, TransformedEnv
 
-from circle_agent.reporting.plots import plot_trajectory
 from circle_agent.tasks.base import ActionValues, Evaluator, Task
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.transforms import finish_env
@@ -123,6 +122,8 @@ class TurtleBotTask(Task):
     def evaluation_figure(
         self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
     ) -> Path:
+        from circle_agent.reporting.plots import plot_trajectory  # matplotlib: when drawn
+
         return plot_trajectory(
             evaluation.trajectory,
             path,
