@@ -58,6 +58,7 @@ from circle_agent.run.loggers import (
     make_logger,
     run_id,
 )
+from circle_agent.run.memory import peak_rss_total_mb
 from circle_agent.run.progress import Progress, StopRequest, TrainingStats, eval_metrics
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.registry import make_task
@@ -335,6 +336,7 @@ class Trainer:
         summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
         # Linux reports kilobytes: the process's peak resident memory so far.
         summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        summary["peak_rss_total_mb"] = peak_rss_total_mb()  # with the collector worker
         return summary
 
 

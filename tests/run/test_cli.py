@@ -32,6 +32,8 @@ def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
     assert (checkpoints / "latest_trajectory.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((trained_run / "summary.json").read_text())
     assert summary["frames"] >= 640 and summary["evaluations"] >= 2
+    # collector=async: the joined worker (torch, dm_control: well over 100 MB) is counted.
+    assert summary["peak_rss_total_mb"] >= summary["peak_rss_mb"] + 100
     assert (trained_run / ".hydra" / "config.yaml").is_file()
 
 
