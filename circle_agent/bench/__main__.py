@@ -10,6 +10,8 @@ config, plus ``repeats=N``, ``steps=N`` (row 1-4 length) and
 Rows:
   1. raw dm_control: ``turtlebot.load()``, ``env.step`` in a Python loop;
   2. raw MuJoCo: ``mujoco.mj_step`` for the same physics substeps (the floor);
+     2b the same on the ``env.num_robots``-robot model, in robot steps/s (the floor
+     of rows 4b and 5, ``mujoco_floor_batched_sps``);
   3. TorchRL ``DMControlWrapper`` alone, ``rollout``;
   4. the task's full training env (``make_task(cfg).make_env()``, ``env.num_robots``
      robots), ``rollout``;
@@ -51,6 +53,7 @@ from circle_agent.bench.env_rows import (
     collector_rate,
     raw_dm_control,
     raw_mujoco,
+    raw_mujoco_batched,
     rollout_rate,
 )
 from circle_agent.bench.loop_rows import compose_default, evaluation_rate, training_rate
@@ -148,6 +151,11 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
             "2 raw mj_step, same substeps",
             "steps/s",
             timed(raw_mujoco(cfg, steps)),
+        ),
+        "mujoco_floor_batched_sps": (
+            f"2b raw mj_step, {robots} robots",
+            "frames/s",
+            timed(raw_mujoco_batched(cfg, max(steps // robots, 50))),
         ),
         "dmcontrol_wrapper_sps": (
             "3 DMControlWrapper rollout",

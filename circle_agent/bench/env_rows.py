@@ -1,4 +1,5 @@
-"""Rows 1-5: raw dm_control, raw MuJoCo, ``DMControlWrapper``, the task's env, the collector."""
+"""Rows 1-5: raw dm_control, raw MuJoCo (one robot and the batched model),
+``DMControlWrapper``, the task's env, the collector."""
 
 from __future__ import annotations
 
@@ -38,6 +39,26 @@ def raw_mujoco(cfg: DictConfig, steps: int) -> Callable[[], int]:
         for _ in range(steps):
             mujoco.mj_step(model, data, substeps)
         return steps
+
+    return run
+
+
+def raw_mujoco_batched(cfg: DictConfig, steps: int) -> Callable[[], int]:
+    """Robot steps per second of ``mj_step`` alone on the task's ``env.num_robots``-robot
+    model, the same substeps: the physics floor of rows 4b and 5 (frames are robot steps).
+
+    The model is the one the training env builds; the robots drive with the
+    wheel speeds of one control step (omega 0.1), held.
+    """
+    robots = make_task(cfg).make_env().base_env.robots
+    robots.reset()
+    robots.step(np.full(robots.num_robots, 0.1))
+    model, data = robots.physics.model.ptr, robots.physics.data.ptr
+
+    def run() -> int:
+        for _ in range(steps):
+            mujoco.mj_step(model, data, robots.n_sub_steps)
+        return steps * robots.num_robots
 
     return run
 
