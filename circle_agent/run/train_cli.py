@@ -8,7 +8,9 @@ run in its own dir, with its own config, up to its budget; beside it only
 ``collector.total_frames`` and ``train.stop_when`` may change (``run/resume.py``).
 A run that has nothing left to collect says so in one line and exits 0.
 A file of the run that cannot be written stops it with one line naming the
-file (exit 1); the checkpoints written before stay whole.
+file (exit 1); the checkpoints written before stay whole. The training loop
+(torchrl, dm_control) is imported when the job starts, so that ``--help`` and
+Hydra's config errors come without it.
 """
 
 from __future__ import annotations
@@ -25,11 +27,6 @@ from circle_agent.run.checkpoint import CheckpointLoadError
 from circle_agent.run.cli import hydra_entry_point, task_started
 from circle_agent.run.closing import closing_summary
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
-from circle_agent.run.lock import RunDirLocked
-from circle_agent.run.resume import ResumeError, prepare_resume
-from circle_agent.run.storage import StorageError
-from circle_agent.run.trainer import train
-from circle_agent.run.workarounds import pandas_probe_skipped
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -45,6 +42,12 @@ def _fail(message: str, code: int = 2) -> None:
 def hydra_main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
     task_started()
+    from circle_agent.run.lock import RunDirLocked
+    from circle_agent.run.resume import ResumeError, prepare_resume
+    from circle_agent.run.storage import StorageError
+    from circle_agent.run.trainer import train
+    from circle_agent.run.workarounds import pandas_probe_skipped
+
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     resuming = bool(cfg.resume)
