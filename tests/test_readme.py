@@ -59,23 +59,24 @@ def blocks(language: str) -> list[tuple[int, str]]:
     return found
 
 
-def commands() -> list[tuple[str, list[str]]]:
-    """Every command of the bash blocks, as ``(README line, argv)`` without env prefixes."""
+def commands() -> list[tuple[str, dict[str, str], list[str]]]:
+    """Every command of the bash blocks: ``(README line, env prefixes, argv)``."""
     found = []
     for line, code in blocks("bash"):
         for text in code.replace("\\\n", " ").splitlines():
             for part in text.split("&&"):
-                argv = shlex.split(part, comments=True)
+                argv, env = shlex.split(part, comments=True), {}
                 while argv and re.match(r"^[A-Z_]+=", argv[0]):
-                    argv = argv[1:]  # MUJOCO_GL=osmesa, RAY_ADDRESS=...
+                    key, _, value = argv.pop(0).partition("=")  # MUJOCO_GL=osmesa, ...
+                    env[key] = value
                 if argv:
-                    found.append((f"README.md:{line}", argv))
+                    found.append((f"README.md:{line}", env, argv))
     return found
 
 
 def test_the_readme_has_the_blocks_this_test_reads():
     assert len(blocks("python")) >= 2 and len(blocks("bash")) >= 10
-    assert any(argv[:3] == ["python", "-m", "circle_agent.train"] for _, argv in commands())
+    assert any(argv[:3] == ["python", "-m", "circle_agent.train"] for *_, argv in commands())
 
 
 # ------------------------------------------------------------------ python blocks
@@ -133,18 +134,20 @@ def _run_main(module: str, argv: list[str]) -> tuple[int, str]:
 
 
 def _circle_agent_commands():
-    for where, argv in commands():
+    for where, env, argv in commands():
         if argv[:2] == ["python", "-m"] and argv[2].startswith("circle_agent."):
-            yield pytest.param(argv[2], argv[3:], id=f"{where}:{' '.join(argv[2:])[:60]}")
+            yield pytest.param(argv[2], argv[3:], env, id=f"{where}:{' '.join(argv[2:])[:60]}")
 
 
 def test_commands_of_other_programs_are_only_pip_ray_and_wandb():
-    others = {argv[0] for _, argv in commands() if argv[:2] != ["python", "-m"]}
+    others = {argv[0] for *_, argv in commands() if argv[:2] != ["python", "-m"]}
     assert others <= {"pip", "ray", "wandb"}, others
 
 
-@pytest.mark.parametrize(("module", "args"), list(_circle_agent_commands()))
-def test_bash_command_composes_or_answers_help(module, args, capsys):
+@pytest.mark.parametrize(("module", "args", "env"), list(_circle_agent_commands()))
+def test_bash_command_composes_or_answers_help(module, args, env, capsys, monkeypatch):
+    for key, value in env.items():  # e.g. MUJOCO_GL=osmesa, which eval.video=true needs
+        monkeypatch.setenv(key, value)
     if module in HYDRA_APPS:
         for job in _hydra_jobs(args):
             code, out = _run_main(HYDRA_APPS[module], [*job, "--cfg", "job"])
