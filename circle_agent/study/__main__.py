@@ -65,7 +65,12 @@ def report(study: Study, options: Options, plans: list[ArmPlan]) -> Path:
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if args and args[0] in ("-h", "--help"):
+        print("usage: python -m circle_agent.study STUDY [study.KEY=VALUE] [OVERRIDE ...]\n")
         print(__doc__)
+        print(f"studies: {available_studies()}\n\nexamples:")
+        print("  python -m circle_agent.study ablation")
+        print("  python -m circle_agent.study ablation study.seeds=2 collector.total_frames=2000")
+        print("  python -m circle_agent.study exploration study.launch=false")
         return 0
     if not args or "=" in args[0] or args[0].startswith("-"):
         print(f"error: usage: python -m circle_agent.study STUDY [OVERRIDE ...] "

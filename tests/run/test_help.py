@@ -13,6 +13,7 @@ COMMANDS = {
     "circle_agent.bench": ["repeats=N", "train_frames=N"],
     "circle_agent.noise": ["octaves", "logger: csv, none, wandb"],
     "circle_agent.maze": ["maze: 1d, 2d", "iterations"],
+    "circle_agent.study": ["study.seeds", "ablation", "exploration"],
 }
 
 
