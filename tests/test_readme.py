@@ -157,6 +157,11 @@ def test_bash_command_composes_or_answers_help(module, args, env, capsys, monkey
                 from circle_agent.run.config import validate
 
                 validate(compose_config([o for o in job if not o.startswith("hydra")]))
+    elif module == "circle_agent.study":
+        from circle_agent.study.spec import load_study, parse_command_line
+
+        study, options = parse_command_line(load_study(args[0]), args[1:])
+        assert study.arms and options.dir.name == args[0]
     else:
         assert module in HELP_MAINS, f"{module}: a README command this test does not know"
         code, out = _run_main(HELP_MAINS[module], ["--help"])
