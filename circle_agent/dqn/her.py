@@ -1,0 +1,247 @@
+"""Hindsight experience replay for batched multi-robot data, relabelled at sample time.
+
+Why not torchrl's ``HERReplayBuffer`` (torchrl 0.14.1) as it is. It assumes a
+1-D storage in which each episode's transitions are contiguous: episode ends
+are the rows where ``("next", "done")`` (or ``terminated``) is set, an episode
+runs from the row after the previous end to its own end, and a full buffer
+adds the write cursor as one more end. A relabelled row takes the stored
+``achieved_goal`` of a row drawn from that run (future: from itself to the
+end; final: the end; episode: anywhere in it; random: any row of the whole
+buffer), writes it into ``desired_goal`` (and ``("next", "desired_goal")``) and
+asks ``reward_fn(td)`` for the reward. It recomputes no observation, so a
+policy must read the goal as a separate key; this project's goal frame
+(position about the commanded centre, scaled by R) must be recomputed.
+The achieved goal it uses is the one stored at the drawn row: store the goal
+reached by that step there, or ``final`` hands out the goal before the last step.
+
+Measured (her_ratio 1, 4000 draws, 2 robots with episodes of 7 and 11
+steps, four collector batches ``[2, 25]``; ``tests/test_her.py::test_torchrl_her_*``):
+flattened robot-major, as the replay buffer flattens the collector's ``[N, T]``
+data today, a robot's 25-step segment that ends without ``done`` runs on into
+the next robot's segment: 9 % (future), 15 % (final), 15 % (episode) of the
+goals came from the other robot; flattened time-major (``[T, N]``) 40-49 %;
+random, from the whole buffer, 51 %. One torchrl buffer per robot keeps the
+robots apart, and future then stays in its episode, but once the buffer has
+wrapped, the rows after the last episode end before the end of the storage
+get the wrong run (the one before it): 7-26 % of the final and episode goals
+came from another episode of the same robot (robot 1 alone, capacities 30,
+32, 35, 100 steps written). One buffer per robot also means N draws per batch.
+
+So this module keeps torchrl's ``LazyTensorStorage``, ``RandomSampler`` and
+``TensorDictReplayBuffer`` for storing and drawing, and adds the part that
+knows robots: each collector batch ``[N, T]`` is written time-major, so with a
+capacity of ``L * N`` rows robot ``n`` always owns the slots ``row * N + n``,
+a ring of ``L`` steps. A robot's ring, read from its oldest row to its
+newest, holds its episodes contiguously (:mod:`circle_agent.dqn.her_episodes`),
+whatever the other robots did and wherever the ring wraps. Goals come from
+the same robot's same episode (``random``: any stored step of the same
+robot, where torchrl's takes any row of the buffer). Relabelled rows get
+``her_ratio`` of a batch, each row drawn on its own, and the task's functions
+recompute goal, reward and both observations; ``done`` and ``terminated``
+do not depend on the goal here and are kept.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.data import (
+    HindsightStrategy,
+    LazyTensorStorage,
+    RandomSampler,
+    TensorDictReplayBuffer,
+)
+
+from circle_agent.dqn.her_episodes import episode_bounds, goal_steps
+
+DQN_KEYS = (
+    "observation",
+    "action",
+    ("next", "observation"),
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+)
+"""What the DQN loss reads of a transition: the replay buffer's ``TRANSITION_KEYS``,
+listed again so that this module stands on its own until the package is restructured."""
+
+RELABELLED_KEY = "relabelled"
+"""Set in each sampled row whose goal, reward and observations were relabelled."""
+
+AchievedGoal = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+RewardFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+Observe = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+def circle_achieved_goal(
+    position: torch.Tensor, goal: torch.Tensor, radius_range: tuple[float, float] = (1.0, 5.0)
+) -> torch.Tensor:
+    """The circle about the commanded centre through ``position``: ``[radius, cx, cy]``.
+
+    ``goal``: ``[..., 3]`` (radius, cx, cy); the radius ``|position - centre|``
+    is clipped to ``radius_range``, the range goals are drawn from. Broadcasts.
+    """
+    centre = goal[..., 1:3]
+    radius = (position - centre).norm(dim=-1, keepdim=True).clamp(*radius_range)
+    return torch.cat([radius, centre.expand(*radius.shape[:-1], 2)], dim=-1)
+
+
+class HindsightReplayBuffer:
+    """Replay of ``[num_robots, T]`` collector batches with hindsight relabelling.
+
+    Args:
+        capacity: transitions kept, all robots together; a multiple of ``num_robots``.
+        num_robots: robots per collector batch (its first batch dimension).
+        reward_fn: ``reward_fn(next_position, next_motion, goal) -> reward``
+            (``[...]`` or ``[..., 1]``), ``next_motion`` the stored ``("next", motion_key)``.
+        observe: ``observe(position, heading, goal) -> observation``, the
+            policy's observation of a state given a goal.
+        batch_size: rows per :meth:`sample`.
+        her_ratio: probability that a sampled row is relabelled, in ``[0, 1]``.
+        strategy: ``future``, ``final``, ``episode`` or ``random`` (torchrl's
+            ``HindsightStrategy`` names).
+        achieved_goal: ``achieved_goal(position, goal) -> goal'``, the goal
+            that reaching ``position`` achieves for an episode commanded ``goal``.
+        goal_key, position_key, heading_key, motion_key: where the stored
+            transitions keep the episode's goal and the raw state (``position``
+            and ``heading`` at the root and under ``"next"``).
+        extra_keys: more keys to store and hand back (bookkeeping, diagnostics).
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        num_robots: int,
+        *,
+        reward_fn: RewardFn,
+        observe: Observe,
+        batch_size: int = 256,
+        her_ratio: float = 0.8,
+        strategy: HindsightStrategy | str = "future",
+        achieved_goal: AchievedGoal = circle_achieved_goal,
+        goal_key: NestedKey = "goal",
+        position_key: str = "position",
+        heading_key: str = "heading",
+        motion_key: str = "heading",
+        extra_keys: tuple[NestedKey, ...] = (),
+    ) -> None:
+        if num_robots < 1 or capacity < num_robots or capacity % num_robots:
+            raise ValueError(
+                f"capacity: {capacity} is not a positive multiple of num_robots={num_robots}"
+            )
+        if not 0.0 <= her_ratio <= 1.0:
+            raise ValueError(f"her_ratio: {her_ratio} is not in [0, 1]")
+        valid = [item.value for item in HindsightStrategy]
+        if strategy not in valid:
+            raise ValueError(f"strategy: {strategy!r} is not one of {valid}")
+        self.num_robots, self.steps_per_robot = num_robots, capacity // num_robots
+        self.batch_size, self.her_ratio = batch_size, float(her_ratio)
+        self.strategy = HindsightStrategy(strategy)
+        self.reward_fn, self.observe, self.achieved_goal = reward_fn, observe, achieved_goal
+        self.goal_key, self.position_key, self.heading_key = goal_key, position_key, heading_key
+        self.motion_key = motion_key
+        state = {position_key, heading_key}
+        next_state = {("next", key) for key in (position_key, heading_key, motion_key)}
+        self.keys = tuple(dict.fromkeys([*DQN_KEYS, goal_key, *state, *next_state, *extra_keys]))
+        self._buffer = TensorDictReplayBuffer(
+            storage=LazyTensorStorage(capacity), sampler=RandomSampler()
+        )
+        self._done = torch.zeros(self.steps_per_robot, num_robots, dtype=torch.bool)
+        self._written = 0  # steps written per robot since the start
+        self._bounds: tuple[torch.Tensor, torch.Tensor] | None = None
+
+    @property
+    def sampler(self) -> RandomSampler:
+        """torchrl's sampler that draws the stored rows."""
+        return self._buffer.sampler
+
+    def __len__(self) -> int:
+        return len(self._buffer)
+
+    @property
+    def stored_steps(self) -> int:
+        """Steps each robot has in the buffer."""
+        return min(self._written, self.steps_per_robot)
+
+    def extend(self, data: TensorDictBase) -> None:
+        """Store a collector batch ``[num_robots, T]`` (robots first, time last)."""
+        if data.batch_dims != 2 or data.shape[0] != self.num_robots:
+            raise ValueError(
+                f"data: batch shape {tuple(data.shape)} is not [num_robots={self.num_robots}, T]"
+            )
+        if data.shape[1] > self.steps_per_robot:
+            raise ValueError(
+                f"data: {data.shape[1]} steps per robot exceed the buffer's {self.steps_per_robot}"
+            )
+        missing = [key for key in self.keys if key not in data.keys(True)]
+        if missing:
+            raise KeyError(f"data: missing key {missing[0]!r}")
+        rows = data.select(*self.keys).transpose(0, 1).reshape(-1)
+        index = self._buffer.extend(rows)
+        self._done.view(-1)[index] = rows["next", "done"].reshape(-1).bool()
+        self._written += data.shape[1]
+        self._bounds = None
+
+    def sample(self, batch_size: int | None = None) -> TensorDictBase:
+        """``batch_size`` stored rows, a ``her_ratio`` share of them relabelled.
+
+        Rows come back with the stored keys, ``"index"`` (their slots) and
+        ``"relabelled"``; the others are as they were stored.
+        """
+        batch = self._buffer.sample(batch_size or self.batch_size)
+        relabel = torch.rand(batch.shape[0]) < self.her_ratio
+        batch.set(RELABELLED_KEY, relabel)
+        if relabel.any():
+            self._relabel(batch, relabel)
+        return batch
+
+    def _relabel(self, batch: TensorDictBase, relabel: torch.Tensor) -> None:
+        """Give the ``relabel`` rows of ``batch`` hindsight goals, rewards and observations."""
+        rows = batch[relabel]
+        sources = self.goal_sources(rows["index"])
+        reached = self._buffer.storage.get(sources).get(("next", self.position_key))
+        goal = self.achieved_goal(reached, rows[self.goal_key])
+        position, heading = rows[self.position_key], rows[self.heading_key]
+        next_position = rows["next", self.position_key]
+        next_heading = rows["next", self.heading_key]
+        reward = self.reward_fn(next_position, rows["next", self.motion_key], goal)
+        new = {
+            self.goal_key: goal,
+            ("next", "reward"): reward,
+            "observation": self.observe(position, heading, goal),
+            ("next", "observation"): self.observe(next_position, next_heading, goal),
+        }
+        for key, value in new.items():
+            stored = batch.get(key)
+            stored[relabel] = value.reshape(stored[relabel].shape).to(stored.dtype)
+
+    def goal_sources(self, slots: torch.Tensor) -> torch.Tensor:
+        """Slots whose achieved goals relabel the transitions in ``slots``.
+
+        Each comes from the same robot's ring, drawn by ``strategy`` among
+        its rows in time order, then mapped back to a slot.
+        """
+        robots, steps = self.num_robots, self.steps_per_robot
+        slots = torch.as_tensor(slots, dtype=torch.long)
+        robot, ring_row = slots % robots, slots // robots
+        oldest = self._oldest_row()
+        step = (ring_row - oldest) % steps
+        start, end = self._episode_bounds()
+        source = goal_steps(
+            self.strategy, step, start[step, robot], end[step, robot], self.stored_steps
+        )
+        return ((source + oldest) % steps) * robots + robot
+
+    def _oldest_row(self) -> int:
+        """Ring row of each robot's oldest stored step."""
+        return self._written % self.steps_per_robot if self._written > self.steps_per_robot else 0
+
+    def _episode_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per robot, each stored row's episode's first and last rows, in time order."""
+        if self._bounds is None:
+            order = (torch.arange(self.stored_steps) + self._oldest_row()) % self.steps_per_robot
+            self._bounds = episode_bounds(self._done[order])
+        return self._bounds

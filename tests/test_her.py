@@ -1,0 +1,293 @@
+"""Hindsight relabelling of batched multi-robot data: goals stay within a robot's own episode."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import HERReplayBuffer, LazyTensorStorage
+
+from circle_agent.dqn.her import HindsightReplayBuffer, circle_achieved_goal
+
+BAND = 0.25
+
+
+def band_reward(next_position, next_heading, goal):
+    """1 within ``BAND`` of the goal circle, else 0."""
+    radius = (next_position - goal[..., 1:3]).norm(dim=-1)
+    return ((radius - goal[..., 0]).abs() < BAND).float()
+
+
+def goal_frame(position, heading, goal):
+    """Position about the goal's centre scaled by its radius, and the heading."""
+    return torch.cat([(position - goal[..., 1:3]) / goal[..., :1], heading], dim=-1)
+
+
+class Robots:
+    """Synthetic runs of ``len(lengths)`` robots; robot ``n``'s episodes last ``lengths[n]`` steps.
+
+    Step ``tau`` of robot ``n`` reaches a point at a distance from its goal's
+    centre (in ``[1.1, 4]``, within the clipping range) that no other step of
+    any robot has, so the achieved goal names the step it came from. Goals
+    differ per robot and episode.
+    """
+
+    def __init__(self, lengths: list[int], total_steps: int):
+        self.lengths, self.total = lengths, total_steps
+        robots = len(lengths)
+        tau = torch.arange(total_steps).expand(robots, -1)
+        length = torch.tensor(lengths).unsqueeze(-1)
+        self.episode, self.step = tau // length, tau % length
+        self.robot = torch.arange(robots).unsqueeze(-1).expand_as(tau)
+        radius = 2.0 + 0.5 * ((self.robot + self.episode) % 3)
+        centre = torch.stack([self.robot - 1.0, 0.5 * (self.episode % 2)], dim=-1)
+        self.goal = torch.cat([radius.unsqueeze(-1), centre], dim=-1)
+        uid = 1e-4 * (self.robot * total_steps + tau)
+        distance = 2.5 + 1.4 * torch.sin(0.7 * tau + self.robot) + uid
+        angle = 0.1 * tau
+        self.heading = torch.stack([angle.cos(), angle.sin()], dim=-1)
+        self.next_heading = torch.stack([(angle + 0.1).cos(), (angle + 0.1).sin()], dim=-1)
+        self.position = centre + (distance - 0.005).unsqueeze(-1) * self.heading
+        self.next_position = centre + distance.unsqueeze(-1) * self.next_heading
+
+    def batch(self, first: int, steps: int) -> TensorDict:
+        """Steps ``first`` to ``first + steps`` of every robot: a collector batch ``[N, T]``."""
+        cut = slice(first, first + steps)
+        goal, done = self.goal[:, cut], self.step[:, cut] == torch.tensor(self.lengths)[:, None] - 1
+        position, heading = self.position[:, cut], self.heading[:, cut]
+        nxt, next_heading = self.next_position[:, cut], self.next_heading[:, cut]
+        return TensorDict(
+            {
+                "observation": goal_frame(position, heading, goal),
+                "action": torch.zeros(*done.shape, dtype=torch.long),
+                "goal": goal,
+                "position": position,
+                "heading": heading,
+                "robot": self.robot[:, cut],
+                "episode": self.episode[:, cut],
+                "tau": torch.arange(first, first + steps).expand(done.shape),
+                "next": {
+                    "observation": goal_frame(nxt, next_heading, goal),
+                    "reward": band_reward(nxt, next_heading, goal).unsqueeze(-1),
+                    "done": done.unsqueeze(-1),
+                    "terminated": torch.zeros(*done.shape, 1, dtype=torch.bool),
+                    "position": nxt,
+                    "heading": next_heading,
+                },
+            },
+            batch_size=done.shape,
+        )
+
+
+def filled_buffer(robots: Robots, capacity_steps: int, batch_steps: int = 10, **kwargs):
+    buffer = HindsightReplayBuffer(
+        capacity_steps * len(robots.lengths),
+        len(robots.lengths),
+        reward_fn=band_reward,
+        observe=goal_frame,
+        extra_keys=("robot", "episode", "tau"),
+        **kwargs,
+    )
+    for first in range(0, robots.total, batch_steps):
+        buffer.extend(robots.batch(first, batch_steps))
+    return buffer
+
+
+def valid_sources(robots: Robots, batch, strategy: str, capacity_steps: int):
+    """``[B, N * total]``: which steps of which robot may give each sampled row's goal."""
+    taus = torch.arange(robots.total).repeat(len(robots.lengths))
+    same_robot = robots.robot.reshape(-1) == batch["robot"].unsqueeze(-1)
+    same_episode = same_robot & (robots.episode.reshape(-1) == batch["episode"].unsqueeze(-1))
+    stored = taus >= robots.total - capacity_steps
+    if strategy == "future":
+        return same_episode & stored & (taus >= batch["tau"].unsqueeze(-1))
+    if strategy == "episode":
+        return same_episode & stored
+    if strategy == "final":
+        last = torch.where(same_episode & stored, taus, -1).max(-1).values
+        return same_episode & (taus == last.unsqueeze(-1))
+    return same_robot & stored  # random: any stored step of the same robot
+
+
+def source_steps(robots: Robots, batch, allowed):
+    """For each row, the allowed step (``robot * total + tau``) that achieved its goal, or -1."""
+    reached = circle_achieved_goal(robots.next_position.reshape(-1, 2), batch["goal"].unsqueeze(1))
+    match = ((reached - batch["goal"].unsqueeze(1)).abs().max(-1).values < 1e-5) & allowed
+    return torch.where(match, torch.arange(match.shape[-1]), -1).max(-1).values
+
+
+LENGTHS = [7, 12, 20]
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode", "random"])
+@pytest.mark.parametrize("capacity_steps", [64, 16], ids=["unwrapped", "wrapped"])
+def test_relabelled_goals_come_from_the_same_robot_and_episode(strategy, capacity_steps):
+    torch.manual_seed(0)
+    robots = Robots(LENGTHS, total_steps=50)
+    buffer = filled_buffer(robots, capacity_steps, her_ratio=1.0, strategy=strategy)
+    assert buffer.stored_steps == min(50, capacity_steps)
+    batch = buffer.sample(3000)
+    assert batch["relabelled"].all()
+    # Every stored row is one of the last capacity_steps steps of its robot.
+    assert (batch["tau"] >= 50 - capacity_steps).all()
+    allowed = valid_sources(robots, batch, strategy, capacity_steps)
+    source = source_steps(robots, batch, allowed)
+    # Each goal is the achieved goal of an allowed step: none from another robot or episode.
+    assert (source >= 0).all(), f"{(source < 0).sum()} goals from outside the allowed steps"
+    source_tau = source % robots.total
+    if strategy in ("future", "episode"):
+        assert (source_tau > batch["tau"]).float().mean() > 0.3  # not only the step itself
+    if strategy == "episode":
+        assert (source_tau < batch["tau"]).float().mean() > 0.2  # earlier steps too
+    if strategy == "random":
+        other_episode = robots.episode[batch["robot"], source_tau] != batch["episode"]
+        assert other_episode.float().mean() > 0.3
+
+
+def test_future_goals_cover_the_rest_of_the_episode_uniformly():
+    torch.manual_seed(1)
+    robots = Robots([20], total_steps=20)
+    buffer = filled_buffer(robots, 20, batch_steps=20, her_ratio=1.0, strategy="future")
+    batch = buffer.sample(20000)
+    source = source_steps(robots, batch, valid_sources(robots, batch, "future", 20))
+    first = batch["tau"] == 0
+    counts = torch.bincount(source[first] % robots.total, minlength=20).float()
+    expected = first.sum() / 20
+    assert (counts - expected).abs().max() < 5 * expected.sqrt()
+
+
+def test_her_ratio_zero_gives_the_stored_transitions():
+    torch.manual_seed(2)
+    robots = Robots(LENGTHS, total_steps=50)
+    buffer = filled_buffer(robots, 16, her_ratio=0.0)
+    batch = buffer.sample(500)
+    assert not batch["relabelled"].any()
+    robot, tau = batch["robot"], batch["tau"]
+    first = tau - tau % 10  # the collector batch each row came from
+    for row in range(0, 500, 50):
+        stored = robots.batch(int(first[row]), 10)[int(robot[row]), int(tau[row] - first[row])]
+        for key in stored.keys(True, True):
+            assert torch.equal(batch[row][key], stored[key]), key
+
+
+def test_her_ratio_one_recomputes_goal_reward_and_observations():
+    torch.manual_seed(3)
+    robots = Robots(LENGTHS, total_steps=50)
+    buffer = filled_buffer(robots, 64, her_ratio=1.0, strategy="future")
+    batch = buffer.sample(2000)
+    robot, tau, goal = batch["robot"], batch["tau"], batch["goal"]
+    assert (goal != robots.goal[robot, tau]).any(-1).all()
+    nxt, next_heading = robots.next_position[robot, tau], robots.next_heading[robot, tau]
+    reward = band_reward(nxt, next_heading, goal)
+    assert torch.equal(batch["next", "reward"].squeeze(-1), reward)
+    # Relabelling with the step's own reached circle succeeds, so rewards of 1 abound.
+    assert 0.2 < reward.mean() < 0.9
+    position, heading = robots.position[robot, tau], robots.heading[robot, tau]
+    assert torch.allclose(batch["observation"], goal_frame(position, heading, goal))
+    assert torch.allclose(batch["next", "observation"], goal_frame(nxt, next_heading, goal))
+
+
+def test_intermediate_ratio_relabels_a_binomial_share_and_leaves_the_rest():
+    torch.manual_seed(4)
+    robots = Robots(LENGTHS, total_steps=50)
+    buffer = filled_buffer(robots, 16, her_ratio=0.3, strategy="episode")
+    batch = buffer.sample(4000)
+    relabelled = batch["relabelled"]
+    sd = (4000 * 0.3 * 0.7) ** 0.5
+    assert abs(relabelled.sum().item() - 1200) < 4 * sd
+    kept = ~relabelled
+    assert torch.equal(batch["goal"][kept], robots.goal[batch["robot"], batch["tau"]][kept])
+    stored_reward = robots.batch(0, 50)["next", "reward"][batch["robot"], batch["tau"]]
+    assert torch.equal(batch["next", "reward"][kept], stored_reward[kept])
+
+
+def test_sampling_leaves_the_storage_untouched():
+    torch.manual_seed(5)
+    buffer = filled_buffer(Robots(LENGTHS, total_steps=50), 16, her_ratio=1.0)
+    buffer.sample(1000)
+    buffer.her_ratio = 0.0
+    batch = buffer.sample(1000)
+    robots = Robots(LENGTHS, total_steps=50)
+    assert torch.equal(batch["goal"], robots.goal[batch["robot"], batch["tau"]])
+
+
+def test_sampling_is_deterministic_given_the_seed():
+    robots = Robots(LENGTHS, total_steps=50)
+    batches = []
+    for _ in range(2):
+        torch.manual_seed(6)
+        batches.append(filled_buffer(robots, 16, her_ratio=0.5).sample(300))
+    assert (batches[0] == batches[1]).all()
+
+
+def test_circle_achieved_goal_keeps_the_centre_and_clips_the_radius():
+    goal = torch.tensor([[3.0, 1.0, -1.0]] * 3)
+    position = torch.tensor([[1.0, -0.5], [3.0, -1.0], [10.0, -1.0]])
+    achieved = circle_achieved_goal(position, goal)
+    assert torch.allclose(achieved[:, 0], torch.tensor([1.0, 2.0, 5.0]))
+    assert torch.equal(achieved[:, 1:], goal[:, 1:])
+
+
+def test_bad_input_names_what_is_wrong():
+    robots = Robots(LENGTHS, total_steps=20)
+    buffer = filled_buffer(robots, 16, her_ratio=0.5)
+    with pytest.raises(KeyError, match="'goal'"):
+        buffer.extend(robots.batch(0, 10).exclude("goal"))
+    with pytest.raises(ValueError, match="num_robots=3"):
+        buffer.extend(robots.batch(0, 10)[:2])
+    with pytest.raises(ValueError, match="exceed"):
+        buffer.extend(robots.batch(0, 20))
+    with pytest.raises(ValueError, match="strategy"):
+        HindsightReplayBuffer(30, 3, reward_fn=band_reward, observe=goal_frame, strategy="later")
+    with pytest.raises(ValueError, match="capacity"):
+        HindsightReplayBuffer(31, 3, reward_fn=band_reward, observe=goal_frame)
+
+
+def torchrl_goals_from_another(strategy: str, capacity: int, rows) -> tuple[float, float]:
+    """torchrl's ``HERReplayBuffer`` (her_ratio 1) fed ``rows(batch)`` of four ``[2, 25]`` batches.
+
+    Each achieved goal names its robot, episode and step. Returns the shares
+    of relabelled goals from another robot, and from another episode of the
+    same robot.
+    """
+    buffer = HERReplayBuffer(
+        lambda td: torch.zeros(td.shape[0], 1),
+        her_ratio=1.0,
+        strategy=strategy,
+        goal_key="goal",
+        achieved_goal_key="achieved",
+        storage=LazyTensorStorage(capacity),
+    )
+    robots = Robots([7, 11], total_steps=100)
+    for first in range(0, 100, 25):
+        batch = robots.batch(first, 25)
+        batch["achieved"] = torch.stack(
+            [batch["robot"], batch["episode"], batch["tau"]], -1
+        ).float()
+        buffer.extend(rows(batch))
+    sample = buffer.sample(4000)
+    goal = sample["goal"]
+    other_robot = goal[:, 0] != sample["robot"]
+    other_episode = ~other_robot & (goal[:, 1] != sample["episode"])
+    return other_robot.float().mean().item(), other_episode.float().mean().item()
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_torchrl_her_on_interleaved_robots_takes_goals_from_other_robots(strategy):
+    # Collector batches [2, 25] flattened robot-major, as the project's replay buffer stores them.
+    torch.manual_seed(7)
+    other_robot, _ = torchrl_goals_from_another(strategy, 1000, lambda batch: batch.reshape(-1))
+    assert other_robot > 0.05
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_torchrl_her_per_robot_crosses_episodes_after_wrapping(strategy):
+    # One buffer for robot 1 alone (episodes of 11 steps), 100 steps written
+    # into 32 slots: only future stays within the episode.
+    torch.manual_seed(8)
+    other_robot, other_episode = torchrl_goals_from_another(strategy, 32, lambda batch: batch[1])
+    assert other_robot == 0.0
+    if strategy == "future":
+        assert other_episode == 0.0
+    else:
+        assert other_episode > 0.1
