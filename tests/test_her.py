@@ -8,6 +8,7 @@ from tensordict import TensorDict
 from torchrl.data import HERReplayBuffer, LazyTensorStorage
 
 from circle_agent.dqn.her import HindsightReplayBuffer, circle_achieved_goal
+from circle_agent.dqn.her_episodes import episode_bounds
 
 BAND = 0.25
 
@@ -119,6 +120,14 @@ def source_steps(robots: Robots, batch, allowed):
 LENGTHS = [7, 12, 20]
 
 
+def test_episode_bounds_per_robot_in_time_order():
+    # Robot 0 ends episodes at rows 1 and 4; robot 1 at row 3, then runs on.
+    done = torch.tensor([[0, 0], [1, 0], [0, 0], [0, 1], [1, 0]], dtype=torch.bool)
+    start, end = episode_bounds(done)
+    assert start.T.tolist() == [[0, 0, 2, 2, 2], [0, 0, 0, 0, 4]]
+    assert end.T.tolist() == [[1, 1, 4, 4, 4], [3, 3, 3, 3, 4]]
+
+
 @pytest.mark.parametrize("strategy", ["future", "final", "episode", "random"])
 @pytest.mark.parametrize("capacity_steps", [64, 16], ids=["unwrapped", "wrapped"])
 def test_relabelled_goals_come_from_the_same_robot_and_episode(strategy, capacity_steps):
@@ -218,6 +227,23 @@ def test_sampling_is_deterministic_given_the_seed():
         torch.manual_seed(6)
         batches.append(filled_buffer(robots, 16, her_ratio=0.5).sample(300))
     assert (batches[0] == batches[1]).all()
+
+
+def test_state_dict_round_trip_samples_the_same():
+    robots = Robots(LENGTHS, total_steps=50)
+    buffer = filled_buffer(robots, 16, her_ratio=0.5, strategy="final")
+    restored = HindsightReplayBuffer(
+        48, 3, reward_fn=band_reward, observe=goal_frame, her_ratio=0.5, strategy="final"
+    )
+    restored.load_state_dict(buffer.state_dict())
+    assert restored.stored_steps == 16 and len(restored) == 48
+    batches = []
+    for source in (buffer, restored):
+        torch.manual_seed(9)
+        batches.append(source.sample(300))
+    assert (batches[0] == batches[1]).all()
+    with pytest.raises(ValueError, match="state_dict"):
+        filled_buffer(robots, 20).load_state_dict(buffer.state_dict())
 
 
 def test_circle_achieved_goal_keeps_the_centre_and_clips_the_radius():

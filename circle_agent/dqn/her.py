@@ -44,6 +44,7 @@ do not depend on the goal here and are kept.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -197,6 +198,27 @@ class HindsightReplayBuffer:
         if relabel.any():
             self._relabel(batch, relabel)
         return batch
+
+    def state_dict(self) -> dict[str, Any]:
+        """The stored transitions, each robot's done flags and the steps written."""
+        return {
+            "buffer": self._buffer.state_dict(),
+            "done": self._done.clone(),
+            "written": self._written,
+        }
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` of a buffer of the same capacity and robots."""
+        done = state_dict["done"]
+        if done.shape != self._done.shape:
+            raise ValueError(
+                f"state_dict: done flags of shape {tuple(done.shape)} do not fit "
+                f"[steps_per_robot, num_robots] = {list(self._done.shape)}"
+            )
+        self._buffer.load_state_dict(state_dict["buffer"])
+        self._done.copy_(done)
+        self._written = int(state_dict["written"])
+        self._bounds = None
 
     def _relabel(self, batch: TensorDictBase, relabel: torch.Tensor) -> None:
         """Give the ``relabel`` rows of ``batch`` hindsight goals, rewards and observations."""
