@@ -8,7 +8,7 @@ from tensordict import TensorDict
 from torchrl.data import HERReplayBuffer, LazyTensorStorage
 
 from circle_agent.dqn.her import HindsightReplayBuffer, circle_achieved_goal
-from circle_agent.dqn.her_episodes import episode_bounds
+from circle_agent.dqn.her_episodes import RobotEpisodes
 
 BAND = 0.25
 
@@ -120,12 +120,21 @@ def source_steps(robots: Robots, batch, allowed):
 LENGTHS = [7, 12, 20]
 
 
-def test_episode_bounds_per_robot_in_time_order():
-    # Robot 0 ends episodes at rows 1 and 4; robot 1 at row 3, then runs on.
-    done = torch.tensor([[0, 0], [1, 0], [0, 0], [0, 1], [1, 0]], dtype=torch.bool)
-    start, end = episode_bounds(done)
-    assert start.T.tolist() == [[0, 0, 2, 2, 2], [0, 0, 0, 0, 4]]
-    assert end.T.tolist() == [[1, 1, 4, 4, 4], [3, 3, 3, 3, 4]]
+def test_robot_episodes_locate_steps_and_episodes_in_time_order():
+    # Two robots, a ring of 5 steps, 6 steps written: step 0 is overwritten.
+    # Robot 0 ends episodes after steps 1 and 5, robot 1 after step 3.
+    episodes = RobotEpisodes(2, 5)
+    assert episodes.record(torch.tensor([[0, 1, 0], [0, 0, 0]])).tolist() == [0, 1, 2]
+    assert episodes.record(torch.tensor([[0, 0, 1], [1, 0, 0]])).tolist() == [3, 4, 0]
+    assert (episodes.stored, episodes.first) == (5, 1)
+    robot = torch.tensor([0, 0, 0, 1, 1, 1])
+    tau = torch.tensor([1, 3, 5, 2, 4, 5])
+    step, start, end = episodes.locate(robot, tau % 5)
+    assert step.tolist() == (tau - 1).tolist()
+    # Time-order positions (tau - 1) of each step's episode's first and last stored steps.
+    assert start.tolist() == [0, 1, 1, 0, 3, 3]
+    assert end.tolist() == [0, 4, 4, 2, 4, 4]
+    assert episodes.row(step).tolist() == (tau % 5).tolist()
 
 
 @pytest.mark.parametrize("strategy", ["future", "final", "episode", "random"])
@@ -151,6 +160,19 @@ def test_relabelled_goals_come_from_the_same_robot_and_episode(strategy, capacit
     if strategy == "random":
         other_episode = robots.episode[batch["robot"], source_tau] != batch["episode"]
         assert other_episode.float().mean() > 0.3
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_episodes_of_one_step_fill_the_ring_and_keep_their_own_goals(strategy):
+    # Robot 0 ends an episode every step: its ring holds as many episodes as steps.
+    torch.manual_seed(10)
+    robots = Robots([1, 3], total_steps=40)
+    buffer = filled_buffer(robots, 8, batch_steps=8, her_ratio=1.0, strategy=strategy)
+    batch = buffer.sample(1000)
+    source = source_steps(robots, batch, valid_sources(robots, batch, strategy, 8))
+    assert (source >= 0).all()
+    alone = batch["robot"] == 0
+    assert alone.any() and (source[alone] % robots.total == batch["tau"][alone]).all()
 
 
 def test_future_goals_cover_the_rest_of_the_episode_uniformly():

@@ -8,11 +8,12 @@ adds the write cursor as one more end. A relabelled row takes the stored
 ``achieved_goal`` of a row drawn from that run (future: from itself to the
 end; final: the end; episode: anywhere in it; random: any row of the whole
 buffer), writes it into ``desired_goal`` (and ``("next", "desired_goal")``) and
-asks ``reward_fn(td)`` for the reward. It recomputes no observation, so a
-policy must read the goal as a separate key; this project's goal frame
-(position about the commanded centre, scaled by R) must be recomputed.
-The achieved goal it uses is the one stored at the drawn row: store the goal
-reached by that step there, or ``final`` hands out the goal before the last step.
+asks ``reward_fn(td)`` for the reward; the first ``int(B * her_ratio)`` rows
+of each batch are the relabelled ones. It recomputes no observation, so a
+policy must read the goal as a separate key, while this project's goal frame
+(position about the commanded centre, scaled by R) has to be recomputed. The
+achieved goal it uses is the one stored at the drawn row: store there the
+goal that row's step reached, or ``final`` hands out the one before the last step.
 
 Measured (her_ratio 1, 4000 draws, 2 robots with episodes of 7 and 11
 steps, four collector batches ``[2, 25]``; ``tests/test_her.py::test_torchrl_her_*``):
@@ -22,8 +23,8 @@ the next robot's segment: 9 % (future), 15 % (final), 15 % (episode) of the
 goals came from the other robot; flattened time-major (``[T, N]``) 40-49 %;
 random, from the whole buffer, 51 %. One torchrl buffer per robot keeps the
 robots apart, and future then stays in its episode, but once the buffer has
-wrapped, the rows after the last episode end before the end of the storage
-get the wrong run (the one before it): 7-26 % of the final and episode goals
+wrapped, the rows from the last episode end to the end of the storage (an
+episode that goes on at slot 0) get the run before them: 7-26 % of the final and episode goals
 came from another episode of the same robot (robot 1 alone, capacities 30,
 32, 35, 100 steps written). One buffer per robot also means N draws per batch.
 
@@ -31,14 +32,15 @@ So this module keeps torchrl's ``LazyTensorStorage``, ``RandomSampler`` and
 ``TensorDictReplayBuffer`` for storing and drawing, and adds the part that
 knows robots: each collector batch ``[N, T]`` is written time-major, so with a
 capacity of ``L * N`` rows robot ``n`` always owns the slots ``row * N + n``,
-a ring of ``L`` steps. A robot's ring, read from its oldest row to its
-newest, holds its episodes contiguously (:mod:`circle_agent.dqn.her_episodes`),
-whatever the other robots did and wherever the ring wraps. Goals come from
-the same robot's same episode (``random``: any stored step of the same
-robot, where torchrl's takes any row of the buffer). Relabelled rows get
-``her_ratio`` of a batch, each row drawn on its own, and the task's functions
-recompute goal, reward and both observations; ``done`` and ``terminated``
-do not depend on the goal here and are kept.
+a ring of ``L`` steps. :class:`~circle_agent.dqn.her_episodes.RobotEpisodes`
+numbers each robot's episodes as its steps are written and keeps where they
+start and end, so a goal is drawn from the same robot's same episode
+(``random``: any stored step of the same robot, where torchrl's takes any
+row of the buffer) whatever the other robots did and wherever the ring
+wraps, at O(steps written) per batch and O(rows drawn) per draw. Each drawn
+row is relabelled with probability ``her_ratio``; the task's functions
+recompute its goal, reward and both observations. ``done`` and
+``terminated`` do not depend on the goal in this task and are kept.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ from torchrl.data import (
     TensorDictReplayBuffer,
 )
 
-from circle_agent.dqn.her_episodes import episode_bounds, goal_steps
+from circle_agent.dqn.her_episodes import RobotEpisodes, goal_steps
 
 DQN_KEYS = (
     "observation",
@@ -110,6 +112,11 @@ class HindsightReplayBuffer:
             transitions keep the episode's goal and the raw state (``position``
             and ``heading`` at the root and under ``"next"``).
         extra_keys: more keys to store and hand back (bookkeeping, diagnostics).
+
+    Cost (CPU time, 32 robots, 100k transitions, her_ratio 0.8): a draw of 256
+    rows about 2 ms, of 8192 rows about 11 ms; torchrl's plain buffer on the
+    same storage 0.6 ms and 5.8 ms. Draw many batches at once and split them
+    (the uniform path of the project's ``replay_batches``, which ``sampler`` lets it take).
     """
 
     def __init__(
@@ -150,9 +157,9 @@ class HindsightReplayBuffer:
         self._buffer = TensorDictReplayBuffer(
             storage=LazyTensorStorage(capacity), sampler=RandomSampler()
         )
-        self._done = torch.zeros(self.steps_per_robot, num_robots, dtype=torch.bool)
-        self._written = 0  # steps written per robot since the start
-        self._bounds: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._episodes = RobotEpisodes(num_robots, self.steps_per_robot)
+        # ("next", position_key) of every slot, [robot, ring row]: goals are made of these.
+        self._reached: torch.Tensor | None = None
 
     @property
     def sampler(self) -> RandomSampler:
@@ -165,7 +172,7 @@ class HindsightReplayBuffer:
     @property
     def stored_steps(self) -> int:
         """Steps each robot has in the buffer."""
-        return min(self._written, self.steps_per_robot)
+        return self._episodes.stored
 
     def extend(self, data: TensorDictBase) -> None:
         """Store a collector batch ``[num_robots, T]`` (robots first, time last)."""
@@ -180,11 +187,15 @@ class HindsightReplayBuffer:
         missing = [key for key in self.keys if key not in data.keys(True)]
         if missing:
             raise KeyError(f"data: missing key {missing[0]!r}")
-        rows = data.select(*self.keys).transpose(0, 1).reshape(-1)
-        index = self._buffer.extend(rows)
-        self._done.view(-1)[index] = rows["next", "done"].reshape(-1).bool()
-        self._written += data.shape[1]
-        self._bounds = None
+        robots, steps = data.shape
+        index = self._buffer.extend(data.select(*self.keys).transpose(0, 1).reshape(-1))
+        ring = self._episodes.record(data["next", "done"].reshape(robots, steps))
+        if not torch.equal(index, (ring.unsqueeze(-1) * robots + torch.arange(robots)).reshape(-1)):
+            raise RuntimeError("storage: rows written out of the robots' ring order")
+        reached = data["next", self.position_key]
+        if self._reached is None:
+            self._reached = reached.new_zeros(robots, self.steps_per_robot, *reached.shape[2:])
+        self._reached[:, ring] = reached
 
     def sample(self, batch_size: int | None = None) -> TensorDictBase:
         """``batch_size`` stored rows, a ``her_ratio`` share of them relabelled.
@@ -195,75 +206,63 @@ class HindsightReplayBuffer:
         batch = self._buffer.sample(batch_size or self.batch_size)
         relabel = torch.rand(batch.shape[0]) < self.her_ratio
         batch.set(RELABELLED_KEY, relabel)
-        if relabel.any():
-            self._relabel(batch, relabel)
+        rows = relabel.nonzero().squeeze(-1)
+        if len(rows):
+            self._relabel(batch, rows)
         return batch
 
     def state_dict(self) -> dict[str, Any]:
-        """The stored transitions, each robot's done flags and the steps written."""
+        """The stored transitions, the robots' episodes and the reached positions."""
         return {
             "buffer": self._buffer.state_dict(),
-            "done": self._done.clone(),
-            "written": self._written,
+            "episodes": self._episodes.state_dict(),
+            "reached": None if self._reached is None else self._reached.clone(),
         }
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
         """Restore :meth:`state_dict` of a buffer of the same capacity and robots."""
-        done = state_dict["done"]
-        if done.shape != self._done.shape:
-            raise ValueError(
-                f"state_dict: done flags of shape {tuple(done.shape)} do not fit "
-                f"[steps_per_robot, num_robots] = {list(self._done.shape)}"
-            )
+        self._episodes.load_state_dict(state_dict["episodes"])
         self._buffer.load_state_dict(state_dict["buffer"])
-        self._done.copy_(done)
-        self._written = int(state_dict["written"])
-        self._bounds = None
+        reached = state_dict["reached"]
+        self._reached = None if reached is None else reached.clone()
 
-    def _relabel(self, batch: TensorDictBase, relabel: torch.Tensor) -> None:
-        """Give the ``relabel`` rows of ``batch`` hindsight goals, rewards and observations."""
-        rows = batch[relabel]
-        sources = self.goal_sources(rows["index"])
-        reached = self._buffer.storage.get(sources).get(("next", self.position_key))
-        goal = self.achieved_goal(reached, rows[self.goal_key])
-        position, heading = rows[self.position_key], rows[self.heading_key]
-        next_position = rows["next", self.position_key]
-        next_heading = rows["next", self.heading_key]
-        reward = self.reward_fn(next_position, rows["next", self.motion_key], goal)
+    def _relabel(self, batch: TensorDictBase, rows: torch.Tensor) -> None:
+        """Give ``rows`` of ``batch`` hindsight goals, rewards and observations.
+
+        Only the keys relabelling reads are gathered, and only the four it
+        writes are written (in place, into the sampled copy).
+        """
+        sources = self.goal_sources(batch["index"][rows])
+        robots = self.num_robots
+        reached = self._reached[sources % robots, sources // robots]
+
+        def taken(key: NestedKey) -> torch.Tensor:
+            return batch.get(key)[rows]
+
+        goal = self.achieved_goal(reached, taken(self.goal_key))
+        next_position = taken(("next", self.position_key))
+        next_heading = taken(("next", self.heading_key))
         new = {
             self.goal_key: goal,
-            ("next", "reward"): reward,
-            "observation": self.observe(position, heading, goal),
+            ("next", "reward"): self.reward_fn(
+                next_position, taken(("next", self.motion_key)), goal
+            ),
+            "observation": self.observe(taken(self.position_key), taken(self.heading_key), goal),
             ("next", "observation"): self.observe(next_position, next_heading, goal),
         }
         for key, value in new.items():
             stored = batch.get(key)
-            stored[relabel] = value.reshape(stored[relabel].shape).to(stored.dtype)
+            value = value.reshape(len(rows), *stored.shape[1:]).to(stored.dtype)
+            stored.index_copy_(0, rows, value)
 
     def goal_sources(self, slots: torch.Tensor) -> torch.Tensor:
         """Slots whose achieved goals relabel the transitions in ``slots``.
 
         Each comes from the same robot's ring, drawn by ``strategy`` among
-        its rows in time order, then mapped back to a slot.
+        its steps in time order, then mapped back to a slot.
         """
-        robots, steps = self.num_robots, self.steps_per_robot
         slots = torch.as_tensor(slots, dtype=torch.long)
-        robot, ring_row = slots % robots, slots // robots
-        oldest = self._oldest_row()
-        step = (ring_row - oldest) % steps
-        start, end = self._episode_bounds()
-        source = goal_steps(
-            self.strategy, step, start[step, robot], end[step, robot], self.stored_steps
-        )
-        return ((source + oldest) % steps) * robots + robot
-
-    def _oldest_row(self) -> int:
-        """Ring row of each robot's oldest stored step."""
-        return self._written % self.steps_per_robot if self._written > self.steps_per_robot else 0
-
-    def _episode_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Per robot, each stored row's episode's first and last rows, in time order."""
-        if self._bounds is None:
-            order = (torch.arange(self.stored_steps) + self._oldest_row()) % self.steps_per_robot
-            self._bounds = episode_bounds(self._done[order])
-        return self._bounds
+        robot, row = slots % self.num_robots, slots // self.num_robots
+        step, start, end = self._episodes.locate(robot, row)
+        source = goal_steps(self.strategy, step, start, end, self._episodes.stored)
+        return self._episodes.row(source) * self.num_robots + robot

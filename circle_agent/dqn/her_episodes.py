@@ -1,37 +1,104 @@
-"""Episode bounds per robot and hindsight goal steps, in a robot's time order.
+"""Each robot's episodes in its ring of stored steps, and the steps hindsight goals come from.
 
-The hindsight buffer (:mod:`circle_agent.dqn.her`) keeps each robot's
-transitions in a ring. Here the ring is seen in time order: row ``v`` of a
-``[V, N]`` tensor is the ``v``-th oldest stored step of every robot, row
-``V - 1`` the newest. In that order a robot's episode is a contiguous run of
-rows ended by ``("next", "done")``; the run that reaches row ``V - 1`` is the
-episode still being collected, the run that starts at row 0 one whose first
-steps were overwritten.
+The hindsight buffer (:mod:`circle_agent.dqn.her`) keeps each robot's steps in
+a ring of ``ring`` rows: step ``tau`` (counted per robot from the first one
+written) lives in row ``tau % ring`` until it is overwritten. Seen in time
+order, from the oldest stored step (position 0) to the newest, a robot's
+episode is a contiguous run of steps ended by ``("next", "done")``; the run
+that reaches the newest step is the episode still being collected, the one
+that starts at position 0 may have lost its first steps.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torchrl.data import HindsightStrategy
 
+RUNNING = torch.iinfo(torch.long).max
+"""Last step of an episode that has not ended yet."""
 
-def episode_bounds(done: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """First and last row of the episode that holds each step, per robot.
 
-    ``done``: ``[V, N]`` booleans in time order (oldest row first). Returns
-    ``start`` and ``end``, both ``[V, N]`` long: an episode ends at its
-    ``done`` row, or at the newest row when it is still running; it starts
-    after the previous ``done`` row, or at the oldest row.
+class RobotEpisodes:
+    """Which episode each ring row of each robot holds, and where those episodes start and end.
+
+    Episodes are numbered per robot. A table of ``ring + 1`` entries per robot
+    keeps the first and last ``tau`` of an episode: no more episodes than that
+    can have steps in a ring of ``ring`` rows (the newest may have none yet).
+    Kept up to date as steps are written, O(steps written), so that neither
+    writing nor sampling reads the whole ring.
     """
-    steps = done.shape[0]
-    row = torch.arange(steps, device=done.device).unsqueeze(-1).expand_as(done)
-    last = torch.full_like(row, steps - 1)
-    # The nearest done at or after each row: a running minimum from the newest row back.
-    end = torch.where(done, row, last).flip(0).cummin(0).values.flip(0)
-    # One past the nearest done strictly before each row: a running maximum, shifted a row.
-    after_done = torch.where(done, row + 1, torch.zeros_like(row)).cummax(0).values
-    start = torch.cat([torch.zeros_like(row[:1]), after_done[:-1]])
-    return start, end
+
+    def __init__(self, num_robots: int, ring: int) -> None:
+        self.ring = ring
+        self.written = 0  # steps written per robot
+        self.episode = torch.zeros(num_robots, ring, dtype=torch.long)
+        self.start = torch.zeros(num_robots, ring + 1, dtype=torch.long)
+        self.end = torch.full((num_robots, ring + 1), RUNNING, dtype=torch.long)
+        self.ended = torch.zeros(num_robots, dtype=torch.long)  # episodes ended per robot
+
+    @property
+    def stored(self) -> int:
+        """Steps each robot has in its ring."""
+        return min(self.written, self.ring)
+
+    @property
+    def first(self) -> int:
+        """``tau`` of each robot's oldest stored step."""
+        return max(self.written - self.ring, 0)
+
+    def record(self, done: torch.Tensor) -> torch.Tensor:
+        """Account for the next ``T`` steps of every robot; ``done``: ``[N, T]``. Their rows."""
+        tau = self.written + torch.arange(done.shape[-1])
+        rows = tau % self.ring
+        done = done.bool()
+        # Episode number of each step: those ended before it, in earlier batches and this one.
+        number = self.ended.unsqueeze(-1) + done.long().cumsum(-1) - done.long()
+        self.episode[:, rows] = number
+        robot, step = done.nonzero(as_tuple=True)
+        ending, last = number[robot, step], tau[step]
+        size = self.ring + 1
+        self.start[robot, (ending + 1) % size] = last + 1
+        self.end[robot, (ending + 1) % size] = RUNNING
+        self.end[robot, ending % size] = last
+        self.ended += done.sum(-1)
+        self.written += done.shape[-1]
+        return rows
+
+    def locate(
+        self, robot: torch.Tensor, row: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Time-order positions of the steps in ``row`` of ``robot``'s ring, and of their
+        episodes' first and last stored steps."""
+        first = self.first
+        entry = self.episode[robot, row] % (self.ring + 1)
+        start = self.start[robot, entry].clamp(min=first) - first
+        end = self.end[robot, entry].clamp(max=self.written - 1) - first
+        return (row - first) % self.ring, start, end
+
+    def row(self, position: torch.Tensor) -> torch.Tensor:
+        """Ring rows of the steps at time-order ``position``."""
+        return (position + self.first) % self.ring
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "written": self.written,
+            "episode": self.episode.clone(),
+            "start": self.start.clone(),
+            "end": self.end.clone(),
+            "ended": self.ended.clone(),
+        }
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        if state_dict["episode"].shape != self.episode.shape:
+            raise ValueError(
+                f"state_dict: episodes of shape {tuple(state_dict['episode'].shape)} do not "
+                f"fit [num_robots, steps_per_robot] = {list(self.episode.shape)}"
+            )
+        self.written = int(state_dict["written"])
+        for name in ("episode", "start", "end", "ended"):
+            getattr(self, name).copy_(state_dict[name])
 
 
 def goal_steps(
@@ -41,11 +108,11 @@ def goal_steps(
     end: torch.Tensor,
     stored: int,
 ) -> torch.Tensor:
-    """The row, in the same robot's time order, whose achieved goal relabels each ``step``.
+    """The step, in the same robot's time order, whose achieved goal relabels each ``step``.
 
-    ``step``, ``start``, ``end``: rows of the relabelled transitions and of
-    their episodes' first and last steps; ``stored``: how many rows each
-    robot has. ``future``: a step from ``step`` to ``end`` (the step itself
+    ``step``, ``start``, ``end``: time-order positions of the relabelled
+    transitions and of their episodes' first and last steps; ``stored``: how
+    many steps each robot has. ``future``: a step from ``step`` to ``end`` (the step itself
     included: the goal it reached); ``final``: ``end``; ``episode``: a step
     from ``start`` to ``end``; ``random``: any stored step of the robot.
     """
