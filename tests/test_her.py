@@ -101,6 +101,7 @@ def valid_sources(robots: Robots, batch, strategy: str, capacity_steps: int):
     same_episode = same_robot & (robots.episode.reshape(-1) == batch["episode"].unsqueeze(-1))
     stored = taus >= robots.total - capacity_steps
     if strategy == "future":
+        # The step itself or a later one: the goal a step achieves is the state it reached.
         return same_episode & stored & (taus >= batch["tau"].unsqueeze(-1))
     if strategy == "episode":
         return same_episode & stored
@@ -140,6 +141,9 @@ def test_robot_episodes_locate_steps_and_episodes_in_time_order():
 @pytest.mark.parametrize("strategy", ["future", "final", "episode", "random"])
 @pytest.mark.parametrize("capacity_steps", [64, 16], ids=["unwrapped", "wrapped"])
 def test_relabelled_goals_come_from_the_same_robot_and_episode(strategy, capacity_steps):
+    # Wrapped: 50 steps into rings of 16. Robot 2's ring then holds the end of
+    # its episode 1 (steps 34-39, the start overwritten) and its running
+    # episode 2 (40-49), written into the slots of steps 20-33.
     torch.manual_seed(0)
     robots = Robots(LENGTHS, total_steps=50)
     buffer = filled_buffer(robots, capacity_steps, her_ratio=1.0, strategy=strategy)
