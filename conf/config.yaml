@@ -5,6 +5,7 @@ defaults:
   - config_schema
   - env: turtlebot
   - reward: tangential
+  - goal: fixed
   - network: mlp
   - loss: double_dqn
   - exploration: egreedy_frames

@@ -23,8 +23,11 @@ def plot_trajectory(
     arena_half_width: float,
     title: str = "",
     window_start: int | None = None,
+    center: tuple[float, float] = (0.0, 0.0),
+    more_targets: tuple[tuple[float, float, float], ...] = (),
 ) -> Path:
-    """The robot's path ``[T, 2]`` with the target circle, on equal axes.
+    """The robot's path ``[T, 2]`` with the target circle (``radius`` about ``center``)
+    and ``more_targets`` ``(radius, cx, cy)`` (e.g. a goal switched to), on equal axes.
 
     Steps before ``window_start`` (excluded from the metrics) are drawn
     lighter. Returns the written path.
@@ -32,14 +35,17 @@ def plot_trajectory(
     positions = np.asarray(positions)
     fig, ax = plt.subplots(figsize=(5.2, 5.2), dpi=110)
     angle = np.linspace(0, 2 * np.pi, 361)
-    ax.plot(
-        radius * np.cos(angle),
-        radius * np.sin(angle),
-        "--",
-        color="tab:green",
-        lw=1.2,
-        label=f"target r = {radius:g} m",
-    )
+    targets = ((radius, *center), *more_targets)
+    for index, (r, cx, cy) in enumerate(targets):
+        where = f" at ({cx:g}, {cy:g})" if (cx, cy) != (0, 0) else ""
+        ax.plot(
+            cx + r * np.cos(angle),
+            cy + r * np.sin(angle),
+            "--",
+            color="tab:green" if index == 0 else "tab:red",
+            lw=1.2,
+            label=f"target r = {r:g} m{where}",
+        )
     start = 0 if window_start is None else min(window_start, len(positions))
     if start > 0:
         ax.plot(*positions[: start + 1].T, color="tab:blue", alpha=0.35, lw=1.0)
@@ -49,7 +55,8 @@ def plot_trajectory(
     ax.plot(
         [-half, half, half, -half, -half], [-half, -half, half, half, -half], color="0.6", lw=0.8
     )
-    extent = max(radius * 1.6, float(np.abs(positions).max()) * 1.1 if len(positions) else 0)
+    reach = max(max(abs(cx), abs(cy)) + r * 1.6 for r, cx, cy in targets)
+    extent = max(reach, float(np.abs(positions).max()) * 1.1 if len(positions) else 0)
     extent = min(extent, half * 1.05)
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)

@@ -34,6 +34,7 @@ from circle_agent.run.loggers import LOGGERS, LoggerConfig
 from circle_agent.tasks.base import EnvConfig
 from circle_agent.tasks.evaluation import EVAL, EvalConfig
 from circle_agent.tasks.registry import TASKS
+from circle_agent.tasks.turtlebot.goals import GOALS, GoalConfig
 from circle_agent.tasks.turtlebot.rewards import REWARDS, RewardConfig
 
 __all__ = ["CONF_DIR", "GROUPS", "Config", "ConfigError", "from_container", "validate"]
@@ -44,6 +45,7 @@ CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 GROUPS: tuple[OptionGroup, ...] = (
     TASKS,
     REWARDS,
+    GOALS,
     EXPLORATIONS,
     NETWORKS,
     LOSSES,
@@ -81,6 +83,7 @@ class Config:
     seed: int = 0
     env: EnvConfig = MISSING
     reward: RewardConfig = MISSING
+    goal: GoalConfig = MISSING
     network: NetworkConfig = MISSING
     loss: LossConfig = MISSING
     exploration: ExplorationConfig = MISSING

@@ -54,6 +54,8 @@ class Evaluation:
     trajectory: np.ndarray
     headings: np.ndarray | None = None
     """(cos, sin) of the heading per step, for rendering (the TurtleBot only)."""
+    goals: np.ndarray | None = None
+    """The goal commanded at each step after the start (the TurtleBot's circles ``[T - 1, 3]``)."""
 
     @property
     def success(self) -> bool:

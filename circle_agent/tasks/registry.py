@@ -24,5 +24,5 @@ TASKS = OptionGroup(
 
 
 def make_task(cfg: DictConfig) -> Task:
-    """The task of ``cfg.env`` (with its reward and evaluation groups)."""
-    return TASKS.build(cfg.env, cfg.reward, cfg.eval)
+    """The task of ``cfg.env`` (with its reward, evaluation and goal groups)."""
+    return TASKS.build(cfg.env, cfg.reward, cfg.eval, cfg.get("goal"))

@@ -106,7 +106,8 @@ def test_specs_and_observations():
     spec = env.action_spec()
     assert spec.shape == (1,) and spec.minimum == -1.0 and spec.maximum == 1.0
     obs = env.reset().observation
-    assert set(obs) == {"position", "heading", "velocity"}
+    assert set(obs) == {"position", "heading", "velocity", "goal"}
+    np.testing.assert_array_equal(obs["goal"], np.array([3.0, 0.0, 0.0], dtype=np.float32))
     np.testing.assert_allclose(obs["position"], [0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(obs["heading"], [1.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(obs["velocity"], [0.3, 0.0, 0.0], atol=1e-9)

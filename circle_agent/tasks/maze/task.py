@@ -49,7 +49,10 @@ class MazeTask(Task):
 
     name = "maze"
 
-    def __init__(self, env_cfg: DictConfig, reward_cfg: DictConfig, eval_cfg: DictConfig):
+    def __init__(
+        self, env_cfg: DictConfig, reward_cfg: DictConfig, eval_cfg: DictConfig, goal_cfg=None
+    ):
+        """``reward_cfg`` and ``goal_cfg`` (the TurtleBot's groups) are not used here."""
         super().__init__(env_cfg, eval_cfg)
         self.layout: MazeLayout = make_layout(env_cfg.layout, env_cfg.targets)
         self.observation_size = self.layout.n_states

@@ -26,6 +26,7 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
+from circle_agent.tasks.turtlebot.goals import GOAL_KEY, CircleGoals
 from circle_agent.tasks.turtlebot.model import (
     DEFAULT_ARENA_HALF_WIDTH,
     DEFAULT_CONTROL_TIMESTEP,
@@ -79,6 +80,7 @@ def load(
     start_radius: float = 0.0,
     reward: CircleReward | None = None,
     random: int | np.random.RandomState | None = None,
+    goals: CircleGoals | None = None,
 ) -> control.Environment:
     """Build the (single-robot) circle-driving environment.
 
@@ -99,6 +101,7 @@ def load(
             disc of this radius around the origin (0: at the origin).
         reward: the task's reward; defaults to :func:`default_reward`.
         random: seed or ``RandomState`` for the initial state.
+        goals: the commanded circles (``goals.py``); default: ``radius`` about the origin.
     """
     physics = make_physics(radius, 1, physics_timestep)
     task = CircleTask(
@@ -110,6 +113,7 @@ def load(
         start_radius=start_radius,
         reward=reward,
         random=random,
+        goals=goals,
     )
     n_sub_steps = control.compute_n_steps(control_timestep, physics_timestep)
     # Half a step short of the limit, so that the float division in
@@ -126,6 +130,9 @@ class MultiRobotCircleTask(base.Task):
     Observations, rewards and the "outside the workspace" test have one row
     per robot. :meth:`reset_robots` restarts any subset at the origin, which is
     how the batched TorchRL environment resets each robot independently.
+    ``goals[n]`` is robot ``n``'s commanded circle ``[radius, cx, cy]``
+    (float32), drawn again at each of its episode starts by ``goals``; the
+    reward is measured about it and it is observed as ``goal``.
     """
 
     def __init__(
@@ -139,6 +146,7 @@ class MultiRobotCircleTask(base.Task):
         start_radius: float = 0.0,
         reward: CircleReward | None = None,
         random: int | np.random.RandomState | None = None,
+        goals: CircleGoals | None = None,
     ) -> None:
         self.num_robots = int(num_robots)
         self.linear_speed = float(linear_speed)
@@ -148,6 +156,8 @@ class MultiRobotCircleTask(base.Task):
         self.random_heading = random_heading
         self.start_radius = float(start_radius)
         self.reward = reward if reward is not None else default_reward(radius)
+        self.goal_source = goals if goals is not None else CircleGoals(self.radius)
+        self.goals = np.tile(self.goal_source.goal, (self.num_robots, 1))
         super().__init__(random=random)
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
@@ -159,7 +169,8 @@ class MultiRobotCircleTask(base.Task):
 
     def reset_robots(self, physics: Physics, robots: np.ndarray) -> None:
         """Restart ``robots`` (indices): at the origin, or uniformly in the disc of
-        ``start_radius``; facing +x, or a uniformly random heading."""
+        ``start_radius``; facing +x, or a uniformly random heading; then their goals
+        (random goals draw after the start states: a fixed goal leaves that stream as it was)."""
         count = len(robots)
         positions = np.zeros((count, 2))
         if self.start_radius > 0:
@@ -172,6 +183,7 @@ class MultiRobotCircleTask(base.Task):
         else:
             headings = np.zeros(count)
         physics.place_robots(robots, positions, headings, self.linear_speed)
+        self.goals[robots] = self.goal_source.draw(count, self.random)
 
     def initialize_episode(self, physics: Physics) -> None:
         self.reset_robots(physics, np.arange(self.num_robots))
@@ -188,11 +200,15 @@ class MultiRobotCircleTask(base.Task):
         obs["position"] = physics.robot_positions().copy()
         obs["heading"] = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
         obs["velocity"] = physics.robot_velocities().copy()
+        obs[GOAL_KEY] = self.goals.copy()
         return obs
 
     def get_reward(self, physics: Physics) -> np.ndarray:
-        """Each robot's reward, of its float32 state (:func:`~.rewards.state_reward`)."""
-        return state_reward(self.reward, physics.robot_positions(), physics.robot_velocities())
+        """Each robot's reward, of its float32 state about its goal
+        (:func:`~.rewards.state_reward`)."""
+        return state_reward(
+            self.reward, physics.robot_positions(), physics.robot_velocities(), self.goals
+        )
 
     def outside(self, physics: Physics) -> np.ndarray:
         """Which robots are outside the workspace, ``[N]`` bool."""

@@ -16,19 +16,21 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from circle_agent.tasks.turtlebot.goals import GOAL_KEY, GOAL_SIZE
 from circle_agent.tasks.turtlebot.robots import Robots
 
-_OBSERVATION_SIZES = {"position": 2, "heading": 2, "velocity": 3}
+_OBSERVATION_SIZES = {"position": 2, "heading": 2, "velocity": 3, GOAL_KEY: GOAL_SIZE}
 
 
 class MultiRobotEnv(EnvBase):
     """``num_robots`` TurtleBots driving at once; batch size ``[num_robots]``.
 
-    Keys per robot: ``position`` (2), ``heading`` (2), ``velocity`` (3), and
-    ``reward``, in ``dtype``: float64 as dm_control gives them, or float32,
-    the dtype the policy and the replay buffer use, so that no
-    ``DoubleToFloat`` is needed. The reward is the task's reward of the
-    float32 state the step returns, computed once. ``action`` is omega,
+    Keys per robot: ``position`` (2), ``heading`` (2), ``velocity`` (3), ``goal``
+    (3: the commanded circle, drawn with each robot's episode) and ``reward``,
+    in ``dtype``: float64 as dm_control gives them, or float32, the dtype the
+    policy and the replay buffer use, so that no ``DoubleToFloat`` is needed.
+    The reward is the task's reward of the float32 state the step returns,
+    about the robot's goal, computed once. ``action`` is omega,
     ``Bounded`` of shape ``(1,)`` in float64. ``terminated`` marks a robot that
     left the workspace; this env never truncates (``StepCounter`` does).
     Keyword arguments are those of :class:`~.robots.Robots` (``seed`` for its

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from circle_agent.tasks.turtlebot.goals import GOAL_KEY
 from circle_agent.tasks.turtlebot.observation import PolicyObservation
 from circle_agent.tasks.turtlebot.robots import Robots
 
@@ -33,6 +34,8 @@ class RolloutPath:
     """``[T + 1, 2]`` (cos, sin) of the heading."""
     rewards: torch.Tensor
     """``[T]`` rewards of the configured variant (float32, as the TorchRL env gives)."""
+    goals: np.ndarray
+    """``[T + 1, 3]`` the commanded circle ``[radius, cx, cy]`` at each state (float32)."""
     left_arena: bool
     """Whether the rollout ended by leaving the workspace."""
 
@@ -41,19 +44,26 @@ class GreedyRollout:
     """Greedy rollouts of one robot from the evaluation start state.
 
     ``robot_kwargs`` are those of :class:`~.robots.Robots` for the evaluation
-    episodes; ``omegas`` is the action grid.
+    episodes; ``omegas`` is the action grid. ``goal_switch`` ``(step, goal)``
+    commands the circle ``goal`` ``[radius, cx, cy]`` from that step on.
     """
 
     def __init__(
-        self, robot_kwargs: dict, omegas: torch.Tensor, observation: PolicyObservation
+        self,
+        robot_kwargs: dict,
+        omegas: torch.Tensor,
+        observation: PolicyObservation,
+        goal_switch: tuple[int, np.ndarray] | None = None,
     ) -> None:
         self._robots = Robots(1, **robot_kwargs)
         self._omegas = omegas.numpy()
         self._observation = observation
+        self._switch = goal_switch
 
     def _observe(self, observation: dict) -> torch.Tensor:
-        position, heading = observation["position"][0], observation["heading"][0]
-        return self._observation(torch.from_numpy(position), torch.from_numpy(heading))
+        return self._observation(
+            *(torch.from_numpy(observation[key][0]) for key in ("position", "heading", GOAL_KEY))
+        )
 
     def __call__(
         self, action_values: Callable[[torch.Tensor], torch.Tensor], steps: int
@@ -65,24 +75,35 @@ class GreedyRollout:
         positions = np.empty((steps + 1, 2))
         headings = np.empty((steps + 1, 2))
         velocities = np.empty((steps, 3))
+        goals = np.empty((steps + 1, 3), dtype=np.float32)
         observation = robots.observation()
         positions[0], headings[0] = observation["position"][0], observation["heading"][0]
+        goals[0] = robots.goals[0]
         length, left_arena = steps, False
         with torch.inference_mode():
             for t in range(steps):
+                if self._switch is not None and t == self._switch[0]:
+                    robots.goals[0] = self._switch[1]
+                    observation = robots.observation()
                 action = int(action_values(self._observe(observation)).argmax())
                 robots.step(self._omegas[action])
                 observation = robots.observation()
                 positions[t + 1] = observation["position"][0]
                 headings[t + 1] = observation["heading"][0]
                 velocities[t] = observation["velocity"][0]
+                goals[t + 1] = robots.goals[0]
                 if robots.outside()[0]:
                     length, left_arena = t + 1, True
                     break
         # The step path's reward, of all the states at once.
-        rewards = robots.reward_of(positions[1 : length + 1], velocities[:length])
+        reached = slice(1, length + 1)
+        rewards = robots.reward_of(positions[reached], velocities[:length], goals[reached])
         return RolloutPath(
-            positions[: length + 1], headings[: length + 1], torch.from_numpy(rewards), left_arena
+            positions[: length + 1],
+            headings[: length + 1],
+            torch.from_numpy(rewards),
+            goals[: length + 1],
+            left_arena,
         )
 
     def close(self) -> None:

@@ -1,6 +1,8 @@
 """Circle metrics of a trajectory: radius error, fitted circle, laps, ``circling``.
 
-Pure NumPy on an array of planar positions ``[T, 2]``; no TorchRL here.
+Pure NumPy on an array of planar positions ``[T, 2]``; no TorchRL here. All
+are measured about the commanded circle (radius, centre); with the centre
+(0, 0), today's circle about the origin, the subtraction is exact.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ def fit_circle(positions: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def laps_around_origin(positions: np.ndarray) -> float:
-    """Net polar angle swept about the origin, in turns (sign dropped)."""
+    """Net polar angle swept about the origin, in turns (sign dropped); pass positions
+    relative to a centre for the laps about it."""
     angle = np.unwrap(np.arctan2(positions[:, 1], positions[:, 0]))
     return float(abs(angle[-1] - angle[0]) / (2 * np.pi))
 
@@ -36,9 +39,9 @@ class CircleMetrics:
     SUCCESS = "circling"
 
     radius_error: float
-    """Mean ``| |p| - R |`` over the window (m)."""
+    """Mean ``| |p - c| - R |`` over the window (m)."""
     center_offset: float
-    """Distance of the fitted circle's centre from the origin (m)."""
+    """Distance of the fitted circle's centre from the commanded centre (m)."""
     fitted_radius: float
     laps: float
     steps: int
@@ -68,8 +71,11 @@ def circle_metrics(
     window_start: int,
     max_radius_error: float,
     min_laps: float,
+    center: tuple[float, float] | np.ndarray = (0.0, 0.0),
 ) -> CircleMetrics:
-    """Metrics on ``positions[window_start:]`` of one rollout.
+    """Metrics on ``positions[window_start:]`` of one rollout about the circle of
+    ``radius`` round ``center``: a pair, or one ``[T, 2]`` row per position (a goal
+    that changes during the rollout, with ``radius`` then ``[T]`` too).
 
     A rollout that ended before ``window_start`` (the robot left the arena)
     is measured on its whole length and never counts as ``circling``.
@@ -77,14 +83,17 @@ def circle_metrics(
     positions = np.asarray(positions, dtype=np.float64)
     steps = len(positions)
     complete = steps > window_start + 2
-    window = positions[window_start:] if complete else positions
+    start = window_start if complete else 0
+    centre = np.broadcast_to(np.asarray(center, dtype=np.float64), positions.shape)[start:]
+    radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (steps,))[start:]
+    window = positions[start:] - centre
     radius_error = float(np.abs(np.linalg.norm(window, axis=1) - radius).mean())
-    centre, fitted_radius = fit_circle(window)
+    fitted_centre, fitted_radius = fit_circle(window)
     laps = laps_around_origin(window)
     circling = complete and radius_error <= max_radius_error and laps >= min_laps
     return CircleMetrics(
         radius_error=radius_error,
-        center_offset=float(np.linalg.norm(centre)),
+        center_offset=float(np.linalg.norm(fitted_centre)),
         fitted_radius=fitted_radius,
         laps=laps,
         steps=steps,

@@ -3,7 +3,9 @@
 Every reward in the project is a :class:`CircleReward`: it maps planar
 positions ``[..., 2]`` (metres, world frame) and velocities ``[..., 2+]``
 (m/s; only some variants read them) to rewards ``[...]``: a function of the
-state reached, as the report's R(s). The formulas use only arithmetic,
+state reached, as the report's R(s). Given goals ``[..., 3]`` (radius, cx,
+cy; ``goals.py``) it is measured about each commanded circle; without, about
+the circle of ``radius`` round the origin. The formulas use only arithmetic,
 ``abs``, ``sum`` and ``clip``, so the same object serves the dm_control task
 (NumPy arrays) and the TorchRL reward transform (batched torch tensors): a
 variant is defined once.
@@ -37,9 +39,20 @@ def distance_from_origin(position: Array) -> Array:
     return (position**2).sum(-1) ** 0.5
 
 
-def radius_error(position: Array, radius: float) -> Array:
+def radius_error(position: Array, radius: float | Array) -> Array:
     """Distance ``e = |R - r|`` of each position from the circle of radius ``R``."""
     return abs(distance_from_origin(position) - radius)
+
+
+def about_goal(position: Array, goal: Array | None, radius: float) -> tuple[Array, float | Array]:
+    """``position`` relative to the commanded centre, and the commanded radius.
+
+    Without a goal: the position itself and ``radius``. With the centre (0, 0)
+    the subtraction is exact, so today's circle gets the same numbers.
+    """
+    if goal is None:
+        return position, radius
+    return position - goal[..., 1:3], goal[..., 0]
 
 
 @dataclass(frozen=True)
@@ -48,8 +61,11 @@ class CircleReward:
 
     radius: float
 
-    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
-        """Reward of being at ``position`` ``[..., 2]`` moving at ``velocity`` -> ``[...]``."""
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
+        """Reward of being at ``position`` ``[..., 2]`` moving at ``velocity``, commanded
+        ``goal`` ``[..., 3]`` -> ``[...]``."""
         raise NotImplementedError
 
     def of_distance(self, distance: torch.Tensor) -> torch.Tensor:
@@ -68,9 +84,15 @@ class InverseErrorReward(CircleReward):
     cap: float = 10.0
     floor: float = 0.0
 
-    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
+        position, radius = about_goal(position, goal, self.radius)
+        return self._of_error(radius_error(position, radius))
+
+    def _of_error(self, error: Array) -> Array:
         # min(1/e, cap) == 1 / max(e, 1/cap): finite on the ring, no 1/0.
-        reward = 1.0 / radius_error(position, self.radius).clip(min=1.0 / self.cap)
+        reward = 1.0 / error.clip(min=1.0 / self.cap)
         if self.floor > 0:
             reward = reward * (reward >= self.floor)
         return reward
@@ -82,18 +104,21 @@ class TangentialReward(InverseErrorReward):
 
     ``min(1/e, cap) * |sin a|``, where ``a`` is the angle between the position
     and the velocity: full reward when driving tangentially (around the
-    origin), none when driving straight towards or away from it. Spinning on
+    centre), none when driving straight towards or away from it. Spinning on
     the spot or weaving across the ring earns less than going round.
     """
 
-    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
         if velocity is None:
             raise ValueError("TangentialReward needs the velocity")
+        position, radius = about_goal(position, goal, self.radius)
         velocity = velocity[..., :2]
         cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
         norms = distance_from_origin(position) * distance_from_origin(velocity)
         alignment = cross / norms.clip(min=1e-9)
-        return super().__call__(position) * alignment
+        return self._of_error(radius_error(position, radius)) * alignment
 
 
 @dataclass(frozen=True)
@@ -102,13 +127,17 @@ class SparseBandReward(CircleReward):
 
     band: float = 0.25
 
-    def __call__(self, position: Array, velocity: Array | None = None) -> Array:
-        return (radius_error(position, self.radius) <= self.band) * 1.0
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
+        position, radius = about_goal(position, goal, self.radius)
+        return (radius_error(position, radius) <= self.band) * 1.0
 
 
-def state_reward(reward: CircleReward, position, velocity) -> np.ndarray:
+def state_reward(reward: CircleReward, position, velocity, goal=None) -> np.ndarray:
     """``reward`` of a state whose float64 ``position`` and ``velocity`` (NumPy, one row
-    per robot) are first rounded to float32, as the policy's data hold them.
+    per robot) are first rounded to float32, as the policy's data hold them, about
+    each robot's float32 ``goal`` (``None``: the reward's own circle).
 
     Every TurtleBot step path pays this: the batched env, the dm_control task
     behind ``DMControlWrapper``, the greedy rollout and the Gymnasium face, so
@@ -116,7 +145,9 @@ def state_reward(reward: CircleReward, position, velocity) -> np.ndarray:
     """
     position = torch.from_numpy(np.asarray(position)).to(torch.float32)
     velocity = torch.from_numpy(np.asarray(velocity)).to(torch.float32)
-    return reward(position, velocity).numpy()
+    if goal is not None:
+        goal = torch.from_numpy(np.asarray(goal)).to(torch.float32)
+    return reward(position, velocity, goal).numpy()
 
 
 # ---------------------------------------------------------------- the reward group

@@ -65,16 +65,25 @@ class Robots:
         self.task.after_step(self.physics)
 
     def observation(self) -> collections.OrderedDict:
-        """``position [N, 2]``, ``heading [N, 2]`` (cos, sin), ``velocity [N, 3]`` (float64)."""
+        """``position [N, 2]``, ``heading [N, 2]`` (cos, sin), ``velocity [N, 3]`` (float64),
+        ``goal [N, 3]`` (float32)."""
         return self.task.get_observation(self.physics)
 
     def reward(self) -> np.ndarray:
         """Each robot's reward of its current (float32) state, ``[N]``."""
         return self.task.get_reward(self.physics)
 
-    def reward_of(self, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
-        """The same reward of recorded states ``[T, 2]``, ``[T, 3]`` (float64), ``[T]``."""
-        return state_reward(self.task.reward, positions, velocities)
+    def reward_of(
+        self, positions: np.ndarray, velocities: np.ndarray, goals: np.ndarray
+    ) -> np.ndarray:
+        """The same reward of recorded states ``[T, 2]``, ``[T, 3]`` (float64) about
+        goals ``[T, 3]`` (or one ``[3]``), ``[T]``."""
+        return state_reward(self.task.reward, positions, velocities, goals)
+
+    @property
+    def goals(self) -> np.ndarray:
+        """Each robot's commanded circle ``[N, 3]`` (float32); assign rows to command another."""
+        return self.task.goals
 
     def outside(self) -> np.ndarray:
         """Which robots have left the workspace, ``[N]`` bool."""

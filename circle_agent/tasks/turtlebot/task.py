@@ -25,6 +25,7 @@ from circle_agent.tasks.transforms import finish_env
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import DiscreteOmegaAction, omega_grid
 from circle_agent.tasks.turtlebot.env import MultiRobotEnv
+from circle_agent.tasks.turtlebot.goals import GOAL_KEY, CircleGoals, make_goals
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
 from circle_agent.tasks.turtlebot.observation import (
@@ -35,16 +36,27 @@ from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
 
 
 class TurtleBotTask(Task):
-    """``env=turtlebot``: drive the circle of radius ``env.radius`` round the origin."""
+    """``env=turtlebot``: drive the commanded circle (``goal``; by default radius
+    ``env.radius`` round the origin)."""
 
     name = "turtlebot"
     renders_video = True
 
-    def __init__(self, env_cfg: DictConfig, reward_cfg: DictConfig, eval_cfg: DictConfig):
+    def __init__(
+        self,
+        env_cfg: DictConfig,
+        reward_cfg: DictConfig,
+        eval_cfg: DictConfig,
+        goal_cfg: DictConfig | None = None,
+    ):
         super().__init__(env_cfg, eval_cfg)
         self.reward_cfg = reward_cfg
         self.reward: CircleReward = REWARDS.build(reward_cfg, env_cfg.radius)
-        self.observation = PolicyObservation(env_cfg.obs.name, env_cfg.position_scale)
+        self.goals: CircleGoals = make_goals(goal_cfg, env_cfg.radius, env_cfg.arena_half_width)
+        conditioned = goal_cfg is not None and goal_cfg.in_observation
+        self.observation = PolicyObservation(
+            env_cfg.obs.name, env_cfg.position_scale, goal_conditioned=conditioned
+        )
         self.observation_size = self.observation.size
         self.n_actions = env_cfg.n_actions
         self.action_values = omega_grid(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
@@ -63,6 +75,7 @@ class TurtleBotTask(Task):
             random_heading=env.random_heading and not evaluation,
             start_radius=0.0 if evaluation else env.start_radius,
             reward=self.reward,
+            goals=self.goals.evaluation() if evaluation else self.goals,
         )
 
     def make_env(
@@ -100,46 +113,68 @@ class TurtleBotTask(Task):
         return Evaluator(self)
 
     def evaluation_from_path(
-        self, episode_return: float, positions: np.ndarray, headings: np.ndarray
+        self,
+        episode_return: float,
+        positions: np.ndarray,
+        headings: np.ndarray,
+        goals: np.ndarray | None = None,
     ) -> Evaluation:
-        """The evaluation of a driven path ``[T + 1, 2]`` (the start state first)."""
+        """The evaluation of a driven path ``[T + 1, 2]`` (the start state first), about
+        the goals ``[T + 1, 3]`` commanded at each state (default: the evaluation goal)."""
         ev = self.eval_cfg
+        if goals is None:
+            goals = self.goals.goal[None]
+        reached = np.broadcast_to(np.asarray(goals, dtype=np.float64), (len(positions), 3))[1:]
         metrics = circle_metrics(
             positions[1:],
-            radius=self.env_cfg.radius,
+            radius=reached[:, 0],
             window_start=ev.window_start,
             max_radius_error=ev.circling_max_radius_error,
             min_laps=ev.circling_min_laps,
+            center=reached[:, 1:],
         )
-        return Evaluation(episode_return, metrics, positions, headings)
+        return Evaluation(episode_return, metrics, positions, headings, goals=reached)
 
     def evaluation_of(self, rollout: TensorDictBase) -> Evaluation:
-        positions = torch.cat([rollout["position"][:1], rollout["next", "position"]]).numpy()
-        headings = torch.cat([rollout["heading"][:1], rollout["next", "heading"]]).numpy()
+        def path(key: str) -> np.ndarray:
+            return torch.cat([rollout[key][:1], rollout["next", key]]).numpy()
+
         return self.evaluation_from_path(
-            float(rollout["next", "reward"].sum()), positions, headings
+            float(rollout["next", "reward"].sum()),
+            path("position"),
+            path("heading"),
+            path(GOAL_KEY),
         )
 
     def evaluation_figure(
         self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
     ) -> Path:
+        goals = self.goals.goal[None] if evaluation.goals is None else evaluation.goals
+        # The first commanded circle, and each one switched to.
+        changed = np.r_[True, np.any(goals[1:] != goals[:-1], axis=1)]
+        first, *more = (tuple(float(v) for v in goal) for goal in goals[changed])
         return plot_trajectory(
             evaluation.trajectory,
             path,
-            radius=self.env_cfg.radius,
+            radius=first[0],
             arena_half_width=self.env_cfg.arena_half_width,
             window_start=self.eval_cfg.window_start,
             title=title,
+            center=first[1:],
+            more_targets=tuple(more),
         )
 
     def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str]:
         """With a heading in the observation, each position is seen with the heading
-        tangent to the circle (counter-clockwise), that of a robot already going round."""
-        r = positions.norm(dim=-1, keepdim=True).clamp(min=1e-6)
-        tangent = torch.cat([-positions[:, 1:2], positions[:, 0:1]], dim=-1) / r
+        tangent to the evaluation circle (counter-clockwise), that of a robot already
+        going round; the goal is the evaluation goal."""
+        goal = torch.from_numpy(self.goals.goal)
+        relative = positions - goal[1:].to(positions.dtype)
+        r = relative.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+        tangent = torch.cat([-relative[:, 1:2], relative[:, 0:1]], dim=-1) / r
         with_heading = "heading" in self.observation.keys
         note = ", heading tangent to the circle" if with_heading else ""
-        return self.observation(positions, tangent), note
+        return self.observation(positions, tangent, goal.expand(len(positions), 3)), note
 
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str]:
         """The reward along the x axis while driving along the circle (``+y``)."""
@@ -168,7 +203,7 @@ class MujocoEvaluator(Evaluator):
     def __call__(self, policy: TensorDictModuleBase, action_values: ActionValues) -> Evaluation:
         path = self._rollout(action_values, self.task.eval_cfg.steps)
         return self.task.evaluation_from_path(
-            float(path.rewards.sum()), path.positions, path.headings
+            float(path.rewards.sum()), path.positions, path.headings, path.goals
         )
 
     def close(self) -> None:

@@ -1,0 +1,138 @@
+"""The commanded circle: a goal ``[radius, cx, cy]`` per robot, and the ``goal`` config group.
+
+``goal=fixed`` commands one circle (by default ``env.radius`` about the
+origin, today's task); ``goal=random`` draws a circle for each robot at each
+episode start: the radius uniform in ``[radius_min, radius_max]``, the centre
+uniform where the whole circle stays ``margin`` metres inside the arena.
+``goal.radius`` and ``goal.center`` are the circle the greedy evaluation
+drives (with ``goal=random`` too). ``goal.in_observation`` puts the goal in
+the policy's observation (``observation.py``: position about the centre
+scaled by the radius, and the radius); with ``goal=fixed`` it is off and
+the observation is today's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from circle_agent.common.options import Option, OptionGroup, require
+
+GOAL_KEY = "goal"
+"""The key of each robot's commanded circle ``[radius, cx, cy]`` (float32) in the env's data."""
+GOAL_SIZE = 3
+
+
+@dataclass(frozen=True)
+class CircleGoals:
+    """Where an episode's commanded circle comes from: always ``(radius, center)``, or,
+    with ``random``, a fresh draw at each robot's episode start."""
+
+    radius: float
+    center: tuple[float, float] = (0.0, 0.0)
+    random: bool = False
+    radius_range: tuple[float, float] = (1.0, 5.0)
+    reach: float = 9.0
+    """A drawn circle keeps ``|cx| + R`` and ``|cy| + R`` within this (m)."""
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The fixed goal ``[3]`` (float32)."""
+        return np.array([self.radius, *self.center], dtype=np.float32)
+
+    def evaluation(self) -> CircleGoals:
+        """The fixed goal alone (what a greedy evaluation drives)."""
+        return CircleGoals(self.radius, self.center)
+
+    def switched(self, radius: float, center: tuple[float, float]) -> CircleGoals:
+        """Another fixed goal with the same draw ranges."""
+        return CircleGoals(radius, tuple(center), self.random, self.radius_range, self.reach)
+
+    def draw(self, count: int, random: np.random.RandomState) -> np.ndarray:
+        """``count`` goals ``[count, 3]`` (float32): copies of the fixed one, or draws."""
+        if not self.random:
+            return np.tile(self.goal, (count, 1))
+        radius = random.uniform(*self.radius_range, size=count)
+        room = self.reach - radius
+        centre = random.uniform(-1.0, 1.0, size=(count, 2)) * room[:, None]
+        return np.concatenate([radius[:, None], centre], axis=1).astype(np.float32)
+
+
+def circle_achieved_goal(
+    position: torch.Tensor, goal: torch.Tensor, radius_range: tuple[float, float] = (1.0, 5.0)
+) -> torch.Tensor:
+    """The circle about the commanded centre through ``position``: ``[radius, cx, cy]``.
+
+    ``goal``: ``[..., 3]`` (radius, cx, cy); the radius ``|position - centre|``
+    is clipped to ``radius_range``, the range goals are drawn from. Broadcasts.
+    This is what a hindsight buffer relabels with: the circle the robot was on.
+    """
+    centre = goal[..., 1:3]
+    radius = (position - centre).norm(dim=-1, keepdim=True).clamp(*radius_range)
+    return torch.cat([radius, centre.expand(*radius.shape[:-1], 2)], dim=-1)
+
+
+# ---------------------------------------------------------------- the goal group
+
+
+@dataclass
+class GoalConfig:
+    """``goal=fixed`` or ``goal=random``: the commanded circle (TurtleBot only)."""
+
+    kind: str = "fixed"
+    radius: float | None = None
+    """The fixed (and evaluation) circle's radius (m); ``null``: ``env.radius``."""
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    radius_min: float = 1.0
+    radius_max: float = 5.0
+    margin: float = 1.0
+    """Drawn circles stay this far inside the arena's edge (m)."""
+    in_observation: bool = False
+
+
+def _check_goal(goal: DictConfig) -> None:
+    require(len(goal.center) == 2, "goal.center", "[cx, cy]", list(goal.center))
+    if goal.radius is not None:
+        require(goal.radius > 0, "goal.radius", "> 0", goal.radius)
+    require(
+        0 < goal.radius_min <= goal.radius_max,
+        "goal.radius_min",
+        f"> 0 and <= goal.radius_max = {goal.radius_max}",
+        goal.radius_min,
+    )
+    require(goal.margin >= 0, "goal.margin", ">= 0", goal.margin)
+
+
+GOALS = OptionGroup(
+    "goal",
+    {
+        "fixed": Option(GoalConfig, check=_check_goal),
+        "random": Option(GoalConfig, check=_check_goal),
+    },
+)
+"""``goal=<option>``: the commanded circle; :func:`make_goals` builds it with the env's facts."""
+
+
+def make_goals(goal: DictConfig | None, radius: float, arena_half_width: float) -> CircleGoals:
+    """The goals of ``goal`` (``None``: today's fixed circle of ``radius`` about the origin)."""
+    if goal is None:
+        return CircleGoals(float(radius))
+    fixed_radius = float(radius if goal.radius is None else goal.radius)
+    reach = arena_half_width - goal.margin
+    if goal.kind == "random":
+        require(
+            goal.radius_max < reach,
+            "goal.radius_max",
+            f"< env.arena_half_width - goal.margin = {reach}",
+            goal.radius_max,
+        )
+    return CircleGoals(
+        fixed_radius,
+        (float(goal.center[0]), float(goal.center[1])),
+        random=goal.kind == "random",
+        radius_range=(float(goal.radius_min), float(goal.radius_max)),
+        reach=float(reach),
+    )

@@ -1,0 +1,14 @@
+# A circle drawn per robot per episode: radius uniform in [radius_min, radius_max],
+# centre uniform where the whole circle stays margin metres inside the arena.
+# radius and center are the circle the greedy evaluation drives.
+defaults:
+  - /schema/goal@_here_: random
+  - _self_
+
+kind: random
+radius: null             # m; null: env.radius
+center: [0.0, 0.0]       # m
+radius_min: 1.0
+radius_max: 5.0
+margin: 1.0
+in_observation: true     # the policy sees (position - centre) / R, heading, R / env.position_scale
