@@ -7,8 +7,9 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import HERReplayBuffer, LazyTensorStorage
 
-from circle_agent.dqn.her import HindsightReplayBuffer, circle_achieved_goal
+from circle_agent.dqn.her import HindsightReplayBuffer
 from circle_agent.dqn.her_episodes import RobotEpisodes
+from circle_agent.tasks.turtlebot.goals import circle_achieved_goal
 
 BAND = 0.25
 
@@ -86,6 +87,7 @@ def filled_buffer(robots: Robots, capacity_steps: int, batch_steps: int = 10, **
         len(robots.lengths),
         reward_fn=band_reward,
         observe=goal_frame,
+        achieved_goal=circle_achieved_goal,
         extra_keys=("robot", "episode", "tau"),
         **kwargs,
     )
@@ -259,7 +261,13 @@ def test_state_dict_round_trip_samples_the_same():
     robots = Robots(LENGTHS, total_steps=50)
     buffer = filled_buffer(robots, 16, her_ratio=0.5, strategy="final")
     restored = HindsightReplayBuffer(
-        48, 3, reward_fn=band_reward, observe=goal_frame, her_ratio=0.5, strategy="final"
+        48,
+        3,
+        reward_fn=band_reward,
+        observe=goal_frame,
+        achieved_goal=circle_achieved_goal,
+        her_ratio=0.5,
+        strategy="final",
     )
     restored.load_state_dict(buffer.state_dict())
     assert restored.stored_steps == 16 and len(restored) == 48
@@ -290,9 +298,18 @@ def test_bad_input_names_what_is_wrong():
     with pytest.raises(ValueError, match="exceed"):
         buffer.extend(robots.batch(0, 20))
     with pytest.raises(ValueError, match="strategy"):
-        HindsightReplayBuffer(30, 3, reward_fn=band_reward, observe=goal_frame, strategy="later")
+        HindsightReplayBuffer(
+            30,
+            3,
+            reward_fn=band_reward,
+            observe=goal_frame,
+            achieved_goal=circle_achieved_goal,
+            strategy="later",
+        )
     with pytest.raises(ValueError, match="capacity"):
-        HindsightReplayBuffer(31, 3, reward_fn=band_reward, observe=goal_frame)
+        HindsightReplayBuffer(
+            31, 3, reward_fn=band_reward, observe=goal_frame, achieved_goal=circle_achieved_goal
+        )
 
 
 def torchrl_goals_from_another(strategy: str, capacity: int, rows) -> tuple[float, float]:

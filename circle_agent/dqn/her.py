@@ -59,17 +59,7 @@ from torchrl.data import (
 )
 
 from circle_agent.dqn.her_episodes import RobotEpisodes, goal_steps
-
-DQN_KEYS = (
-    "observation",
-    "action",
-    ("next", "observation"),
-    ("next", "reward"),
-    ("next", "done"),
-    ("next", "terminated"),
-)
-"""What the DQN loss reads of a transition: the replay buffer's ``TRANSITION_KEYS``,
-listed again so that this module stands on its own until the package is restructured."""
+from circle_agent.dqn.replay_buffer import TRANSITION_KEYS
 
 RELABELLED_KEY = "relabelled"
 """Set in each sampled row whose goal, reward and observations were relabelled."""
@@ -79,21 +69,11 @@ RewardFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 Observe = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 
 
-def circle_achieved_goal(
-    position: torch.Tensor, goal: torch.Tensor, radius_range: tuple[float, float] = (1.0, 5.0)
-) -> torch.Tensor:
-    """The circle about the commanded centre through ``position``: ``[radius, cx, cy]``.
-
-    ``goal``: ``[..., 3]`` (radius, cx, cy); the radius ``|position - centre|``
-    is clipped to ``radius_range``, the range goals are drawn from. Broadcasts.
-    """
-    centre = goal[..., 1:3]
-    radius = (position - centre).norm(dim=-1, keepdim=True).clamp(*radius_range)
-    return torch.cat([radius, centre.expand(*radius.shape[:-1], 2)], dim=-1)
-
-
 class HindsightReplayBuffer:
     """Replay of ``[num_robots, T]`` collector batches with hindsight relabelling.
+
+    The task supplies ``reward_fn``, ``observe`` and ``achieved_goal`` (the
+    TurtleBot's ``Task.goal_functions``); this module knows no task.
 
     Args:
         capacity: transitions kept, all robots together; a multiple of ``num_robots``.
@@ -102,12 +82,12 @@ class HindsightReplayBuffer:
             (``[...]`` or ``[..., 1]``), ``next_motion`` the stored ``("next", motion_key)``.
         observe: ``observe(position, heading, goal) -> observation``, the
             policy's observation of a state given a goal.
+        achieved_goal: ``achieved_goal(position, goal) -> goal'``, the goal
+            that reaching ``position`` achieves for an episode commanded ``goal``.
         batch_size: rows per :meth:`sample`.
         her_ratio: probability that a sampled row is relabelled, in ``[0, 1]``.
         strategy: ``future``, ``final``, ``episode`` or ``random`` (torchrl's
             ``HindsightStrategy`` names).
-        achieved_goal: ``achieved_goal(position, goal) -> goal'``, the goal
-            that reaching ``position`` achieves for an episode commanded ``goal``.
         goal_key, position_key, heading_key, motion_key: where the stored
             transitions keep the episode's goal and the raw state (``position``
             and ``heading`` at the root and under ``"next"``).
@@ -119,6 +99,9 @@ class HindsightReplayBuffer:
     (the uniform path of the project's ``replay_batches``, which ``sampler`` lets it take).
     """
 
+    takes_collector_batches = True
+    """``replay_buffer.store`` hands it the collector's ``[num_robots, T]`` batches."""
+
     def __init__(
         self,
         capacity: int,
@@ -126,10 +109,10 @@ class HindsightReplayBuffer:
         *,
         reward_fn: RewardFn,
         observe: Observe,
+        achieved_goal: AchievedGoal,
         batch_size: int = 256,
         her_ratio: float = 0.8,
         strategy: HindsightStrategy | str = "future",
-        achieved_goal: AchievedGoal = circle_achieved_goal,
         goal_key: NestedKey = "goal",
         position_key: str = "position",
         heading_key: str = "heading",
@@ -153,7 +136,9 @@ class HindsightReplayBuffer:
         self.motion_key = motion_key
         state = {position_key, heading_key}
         next_state = {("next", key) for key in (position_key, heading_key, motion_key)}
-        self.keys = tuple(dict.fromkeys([*DQN_KEYS, goal_key, *state, *next_state, *extra_keys]))
+        self.keys = tuple(
+            dict.fromkeys([*TRANSITION_KEYS, goal_key, *state, *next_state, *extra_keys])
+        )
         self._buffer = TensorDictReplayBuffer(
             storage=LazyTensorStorage(capacity), sampler=RandomSampler()
         )

@@ -1,6 +1,8 @@
-"""Replay buffers: torchrl ``TensorDictReplayBuffer`` with uniform or prioritized sampling.
+"""Replay buffers: torchrl ``TensorDictReplayBuffer`` with uniform or prioritized sampling,
+or the hindsight buffer of ``her.py`` for goal-conditioned tasks.
 
-The ``replay_buffer`` config group (schemas, checks, builders) is :data:`REPLAY_BUFFERS`.
+The ``replay_buffer`` config group (schemas, checks, builders) is :data:`REPLAY_BUFFERS`;
+:func:`store` puts a collector batch into any of them.
 """
 
 from __future__ import annotations
@@ -8,6 +10,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +21,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler, Sampler
 from torchrl.data.replay_buffers.storages import Storage
 
-from circle_agent.common.options import Option, OptionGroup, require
+from circle_agent.common.options import ConfigError, Option, OptionGroup, require
 
 TRANSITION_KEYS = (
     "observation",
@@ -143,6 +146,16 @@ def transitions(data: TensorDictBase) -> TensorDictBase:
     return data.reshape(-1).select(*TRANSITION_KEYS)
 
 
+def store(buffer: Any, data: TensorDictBase) -> None:
+    """Put a collector batch ``[..., num_envs, T]`` into ``buffer``: the hindsight buffer
+    takes it as ``[rows, T]`` (it keeps each robot's steps in order), the others its
+    transitions."""
+    if getattr(buffer, "takes_collector_batches", False):
+        buffer.extend(data.reshape(-1, data.shape[-1]))
+    else:
+        buffer.extend(transitions(data))
+
+
 # ---------------------------------------------------------------- the replay_buffer group
 
 
@@ -164,6 +177,24 @@ class PrioritizedReplayBufferConfig(ReplayBufferConfig):
     beta: float = 0.4
 
 
+class Strategy(Enum):
+    """Where a relabelled transition's goal comes from (torchrl's ``HindsightStrategy``)."""
+
+    future = "future"
+    final = "final"
+    episode = "episode"
+    random = "random"
+
+
+@dataclass
+class HindsightReplayBufferConfig(ReplayBufferConfig):
+    """``replay_buffer=her``: hindsight relabelling of a goal-conditioned task (``her.py``)."""
+
+    kind: str = "her"
+    her_ratio: float = 0.8
+    strategy: Strategy = Strategy.future
+
+
 def _check_sizes(rb: DictConfig) -> None:
     require(rb.batch_size >= 1, "replay_buffer.batch_size", ">= 1", rb.batch_size)
     require(
@@ -179,6 +210,10 @@ def _check_prioritized(rb: DictConfig) -> None:
     require(0 <= rb.beta <= 1, "replay_buffer.beta", "in [0, 1]", rb.beta)
 
 
+def _check_her(rb: DictConfig) -> None:
+    require(0 <= rb.her_ratio <= 1, "replay_buffer.her_ratio", "in [0, 1]", rb.her_ratio)
+
+
 def _buffer(rb_cfg: DictConfig, sampler: Sampler | None = None) -> TensorDictReplayBuffer:
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(max_size=rb_cfg.size),
@@ -188,20 +223,51 @@ def _buffer(rb_cfg: DictConfig, sampler: Sampler | None = None) -> TensorDictRep
     )
 
 
-def _prioritized(rb_cfg: DictConfig) -> TensorDictReplayBuffer:
+def _uniform(rb_cfg: DictConfig, num_envs: int, goals: Any) -> TensorDictReplayBuffer:
+    return _buffer(rb_cfg)
+
+
+def _prioritized(rb_cfg: DictConfig, num_envs: int, goals: Any) -> TensorDictReplayBuffer:
     return _buffer(rb_cfg, ProportionalPrioritizedSampler(rb_cfg.size, rb_cfg.alpha, rb_cfg.beta))
+
+
+def _hindsight(rb_cfg: DictConfig, num_envs: int, goals: Any) -> Any:
+    # Imported here: her.py imports TRANSITION_KEYS from this module.
+    from circle_agent.dqn.her import HindsightReplayBuffer
+
+    if goals is None:
+        raise ConfigError(
+            "replay_buffer=her needs the goal in the observation "
+            "(goal=random or goal.in_observation=true)"
+        )
+    return HindsightReplayBuffer(
+        rb_cfg.size - rb_cfg.size % num_envs,
+        num_envs,
+        reward_fn=goals.reward,
+        observe=goals.observe,
+        achieved_goal=goals.achieved_goal,
+        batch_size=rb_cfg.batch_size,
+        her_ratio=rb_cfg.her_ratio,
+        strategy=rb_cfg.strategy.name,
+        goal_key=goals.goal_key,
+        motion_key=goals.motion_key,
+    )
 
 
 REPLAY_BUFFERS = OptionGroup(
     "replay_buffer",
     {
-        "uniform": Option(ReplayBufferConfig, _buffer),
+        "uniform": Option(ReplayBufferConfig, _uniform),
         "prioritized": Option(PrioritizedReplayBufferConfig, _prioritized, _check_prioritized),
+        "her": Option(HindsightReplayBufferConfig, _hindsight, _check_her),
     },
     check=_check_sizes,
 )
 
 
-def make_replay_buffer(rb_cfg: DictConfig) -> TensorDictReplayBuffer:
-    """``replay_buffer=uniform`` or ``replay_buffer=prioritized`` on a lazy tensor storage."""
-    return REPLAY_BUFFERS.build(rb_cfg)
+def make_replay_buffer(rb_cfg: DictConfig, num_envs: int = 1, goals: Any = None) -> Any:
+    """The ``replay_buffer`` group's buffer. ``num_envs``: the first dimension of the
+    collector's batches; ``goals``: a goal-conditioned task's functions (the
+    ``achieved_goal``, ``reward``, ``observe``, ``goal_key`` and ``motion_key`` of
+    ``Task.goal_functions()``), which ``replay_buffer=her`` needs."""
+    return REPLAY_BUFFERS.build(rb_cfg, num_envs, goals)

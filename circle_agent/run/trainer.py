@@ -32,14 +32,9 @@ from tqdm import tqdm
 from circle_agent.dqn.collector import make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
 from circle_agent.dqn.network import q_value_net
-from circle_agent.dqn.replay_buffer import (
-    make_replay_buffer,
-    replay_batches,
-    transitions,
-    update_priorities,
-)
+from circle_agent.dqn.replay_buffer import replay_batches, store, update_priorities
 from circle_agent.reporting.run_figures import RunFigures
-from circle_agent.run.build import build_agent, build_exploration
+from circle_agent.run.build import build_agent, build_exploration, build_replay_buffer
 from circle_agent.run.checkpoint import (
     BEST,
     CHECKPOINT_DIR,
@@ -90,7 +85,7 @@ class Trainer:
         self.agent = build_agent(cfg, task)
         self.exploration = build_exploration(cfg, task)
         self.policy = make_exploration_policy(self.agent.q_network, self.exploration)
-        self.buffer = make_replay_buffer(cfg.replay_buffer)
+        self.buffer = build_replay_buffer(cfg, task)
         self.progress = Progress()
         self._progress_state: dict[str, Any] = {}
         self.checkpoint = training_checkpoint(
@@ -237,7 +232,7 @@ class Trainer:
             self.stats.add("train/q_value", q_values)
         follow_collected_epsilon(self.exploration, data)
         self.figures.record(data, progress.frames, float(self.exploration.eps))
-        self.buffer.extend(transitions(data))
+        store(self.buffer, data)
         self.exploration.step(frames)
         if progress.frames >= cfg.collector.init_random_frames:
             for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):

@@ -33,6 +33,25 @@ class EnvConfig:
     name: str = MISSING
 
 
+@dataclass(frozen=True)
+class GoalFunctions:
+    """What a goal-conditioned task tells a hindsight replay buffer, on plain tensors.
+
+    ``achieved_goal(position, goal)``: the goal that reaching ``position``
+    achieves for an episode commanded ``goal``; ``reward(next_position,
+    next_motion, goal)``: the step's reward, the env's own; ``observe(position,
+    heading, goal)``: the policy's observation; ``goal_key`` and
+    ``motion_key``: where the collected data keep the goal and the motion the
+    reward reads.
+    """
+
+    achieved_goal: Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+    reward: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+    observe: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+    goal_key: str
+    motion_key: str
+
+
 ActionValues = Callable[[torch.Tensor], torch.Tensor]
 """A policy's action-value function on plain tensors: observation ``[size]`` -> ``[n_actions]``."""
 
@@ -81,6 +100,10 @@ class Task(ABC):
     def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str] | None:
         """Policy observations at planar ``positions`` ``[N, 2]`` and a note on what
         else they assume, or ``None`` for a task without a plane to map."""
+        return None
+
+    def goal_functions(self) -> GoalFunctions | None:
+        """A goal-conditioned task's functions for hindsight relabelling, else ``None``."""
         return None
 
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str] | None:

@@ -8,6 +8,7 @@ batched :class:`~.env.MultiRobotEnv`, which gives the same keys itself.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -19,13 +20,18 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import DMControlWrapper, DoubleToFloat, TransformedEnv
 
 from circle_agent.reporting.plots import plot_trajectory
-from circle_agent.tasks.base import ActionValues, Evaluator, Task
+from circle_agent.tasks.base import ActionValues, Evaluator, GoalFunctions, Task
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.transforms import finish_env
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import DiscreteOmegaAction, omega_grid
 from circle_agent.tasks.turtlebot.env import MultiRobotEnv
-from circle_agent.tasks.turtlebot.goals import GOAL_KEY, CircleGoals, make_goals
+from circle_agent.tasks.turtlebot.goals import (
+    GOAL_KEY,
+    CircleGoals,
+    circle_achieved_goal,
+    make_goals,
+)
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
 from circle_agent.tasks.turtlebot.observation import (
@@ -175,6 +181,22 @@ class TurtleBotTask(Task):
         with_heading = "heading" in self.observation.keys
         note = ", heading tangent to the circle" if with_heading else ""
         return self.observation(positions, tangent, goal.expand(len(positions), 3)), note
+
+    def goal_functions(self) -> GoalFunctions | None:
+        """With the goal in the observation (``goal.in_observation``): the circle through
+        the position reached (radius clipped to the drawn range), the training reward and
+        the policy observation, all about a given goal."""
+        if not self.observation.goal_conditioned:
+            return None
+        return GoalFunctions(
+            achieved_goal=functools.partial(
+                circle_achieved_goal, radius_range=self.goals.radius_range
+            ),
+            reward=self.reward,
+            observe=self.observation,
+            goal_key=GOAL_KEY,
+            motion_key="velocity",
+        )
 
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str]:
         """The reward along the x axis while driving along the circle (``+y``)."""

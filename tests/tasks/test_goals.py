@@ -1,0 +1,138 @@
+"""The commanded circle: the goal frame of the observation, rewards and metrics about
+off-centre goals, goals drawn per robot per episode, the hindsight functions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from circle_agent.common.options import ConfigError
+from circle_agent.run.build import build_replay_buffer
+from circle_agent.tasks.turtlebot.goals import CircleGoals
+from circle_agent.tasks.turtlebot.metrics import circle_metrics
+from circle_agent.tasks.turtlebot.observation import PolicyObservation
+from circle_agent.tasks.turtlebot.rewards import (
+    InverseErrorReward,
+    SparseBandReward,
+    TangentialReward,
+)
+from tests.conftest import compose_config, task_for
+
+GOAL = torch.tensor([2.0, 1.0, -1.0])  # R 2 m about (1, -1)
+
+
+def test_goal_frame_is_the_position_about_the_centre_over_the_radius_and_the_radius():
+    observe = PolicyObservation("xy_heading", 3.0, goal_conditioned=True)
+    position, heading = torch.tensor([4.0, -1.0]), torch.tensor([0.0, 1.0])
+    expected = torch.tensor([1.5, 0.0, 0.0, 1.0, 2.0 / 3.0])
+    assert observe.size == 5
+    assert torch.allclose(observe(position, heading, GOAL), expected)
+    # The same state about the unit circle at the origin is the same observation.
+    unit = torch.tensor([1.0, 0.0, 0.0])
+    scaled = observe(torch.tensor([1.5, 0.0]), heading, unit)
+    assert torch.allclose(scaled[:4], expected[:4])
+    with pytest.raises(ValueError, match="needs the goal"):
+        observe(position, heading)
+
+
+def test_the_fixed_goal_observes_and_rewards_bit_for_bit_as_without_a_goal():
+    generator = torch.Generator().manual_seed(0)
+    position = torch.randn(1000, 2, generator=generator) * 4
+    velocity = torch.randn(1000, 3, generator=generator)
+    heading = torch.nn.functional.normalize(torch.randn(1000, 2, generator=generator), dim=-1)
+    goal = torch.tensor([3.0, 0.0, 0.0]).expand(1000, 3)
+    observe = PolicyObservation("xy_heading", 3.0)
+    assert torch.equal(observe(position, heading, goal), observe(position, heading))
+    for reward in (
+        TangentialReward(3.0, cap=10.0),
+        InverseErrorReward(3.0, cap=2.0, floor=0.3),
+        SparseBandReward(3.0),
+    ):
+        assert torch.equal(reward(position, velocity, goal), reward(position, velocity))
+
+
+def test_rewards_are_measured_about_an_off_centre_goal():
+    # 0.2 m and 0.5 m outside the circle of radius 2 about (1, -1), along +x.
+    position = torch.tensor([[3.2, -1.0], [3.5, -1.0], [0.2, 0.0]])
+    tangent = torch.tensor([[0.0, 0.3, 0.0], [0.0, 0.3, 0.0], [0.3, 0.0, 0.0]])
+    band = SparseBandReward(3.0, band=0.25)(position, None, GOAL)
+    assert band.tolist() == [1.0, 0.0, 0.0]  # about the origin the first would be 0
+    inverse = InverseErrorReward(3.0, cap=10.0)(position, None, GOAL)
+    error_3 = abs(math.hypot(-0.8, 1.0) - 2.0)
+    assert torch.allclose(inverse, torch.tensor([5.0, 2.0, 1 / error_3]))
+    radial = torch.tensor([[0.3, 0.0, 0.0]] * 3)
+    tangential = TangentialReward(3.0, cap=10.0)
+    assert torch.allclose(tangential(position[:2], tangent[:2], GOAL), torch.tensor([5.0, 2.0]))
+    assert torch.allclose(tangential(position[:2], radial[:2], GOAL), torch.zeros(2))
+
+
+def test_circling_is_measured_about_the_commanded_circle():
+    angle = np.linspace(0, 4 * np.pi, 800)
+    positions = np.stack([1 + 2 * np.cos(angle), -1 + 2 * np.sin(angle)], axis=1)
+    about = circle_metrics(positions, 2.0, 100, 0.25, 1.0, center=(1.0, -1.0))
+    assert about.radius_error < 1e-9 and about.center_offset < 1e-9 and about.circling
+    assert about.laps == pytest.approx(2 * 699 / 799)
+    origin = circle_metrics(positions, 2.0, 100, 0.25, 1.0)
+    assert not origin.circling and origin.center_offset == pytest.approx(math.sqrt(2))
+
+
+def test_random_goals_keep_the_circle_inside_and_come_from_the_ranges():
+    goals = CircleGoals(3.0, random=True, radius_range=(1.0, 5.0), reach=9.0)
+    drawn = goals.draw(5000, np.random.RandomState(0))
+    assert drawn.dtype == np.float32 and drawn.shape == (5000, 3)
+    assert drawn[:, 0].min() >= 1.0 and drawn[:, 0].max() <= 5.0
+    assert (np.abs(drawn[:, 1:]).max(axis=1) + drawn[:, 0]).max() <= 9.0 + 1e-5
+    assert drawn[:, 1:].std() > 1.5  # centres spread over the arena
+    fixed = CircleGoals(2.0, (1.0, -1.0)).draw(4, np.random.RandomState(0))
+    assert np.array_equal(fixed, np.tile(np.float32([2.0, 1.0, -1.0]), (4, 1)))
+
+
+def test_each_robot_keeps_its_goal_until_its_own_episode_restarts():
+    cfg = compose_config(["goal=random", "env.num_robots=4"])
+    env = task_for(cfg).make_env(seed=3, max_steps=500)
+    env.reset()
+    base = env.base_env
+    before = torch.from_numpy(base.task.goals.copy())
+    assert len({tuple(goal.tolist()) for goal in before}) == 4
+    base.robots.reset(np.array([False, True, False, False]))
+    after = torch.from_numpy(base.task.goals.copy())
+    assert torch.equal(after[[0, 2, 3]], before[[0, 2, 3]])
+    assert not torch.equal(after[1], before[1])
+    rollout = env.rollout(20)
+    # Every step's observation and reward are of the goal the data carry.
+    task = task_for(cfg)
+    next_state = rollout["next"]
+    expected = task.observation(next_state["position"], next_state["heading"], next_state["goal"])
+    assert torch.equal(next_state["observation"], expected)
+
+
+def test_hindsight_functions_give_back_the_envs_own_rewards_and_observations():
+    cfg = compose_config(["goal=random", "reward=tangential", "env.num_robots=4"])
+    task = task_for(cfg)
+    functions = task.goal_functions()
+    rollout = task.make_env(seed=1).rollout(30)
+    nxt = rollout["next"]
+    reward = functions.reward(nxt["position"], nxt[functions.motion_key], nxt["goal"])
+    assert torch.equal(reward.unsqueeze(-1), nxt["reward"])
+    observed = functions.observe(rollout["position"], rollout["heading"], rollout["goal"])
+    assert torch.equal(observed, rollout["observation"])
+    achieved = functions.achieved_goal(nxt["position"], nxt["goal"])
+    on_it = functions.reward(nxt["position"], nxt[functions.motion_key], achieved)
+    radius = (nxt["position"] - nxt["goal"][..., 1:]).norm(dim=-1)
+    inside = (radius > 1.0) & (radius < 5.0)
+    assert (on_it[inside] > 0).all()  # on the circle it reached: the capped reward times |sin a|
+
+
+def test_her_needs_the_goal_in_the_observation():
+    with pytest.raises(ConfigError, match="goal in the observation"):
+        cfg = compose_config(["replay_buffer=her"])
+        build_replay_buffer(cfg, task_for(cfg))
+    cfg = compose_config(["replay_buffer=her", "goal=random", "collector=multi"])
+    buffer = build_replay_buffer(cfg, task_for(cfg))
+    assert buffer.num_robots == 2 * cfg.env.num_robots
+    with pytest.raises(ConfigError, match=r"collector\.num_workers"):
+        cfg = compose_config(["replay_buffer=her", "goal=random", "collector.num_workers=2"])
+        build_replay_buffer(cfg, task_for(cfg))
