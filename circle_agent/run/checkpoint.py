@@ -264,10 +264,13 @@ def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValue
     naming both shapes.
 
     The policy is a TensorDict module that reads ``observation`` and writes
-    ``action`` for the task's env::
+    ``action`` for the task's env. A goal-conditioned policy (``goal=random``)
+    takes the goal in its observation: the env of a config with another
+    ``goal.radius`` and ``goal.center`` commands that circle::
 
-        policy, cfg = load_policy("outputs/2026-12-12/10-00-00")
-        env = make_task(cfg).make_env()
+        cfg = OmegaConf.merge(read_config(run), {"goal": {"radius": 2, "center": [1, -1]}})
+        policy, cfg = load_policy("outputs/2026-12-12/10-00-00", cfg)
+        env = make_task(cfg).make_env(evaluation=True)
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             rollout = env.rollout(2000, policy)
     """

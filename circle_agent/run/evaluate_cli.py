@@ -1,11 +1,16 @@
 """The ``python -m circle_agent.evaluate`` CLI: a checkpoint's greedy evaluation.
 
     python -m circle_agent.evaluate checkpoint=PATH [eval.steps=3000 ...]
+    python -m circle_agent.evaluate checkpoint=RUN_DIR goal.radius=2 goal.center=[1,-1]
 
 ``PATH`` is a checkpoint file or a run dir (its ``checkpoints/best.pt``).
-Overrides use the config's dotted keys. The metrics are printed as one JSON
-object on the last stdout line and written to ``eval.json`` (with the
-trajectory PNG ``eval_trajectory.png``) beside the checkpoint. A missing or
+Overrides use the config's dotted keys: ``goal.radius`` and ``goal.center``
+command the circle the rollout drives and is measured about,
+``eval.goal_switch='{step: 1000, radius: 1.5, center: [0, 0]}'`` switches to
+another one mid-rollout. The metrics are printed as one JSON object on the
+last stdout line and written to ``eval.json`` (with the trajectory PNG
+``eval_trajectory.png`` and its positions ``eval_trajectory.csv``, columns
+``x``, ``y``) beside the checkpoint. A missing or
 unreadable checkpoint, or a bad override, exits with code 2 and one line.
 """
 
@@ -14,6 +19,7 @@ from __future__ import annotations
 import json
 import sys
 
+import numpy as np
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -66,6 +72,14 @@ def main(argv: list[str] | None = None) -> int:
         evaluator.close()
     metrics = result.as_dict()
     (path.parent / "eval.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if result.trajectory.ndim == 2:  # planar positions [T, 2]
+        np.savetxt(
+            path.parent / "eval_trajectory.csv",
+            result.trajectory,
+            delimiter=",",
+            header="x,y",
+            comments="",
+        )
     if cfg.eval.video:
         save_video(result, cfg.env, cfg.eval, path.parent / "eval_rollout.gif")
     title = f"{path.name}: {result.metrics.label()}"

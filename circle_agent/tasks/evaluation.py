@@ -12,7 +12,7 @@ offers; a task may step its own physics faster (the TurtleBot's
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import Protocol
 
@@ -84,6 +84,16 @@ class EvalRollout(Enum):
 
 
 @dataclass
+class GoalSwitch:
+    """``eval.goal_switch``: from step ``step`` on, command the circle of ``radius``
+    about ``center`` (the TurtleBot with ``eval.rollout=mujoco``)."""
+
+    step: int = 1000
+    radius: float = 1.5
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
 class EvalConfig:
     """Greedy evaluation rollouts and what counts as ``circling``."""
 
@@ -97,6 +107,7 @@ class EvalConfig:
     video_every: int = 10
     video_width: int = 320
     video_height: int = 240
+    goal_switch: GoalSwitch | None = None
 
 
 def _check_eval(ev: DictConfig) -> None:
@@ -114,6 +125,22 @@ def _check_eval(ev: DictConfig) -> None:
         "> 0",
         ev.circling_max_radius_error,
     )
+    switch = ev.get("goal_switch")
+    if switch is not None:
+        require(
+            0 < switch.step < ev.steps,
+            "eval.goal_switch.step",
+            f"> 0 and < eval.steps = {ev.steps}",
+            switch.step,
+        )
+        require(switch.radius > 0, "eval.goal_switch.radius", "> 0", switch.radius)
+        require(len(switch.center) == 2, "eval.goal_switch.center", "[cx, cy]", switch.center)
+        require(
+            ev.rollout.name == "mujoco",
+            "eval.rollout",
+            "mujoco with eval.goal_switch",
+            ev.rollout.name,
+        )
     if ev.video:
         require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)
         if os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa", "glfw"):

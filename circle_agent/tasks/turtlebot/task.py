@@ -218,8 +218,12 @@ class MujocoEvaluator(Evaluator):
 
     def __init__(self, task: TurtleBotTask) -> None:
         self.task = task
+        switch = task.eval_cfg.get("goal_switch")
+        if switch is not None:
+            goal = np.array([switch.radius, *switch.center], dtype=np.float32)
+            switch = (int(switch.step), goal)
         self._rollout = GreedyRollout(
-            task.robot_kwargs(evaluation=True), task.action_values, task.observation
+            task.robot_kwargs(evaluation=True), task.action_values, task.observation, switch
         )
 
     def __call__(self, policy: TensorDictModuleBase, action_values: ActionValues) -> Evaluation:
