@@ -12,7 +12,7 @@ offers; a task may step its own physics faster (the TurtleBot's
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING, Protocol
 
@@ -56,6 +56,8 @@ class Evaluation:
     trajectory: np.ndarray
     headings: np.ndarray | None = None
     """(cos, sin) of the heading per step, for rendering (the TurtleBot only)."""
+    goals: np.ndarray | None = None
+    """The goal commanded at each step after the start (the TurtleBot's circles ``[T - 1, 3]``)."""
 
     @property
     def success(self) -> bool:
@@ -91,6 +93,16 @@ class EvalRollout(Enum):
 
 
 @dataclass
+class GoalSwitch:
+    """``eval.goal_switch``: from step ``step`` on, command the circle of ``radius``
+    about ``center`` (the TurtleBot with ``eval.rollout=mujoco``)."""
+
+    step: int = 1000
+    radius: float = 1.5
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
 class EvalConfig:
     """Greedy evaluation rollouts and what counts as ``circling``."""
 
@@ -104,6 +116,7 @@ class EvalConfig:
     video_every: int = 10
     video_width: int = 480
     video_height: int = 480
+    goal_switch: GoalSwitch | None = None
 
 
 def _check_eval(ev: DictConfig) -> None:
@@ -135,6 +148,22 @@ def _check_eval(ev: DictConfig) -> None:
         raise ConfigError(
             "eval.video=true needs MUJOCO_GL=osmesa (or egl on a GPU) set before the run "
             f"starts (got MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r})"
+        )
+    switch = ev.get("goal_switch")
+    if switch is not None:
+        require(
+            0 < switch.step < ev.steps,
+            "eval.goal_switch.step",
+            f"> 0 and < eval.steps = {ev.steps}",
+            switch.step,
+        )
+        require(switch.radius > 0, "eval.goal_switch.radius", "> 0", switch.radius)
+        require(len(switch.center) == 2, "eval.goal_switch.center", "[cx, cy]", switch.center)
+        require(
+            ev.rollout.name == "mujoco",
+            "eval.rollout",
+            "mujoco with eval.goal_switch",
+            ev.rollout.name,
         )
 
 

@@ -1,0 +1,253 @@
+"""Hindsight experience replay for batched multi-robot data, relabelled at sample time.
+
+Why not torchrl's ``HERReplayBuffer`` (torchrl 0.14.1) as it is. It assumes a
+1-D storage in which each episode's transitions are contiguous: episode ends
+are the rows where ``("next", "done")`` (or ``terminated``) is set, an episode
+runs from the row after the previous end to its own end, and a full buffer
+adds the write cursor as one more end. A relabelled row takes the stored
+``achieved_goal`` of a row drawn from that run (future: from itself to the
+end; final: the end; episode: anywhere in it; random: any row of the whole
+buffer), writes it into ``desired_goal`` (and ``("next", "desired_goal")``) and
+asks ``reward_fn(td)`` for the reward; the first ``int(B * her_ratio)`` rows
+of each batch are the relabelled ones. It recomputes no observation, so a
+policy must read the goal as a separate key, while this project's goal frame
+(position about the commanded centre, scaled by R) has to be recomputed. The
+achieved goal it uses is the one stored at the drawn row: store there the
+goal that row's step reached, or ``final`` hands out the one before the last step.
+
+Measured (her_ratio 1, 4000 draws, 2 robots with episodes of 7 and 11
+steps, four collector batches ``[2, 25]``; ``tests/test_her.py::test_torchrl_her_*``):
+flattened robot-major, as the replay buffer flattens the collector's ``[N, T]``
+data today, a robot's 25-step segment that ends without ``done`` runs on into
+the next robot's segment: 9 % (future), 15 % (final), 15 % (episode) of the
+goals came from the other robot; flattened time-major (``[T, N]``) 40-49 %;
+random, from the whole buffer, 51 %. One torchrl buffer per robot keeps the
+robots apart, and future then stays in its episode, but once the buffer has
+wrapped, the rows from the last episode end to the end of the storage (an
+episode that goes on at slot 0) get the run before them: 7-26 % of the final and episode goals
+came from another episode of the same robot (robot 1 alone, capacities 30,
+32, 35, 100 steps written). One buffer per robot also means N draws per batch.
+
+So this module keeps torchrl's ``LazyTensorStorage``, ``RandomSampler`` and
+``TensorDictReplayBuffer`` for storing and drawing, and adds the part that
+knows robots: each collector batch ``[N, T]`` is written time-major, so with a
+capacity of ``L * N`` rows robot ``n`` always owns the slots ``row * N + n``,
+a ring of ``L`` steps. :class:`~circle_agent.dqn.her_episodes.RobotEpisodes`
+numbers each robot's episodes as its steps are written and keeps where they
+start and end, so a goal is drawn from the same robot's same episode
+(``random``: any stored step of the same robot, where torchrl's takes any
+row of the buffer) whatever the other robots did and wherever the ring
+wraps, at O(steps written) per batch and O(rows drawn) per draw. Each drawn
+row is relabelled with probability ``her_ratio``; the task's functions
+recompute its goal, reward and both observations. ``done`` and
+``terminated`` do not depend on the goal in this task and are kept.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.data import (
+    HindsightStrategy,
+    LazyTensorStorage,
+    RandomSampler,
+    TensorDictReplayBuffer,
+)
+
+from circle_agent.dqn.her_episodes import RobotEpisodes, goal_steps
+from circle_agent.dqn.replay_buffer import TRANSITION_KEYS
+
+RELABELLED_KEY = "relabelled"
+"""Set in each sampled row whose goal, reward and observations were relabelled."""
+
+AchievedGoal = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+RewardFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+Observe = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+class HindsightReplayBuffer:
+    """Replay of ``[num_robots, T]`` collector batches with hindsight relabelling.
+
+    The task supplies ``reward_fn``, ``observe`` and ``achieved_goal`` (the
+    TurtleBot's ``Task.goal_functions``); this module knows no task.
+
+    Args:
+        capacity: transitions kept, all robots together; a multiple of ``num_robots``.
+        num_robots: robots per collector batch (its first batch dimension).
+        reward_fn: ``reward_fn(next_position, next_motion, goal) -> reward``
+            (``[...]`` or ``[..., 1]``), ``next_motion`` the stored ``("next", motion_key)``.
+        observe: ``observe(position, heading, goal) -> observation``, the
+            policy's observation of a state given a goal.
+        achieved_goal: ``achieved_goal(position, goal) -> goal'``, the goal
+            that reaching ``position`` achieves for an episode commanded ``goal``.
+        batch_size: rows per :meth:`sample`.
+        her_ratio: probability that a sampled row is relabelled, in ``[0, 1]``.
+        strategy: ``future``, ``final``, ``episode`` or ``random`` (torchrl's
+            ``HindsightStrategy`` names).
+        goal_key, position_key, heading_key, motion_key: where the stored
+            transitions keep the episode's goal and the raw state (``position``
+            and ``heading`` at the root and under ``"next"``).
+        extra_keys: more keys to store and hand back (bookkeeping, diagnostics).
+
+    Cost (CPU time, 32 robots, 100k transitions, her_ratio 0.8): a draw of 256
+    rows about 2 ms, of 8192 rows about 11 ms; torchrl's plain buffer on the
+    same storage 0.6 ms and 5.8 ms. Draw many batches at once and split them
+    (the uniform path of the project's ``replay_batches``, which ``sampler`` lets it take).
+    """
+
+    takes_collector_batches = True
+    """``replay_buffer.store`` hands it the collector's ``[num_robots, T]`` batches."""
+
+    def __init__(
+        self,
+        capacity: int,
+        num_robots: int,
+        *,
+        reward_fn: RewardFn,
+        observe: Observe,
+        achieved_goal: AchievedGoal,
+        batch_size: int = 256,
+        her_ratio: float = 0.8,
+        strategy: HindsightStrategy | str = "future",
+        goal_key: NestedKey = "goal",
+        position_key: str = "position",
+        heading_key: str = "heading",
+        motion_key: str = "heading",
+        extra_keys: tuple[NestedKey, ...] = (),
+    ) -> None:
+        if num_robots < 1 or capacity < num_robots or capacity % num_robots:
+            raise ValueError(
+                f"capacity: {capacity} is not a positive multiple of num_robots={num_robots}"
+            )
+        if not 0.0 <= her_ratio <= 1.0:
+            raise ValueError(f"her_ratio: {her_ratio} is not in [0, 1]")
+        valid = [item.value for item in HindsightStrategy]
+        if strategy not in valid:
+            raise ValueError(f"strategy: {strategy!r} is not one of {valid}")
+        self.num_robots, self.steps_per_robot = num_robots, capacity // num_robots
+        self.batch_size, self.her_ratio = batch_size, float(her_ratio)
+        self.strategy = HindsightStrategy(strategy)
+        self.reward_fn, self.observe, self.achieved_goal = reward_fn, observe, achieved_goal
+        self.goal_key, self.position_key, self.heading_key = goal_key, position_key, heading_key
+        self.motion_key = motion_key
+        state = {position_key, heading_key}
+        next_state = {("next", key) for key in (position_key, heading_key, motion_key)}
+        self.keys = tuple(
+            dict.fromkeys([*TRANSITION_KEYS, goal_key, *state, *next_state, *extra_keys])
+        )
+        self._buffer = TensorDictReplayBuffer(
+            storage=LazyTensorStorage(capacity), sampler=RandomSampler()
+        )
+        self._episodes = RobotEpisodes(num_robots, self.steps_per_robot)
+        # ("next", position_key) of every slot, [robot, ring row]: goals are made of these.
+        self._reached: torch.Tensor | None = None
+
+    @property
+    def sampler(self) -> RandomSampler:
+        """torchrl's sampler that draws the stored rows."""
+        return self._buffer.sampler
+
+    def __len__(self) -> int:
+        return len(self._buffer)
+
+    @property
+    def stored_steps(self) -> int:
+        """Steps each robot has in the buffer."""
+        return self._episodes.stored
+
+    def extend(self, data: TensorDictBase) -> None:
+        """Store a collector batch ``[num_robots, T]`` (robots first, time last)."""
+        if data.batch_dims != 2 or data.shape[0] != self.num_robots:
+            raise ValueError(
+                f"data: batch shape {tuple(data.shape)} is not [num_robots={self.num_robots}, T]"
+            )
+        if data.shape[1] > self.steps_per_robot:
+            raise ValueError(
+                f"data: {data.shape[1]} steps per robot exceed the buffer's {self.steps_per_robot}"
+            )
+        missing = [key for key in self.keys if key not in data.keys(True)]
+        if missing:
+            raise KeyError(f"data: missing key {missing[0]!r}")
+        robots, steps = data.shape
+        index = self._buffer.extend(data.select(*self.keys).transpose(0, 1).reshape(-1))
+        ring = self._episodes.record(data["next", "done"].reshape(robots, steps))
+        if not torch.equal(index, (ring.unsqueeze(-1) * robots + torch.arange(robots)).reshape(-1)):
+            raise RuntimeError("storage: rows written out of the robots' ring order")
+        reached = data["next", self.position_key]
+        if self._reached is None:
+            self._reached = reached.new_zeros(robots, self.steps_per_robot, *reached.shape[2:])
+        self._reached[:, ring] = reached
+
+    def sample(self, batch_size: int | None = None) -> TensorDictBase:
+        """``batch_size`` stored rows, a ``her_ratio`` share of them relabelled.
+
+        Rows come back with the stored keys, ``"index"`` (their slots) and
+        ``"relabelled"``; the others are as they were stored.
+        """
+        batch = self._buffer.sample(batch_size or self.batch_size)
+        relabel = torch.rand(batch.shape[0]) < self.her_ratio
+        batch.set(RELABELLED_KEY, relabel)
+        rows = relabel.nonzero().squeeze(-1)
+        if len(rows):
+            self._relabel(batch, rows)
+        return batch
+
+    def state_dict(self) -> dict[str, Any]:
+        """The stored transitions, the robots' episodes and the reached positions."""
+        return {
+            "buffer": self._buffer.state_dict(),
+            "episodes": self._episodes.state_dict(),
+            "reached": None if self._reached is None else self._reached.clone(),
+        }
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` of a buffer of the same capacity and robots."""
+        self._episodes.load_state_dict(state_dict["episodes"])
+        self._buffer.load_state_dict(state_dict["buffer"])
+        reached = state_dict["reached"]
+        self._reached = None if reached is None else reached.clone()
+
+    def _relabel(self, batch: TensorDictBase, rows: torch.Tensor) -> None:
+        """Give ``rows`` of ``batch`` hindsight goals, rewards and observations.
+
+        Only the keys relabelling reads are gathered, and only the four it
+        writes are written (in place, into the sampled copy).
+        """
+        sources = self.goal_sources(batch["index"][rows])
+        robots = self.num_robots
+        reached = self._reached[sources % robots, sources // robots]
+
+        def taken(key: NestedKey) -> torch.Tensor:
+            return batch.get(key)[rows]
+
+        goal = self.achieved_goal(reached, taken(self.goal_key))
+        next_position = taken(("next", self.position_key))
+        next_heading = taken(("next", self.heading_key))
+        new = {
+            self.goal_key: goal,
+            ("next", "reward"): self.reward_fn(
+                next_position, taken(("next", self.motion_key)), goal
+            ),
+            "observation": self.observe(taken(self.position_key), taken(self.heading_key), goal),
+            ("next", "observation"): self.observe(next_position, next_heading, goal),
+        }
+        for key, value in new.items():
+            stored = batch.get(key)
+            value = value.reshape(len(rows), *stored.shape[1:]).to(stored.dtype)
+            stored.index_copy_(0, rows, value)
+
+    def goal_sources(self, slots: torch.Tensor) -> torch.Tensor:
+        """Slots whose achieved goals relabel the transitions in ``slots``.
+
+        Each comes from the same robot's ring, drawn by ``strategy`` among
+        its steps in time order, then mapped back to a slot.
+        """
+        slots = torch.as_tensor(slots, dtype=torch.long)
+        robot, row = slots % self.num_robots, slots // self.num_robots
+        step, start, end = self._episodes.locate(robot, row)
+        source = goal_steps(self.strategy, step, start, end, self._episodes.stored)
+        return self._episodes.row(source) * self.num_robots + robot
