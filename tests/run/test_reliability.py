@@ -146,16 +146,16 @@ def test_same_config_and_seed_give_identical_runs(tmp_path):
 
 
 def test_non_finite_loss_stops_with_the_last_good_state(tmp_path, monkeypatch):
-    import circle_agent.run.trainer as train_module
+    import circle_agent.dqn.replay_buffer as replay_module
 
-    original = train_module.transitions
+    original = replay_module.transitions
 
     def poisoned(data):
         rows = original(data)
         rows["next", "reward"] = torch.full_like(rows["next", "reward"], float("nan"))
         return rows
 
-    monkeypatch.setattr(train_module, "transitions", poisoned)
+    monkeypatch.setattr(replay_module, "transitions", poisoned)
     with pytest.raises(NonFiniteError, match=r"the loss is NaN or infinite at \d+ frames"):
         train(short_cfg(), tmp_path)
     newest = RunCheckpoints(tmp_path).step_files()[0]
