@@ -98,7 +98,12 @@ class MultiRobotEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         self.robots.step(tensordict.get("action").numpy())
         out = self._observation()
-        reward = torch.from_numpy(self.robots.reward()).to(self.float_dtype)
+        # The reward of the state just read out, rounded to float32 as state_reward rounds
+        # it, rather than reading the physics and converting the state a second time.
+        position, velocity, goal = (
+            out.get(key).to(torch.float32) for key in ("position", "velocity", GOAL_KEY)
+        )
+        reward = self.robots.task.reward(position, velocity, goal).to(self.float_dtype)
         terminated = torch.from_numpy(self.robots.outside()).unsqueeze(-1)
         out.update(
             {
