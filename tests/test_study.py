@@ -72,6 +72,30 @@ def test_study_overrides_come_first_in_every_arm():
     assert load_study("exploration").reference == "egreedy_frames"
 
 
+@pytest.mark.parametrize("name", sorted(path.stem for path in spec.STUDY_CONF_DIR.glob("*.yaml")))
+def test_every_arm_of_every_study_composes_and_builds_its_task(name):
+    from tests.conftest import compose_config, task_for
+
+    for arm in load_study(name).arms:
+        task = task_for(compose_config(list(arm.overrides)))
+        assert task.observation_size >= 2, arm.name
+
+
+def test_positions_arms_see_positions_only():
+    from tests.conftest import compose_config, task_for
+
+    arms = {arm.name: arm for arm in load_study("positions").arms}
+    sizes = {
+        name: task_for(compose_config(list(arm.overrides))).observation_size
+        for name, arm in arms.items()
+    }
+    assert sizes == {
+        "xy_heading": 4, "xy": 2, "xy_history_2": 4, "xy_history_4": 8,
+        "report_xy": 2, "report_xy_history_2": 4, "report_xy_history_4": 8,
+    }
+    assert arms["report_xy_history_4"].seeds == 5 and arms["xy_history_4"].seeds == 10
+
+
 def test_command_line_caps_seeds_selects_arms_and_passes_the_rest_on():
     study, options = parse_command_line(
         load_study("ablation"),

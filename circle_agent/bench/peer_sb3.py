@@ -64,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         discrete=True,
         n_actions=env_cfg.n_actions,
         obs=env_cfg.obs.name,
+        history=env_cfg.history,
         position_scale=env_cfg.position_scale,
         max_steps=env_cfg.max_steps,
         **task.robot_kwargs(),

@@ -29,9 +29,9 @@ def both_evaluations(overrides: list[str], network=None):
     return evaluations
 
 
-@pytest.mark.parametrize("obs", ["xy_heading", "xy"])
+@pytest.mark.parametrize("obs", ["xy_heading", "xy", "xy_history"])
 def test_same_trajectory_return_and_metrics(obs):
-    direct, reference = both_evaluations([f"env.obs={obs}", "eval.steps=400"])
+    direct, reference = both_evaluations([f"env.obs={obs}", "env.history=3", "eval.steps=400"])
     assert direct.trajectory.shape == (401, 2)
     # Every action is the same: the float64 path, rounded as DoubleToFloat
     # rounds it, is the TorchRL path bit for bit.

@@ -18,7 +18,9 @@ from circle_agent.tasks.turtlebot.actions import omega_grid
 ENV = "circle_agent.tasks.turtlebot.gym_env:circle_agent/TurtleBotCircle-v0"
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"discrete": False}, {"obs": "xy"}])
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"discrete": False}, {"obs": "xy"}, {"obs": "xy_history", "history": 3}]
+)
 def test_gymnasium_env_checker_passes(kwargs):
     env = gym.make(ENV, **kwargs)
     check_env(env.unwrapped, skip_render_check=True)
@@ -60,6 +62,18 @@ def test_observation_termination_and_truncation():
         if terminated or truncated:
             break
     assert terminated and info["position"][0] > 10.0
+
+
+def test_xy_history_holds_the_last_positions():
+    env = gym.make(ENV, obs="xy_history", history=3, random_heading=False)
+    obs, info = env.reset(seed=0)
+    seen = [info["position"]] * 3
+    np.testing.assert_allclose(obs, np.concatenate(seen) / 3.0, atol=1e-7)
+    for _ in range(4):
+        obs, *_, info = env.step(15)  # omega 0.5: a turn, so x and y both move
+        seen = [*seen[1:], info["position"]]
+        np.testing.assert_allclose(obs, np.concatenate(seen) / 3.0, rtol=1e-6, atol=1e-7)
+    assert obs.shape == (6,) and abs(obs[5]) > 0
 
 
 def test_random_heading_follows_the_reset_seed():

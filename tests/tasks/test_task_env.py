@@ -47,6 +47,8 @@ OPTIONS = [
     [],
     ONE_ROBOT_FROM_THE_ORIGIN,
     ["env.obs=xy"],
+    ["env.obs=xy_history", "env.history=3"],
+    [*ONE_ROBOT_FROM_THE_ORIGIN, "env.obs=xy_history"],
     ["env.random_heading=false"],
     ["env.n_actions=5", "env.omega_min=-0.5"],
     *_options("env"),
@@ -70,6 +72,34 @@ def test_observation_is_scaled_position_and_heading(overrides, scale):
     torch.testing.assert_close(td["next", "observation"], expected)
     xy = env_for(compose_config(["env.obs=xy"])).rollout(5)
     assert xy["observation"].shape[-1] == 2
+
+
+@pytest.mark.parametrize("robots", [32, 1])
+def test_xy_history_is_the_last_positions_oldest_first_and_no_heading(robots):
+    k = 4
+    cfg = compose_config(["env.obs=xy_history", f"env.history={k}", f"env.num_robots={robots}"])
+    env = env_for(cfg, seed=1)
+    assert env.observation_spec["observation"].shape[-1] == 2 * k
+    assert task_for(cfg).observation_size == 2 * k
+    td = env.rollout(12)
+    if robots > 1:
+        td = td[0]  # one robot's path: the batch is first, then time
+    path = torch.cat([td["position"][:1], td["next", "position"]]) / 3.0  # [T + 1, 2]
+    for t in range(len(td)):
+        # Before the start, the start position repeats (CatFrames' "same" padding).
+        window = [path[max(t + 1 - lag, 0)] for lag in range(k - 1, -1, -1)]
+        torch.testing.assert_close(td["next", "observation"][t], torch.cat(window))
+    # Position only: with a random start heading, a heading column would not be the
+    # cos/sin pair of the steps.
+    first = td["observation"][0].reshape(k, 2)
+    torch.testing.assert_close(first, path[0].expand(k, 2))
+
+
+def test_xy_history_refuses_a_goal_in_the_observation():
+    from circle_agent.common.options import ConfigError
+
+    with pytest.raises(ConfigError, match=r"env\.obs"):
+        task_for(compose_config(["experiment=goal_her", "env.obs=xy_history"]))
 
 
 def test_reward_is_the_configured_variant():

@@ -12,10 +12,12 @@ from circle_agent.tasks.base import EnvConfig, check_episodes
 
 
 class Observation(Enum):
-    """What the Q network sees: ``xy`` as in the report, or position and heading."""
+    """What the Q network sees: ``xy`` as in the report, position and heading, or the
+    last ``env.history`` positions."""
 
     xy = "xy"
     xy_heading = "xy_heading"
+    xy_history = "xy_history"
 
 
 @dataclass
@@ -36,6 +38,7 @@ class TurtleBotEnvConfig(EnvConfig):
     start_radius: float = 6.0
     num_robots: int = 32
     obs: Observation = Observation.xy_heading
+    history: int = 4
     position_scale: float = 3.0
 
 
@@ -64,6 +67,7 @@ def check_turtlebot_env(env: DictConfig) -> None:
         env.control_timestep,
     )
     check_episodes(env)
+    require(env.history >= 1, "env.history", ">= 1", env.history)
     require(env.position_scale > 0, "env.position_scale", "> 0", env.position_scale)
     require(
         0 <= env.start_radius < env.arena_half_width,

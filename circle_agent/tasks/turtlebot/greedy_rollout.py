@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY
-from circle_agent.tasks.turtlebot.observation import PolicyObservation
+from circle_agent.tasks.turtlebot.observation import FrameHistory, PolicyObservation
 from circle_agent.tasks.turtlebot.robots import Robots
 
 
@@ -58,9 +58,10 @@ class GreedyRollout:
         self._robots = Robots(1, **robot_kwargs)
         self._omegas = omegas.numpy()
         self._observation = observation
+        self._history = FrameHistory(observation.history)
         self._switch = goal_switch
 
-    def _observe(self, observation: dict) -> torch.Tensor:
+    def _frame(self, observation: dict) -> torch.Tensor:
         return self._observation(
             *(torch.from_numpy(observation[key][0]) for key in ("position", "heading", GOAL_KEY))
         )
@@ -81,13 +82,15 @@ class GreedyRollout:
         goals[0] = robots.goals[0]
         length, left_arena = steps, False
         with torch.inference_mode():
+            seen = self._history.reset(self._frame(observation))
             for t in range(steps):
                 if self._switch is not None and t == self._switch[0]:
                     robots.goals[0] = self._switch[1]
-                    observation = robots.observation()
-                action = int(action_values(self._observe(observation)).argmax())
+                    seen = self._history.reset(self._frame(robots.observation()))
+                action = int(action_values(seen).argmax())
                 robots.step(self._omegas[action])
                 observation = robots.observation()
+                seen = self._history.push(self._frame(observation))
                 positions[t + 1] = observation["position"][0]
                 headings[t + 1] = observation["heading"][0]
                 velocities[t] = observation["velocity"][0]

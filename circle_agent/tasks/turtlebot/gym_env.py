@@ -8,7 +8,8 @@
 (``import circle_agent`` registers the bare id, see ``tasks/gym_ids.py``; the
 ``module:`` prefix still works). Keyword arguments are those of :func:`~.domain.load` plus
 ``discrete`` (21 actions on the omega grid, or the continuous omega),
-``n_actions``, ``obs`` (``xy`` or ``xy_heading``) and ``position_scale``.
+``n_actions``, ``obs`` (``xy``, ``xy_heading`` or ``xy_history``), ``history`` (positions
+seen with ``xy_history``) and ``position_scale``.
 The robot steps through the project's one step path (:class:`~.robots.Robots`),
 is rewarded by the training reward and observed by the policy's observation
 function (float32 values, here as float64).
@@ -26,7 +27,11 @@ from gymnasium import spaces
 from circle_agent.tasks.gym_ids import register_ids
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import omega_grid
-from circle_agent.tasks.turtlebot.observation import PolicyObservation
+from circle_agent.tasks.turtlebot.observation import (
+    HISTORY_OBS,
+    FrameHistory,
+    PolicyObservation,
+)
 from circle_agent.tasks.turtlebot.robots import Robots
 
 ENV_ID = "circle_agent/TurtleBotCircle-v0"
@@ -44,9 +49,12 @@ class TurtleBotCircleEnv(gymnasium.Env):
         obs: str = "xy_heading",
         position_scale: float = domain.DEFAULT_RADIUS,
         max_steps: int = domain.DEFAULT_MAX_STEPS,
+        history: int = 4,
         **task_kwargs: Any,
     ):
-        self._observation = PolicyObservation(obs, float(position_scale))
+        history = history if obs == HISTORY_OBS else 1
+        self._observation = PolicyObservation(obs, float(position_scale), history=history)
+        self._history = FrameHistory(history)
         self._robots = Robots(1, **task_kwargs)
         self._max_steps, self._steps = max_steps, 0
         low, high = self._robots.task.omega_range
@@ -58,14 +66,16 @@ class TurtleBotCircleEnv(gymnasium.Env):
         )
         # Positions stay within the arena but for the step that leaves it.
         reach = 2 * self._robots.task.arena_half_width / position_scale
-        bound = np.array([reach, reach, 1.0, 1.0][: self._observation.size])
+        frame = [reach, reach, 1.0, 1.0][: self._observation.frame_size]
+        bound = np.array(frame * history)
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float64)
 
-    def _observe(self) -> tuple[np.ndarray, dict]:
+    def _observe(self, *, reset: bool = False) -> tuple[np.ndarray, dict]:
         state = self._robots.observation()
         position, heading = (torch.from_numpy(state[key][0]) for key in ("position", "heading"))
-        observation = self._observation(position, heading).numpy().astype(np.float64)
-        return observation, {"position": state["position"][0]}
+        frame = self._observation(position, heading)
+        seen = self._history.reset(frame) if reset else self._history.push(frame)
+        return seen.numpy().astype(np.float64), {"position": state["position"][0]}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -73,7 +83,7 @@ class TurtleBotCircleEnv(gymnasium.Env):
             self._robots.seed(seed)
         self._robots.reset()
         self._steps = 0
-        return self._observe()
+        return self._observe(reset=True)
 
     def step(self, action):
         if self._grid is not None:

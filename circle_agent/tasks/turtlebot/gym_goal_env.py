@@ -71,8 +71,8 @@ class TurtleBotGoalEnv(TurtleBotCircleEnv):
             }
         )
 
-    def _observe(self) -> tuple[dict[str, np.ndarray], dict]:
-        observation, info = super()._observe()
+    def _observe(self, *, reset: bool = False) -> tuple[dict[str, np.ndarray], dict]:
+        observation, info = super()._observe(reset=reset)
         state = self._robots.observation()
         goal = torch.from_numpy(state["goal"][0])
         position = torch.from_numpy(state["position"][0]).to(torch.float32)

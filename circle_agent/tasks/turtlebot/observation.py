@@ -1,7 +1,10 @@
 """The policy's observation of a TurtleBot: the one function every path calls.
 
-``env.obs`` chooses what the Q network sees: ``xy`` (the report's position)
-or ``xy_heading`` (position and the heading's cos and sin). The position is
+``env.obs`` chooses what the Q network sees: ``xy`` (the report's position),
+``xy_heading`` (position and the heading's cos and sin) or ``xy_history``
+(the last ``env.history`` positions, oldest first, and no heading: the
+report's sensor with a memory, from which the heading can be read). The
+position is
 taken about the commanded centre (``goals.py``; exact for the origin) and
 multiplied by ``1 / position_scale`` in float32. A goal-conditioned
 observation (``goal.in_observation``) divides it by the commanded radius
@@ -10,12 +13,16 @@ radius over ``position_scale``, which the policy needs: the turn rate that
 holds a circle is ``v / R``. The batched TorchRL env and
 the ``DMControlWrapper`` env (through :class:`PolicyObservationTransform`),
 the greedy MuJoCo rollout, the policy maps and the Gymnasium face all call
-:class:`PolicyObservation`, so they feed the network the same numbers.
+:class:`PolicyObservation`, so they feed the network the same numbers. It
+makes one frame; the TorchRL env stacks ``history`` frames with torchrl's
+``CatFrames``, and the paths that step without TorchRL with
+:class:`FrameHistory`, which keeps them as ``CatFrames`` does.
 """
 
 from __future__ import annotations
 
 import functools
+from collections import deque
 from dataclasses import dataclass
 
 import torch
@@ -26,8 +33,14 @@ from torchrl.envs import Transform
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY
 
 POLICY_OBSERVATION_KEY = "observation"
-OBSERVATION_KEYS = {"xy": ("position",), "xy_heading": ("position", "heading")}
-"""The task observations that make up each ``env.obs`` choice, in order."""
+OBSERVATION_KEYS = {
+    "xy": ("position",),
+    "xy_heading": ("position", "heading"),
+    "xy_history": ("position",),
+}
+"""The task observations that make up each ``env.obs`` choice's frame, in order."""
+HISTORY_OBS = "xy_history"
+"""The ``env.obs`` choice whose observation is several frames."""
 
 
 @dataclass(frozen=True)
@@ -38,19 +51,31 @@ class PolicyObservation:
     obs: str
     position_scale: float
     goal_conditioned: bool = False
+    history: int = 1
+    """Frames the policy sees (``obs="xy_history"``; 1 for the others)."""
 
     def __post_init__(self) -> None:
         if self.obs not in OBSERVATION_KEYS:
             raise ValueError(f"obs must be one of {sorted(OBSERVATION_KEYS)} (got {self.obs!r})")
+        if self.history < 1 or (self.history > 1 and self.obs != HISTORY_OBS):
+            raise ValueError(f"history must be 1, or >= 1 with obs={HISTORY_OBS!r}")
+        if self.history > 1 and self.goal_conditioned:
+            # HER recomputes observations about other goals from one state.
+            raise ValueError("a goal-conditioned observation has no history")
 
     @property
     def keys(self) -> tuple[str, ...]:
         return OBSERVATION_KEYS[self.obs]
 
     @property
-    def size(self) -> int:
-        """Length of the observation vector (2 per entry, 1 for the radius)."""
+    def frame_size(self) -> int:
+        """Length of one frame (2 per entry, 1 for the radius)."""
         return 2 * len(self.keys) + int(self.goal_conditioned)
+
+    @property
+    def size(self) -> int:
+        """Length of the observation the network sees: ``history`` frames."""
+        return self.frame_size * self.history
 
     @functools.cached_property
     def _scale(self) -> torch.Tensor:
@@ -59,8 +84,9 @@ class PolicyObservation:
     def __call__(
         self, position: torch.Tensor, heading: torch.Tensor, goal: torch.Tensor | None = None
     ) -> torch.Tensor:
-        """``[..., size]`` from positions ``[..., 2]`` (m), headings ``[..., 2]`` (cos, sin)
-        and goals ``[..., 3]`` (radius, cx, cy; ``None``: the origin, not conditioned)."""
+        """One frame ``[..., frame_size]`` from positions ``[..., 2]`` (m), headings
+        ``[..., 2]`` (cos, sin) and goals ``[..., 3]`` (radius, cx, cy; ``None``: the
+        origin, not conditioned)."""
         position = position.to(torch.float32)
         if goal is None:
             if self.goal_conditioned:
@@ -79,9 +105,32 @@ class PolicyObservation:
         return parts[0] if len(parts) == 1 else torch.cat(parts, dim=-1)
 
 
+class FrameHistory:
+    """The last ``length`` frames, oldest first, joined on the last dim, kept as torchrl's
+    ``CatFrames(padding="same")`` keeps them: a reset fills every slot with its frame.
+
+    For the paths that step one robot without TorchRL (the greedy rollout, the
+    Gymnasium face); ``CatFrames`` needs a TorchRL env to hold its buffer.
+    """
+
+    def __init__(self, length: int) -> None:
+        self._frames: deque[torch.Tensor] = deque(maxlen=length)
+
+    def reset(self, frame: torch.Tensor) -> torch.Tensor:
+        self._frames.extend([frame] * self._frames.maxlen)
+        return self.observation()
+
+    def push(self, frame: torch.Tensor) -> torch.Tensor:
+        self._frames.append(frame)
+        return self.observation()
+
+    def observation(self) -> torch.Tensor:
+        return torch.cat(tuple(self._frames), dim=-1)
+
+
 class PolicyObservationTransform(Transform):
-    """Writes ``observation`` from the env's ``position``, ``heading`` and ``goal`` with
-    :class:`PolicyObservation`.
+    """Writes one frame of ``observation`` from the env's ``position``, ``heading`` and
+    ``goal`` with :class:`PolicyObservation` (``CatFrames`` after it stacks the history).
 
     torchrl's ``ObservationNorm`` + ``CatTensors`` compute the same numbers,
     but as a second definition of the observation beside the one that the
@@ -104,7 +153,7 @@ class PolicyObservationTransform(Transform):
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         observation_spec[self.out_keys[0]] = Unbounded(
-            (*observation_spec.shape, self.observation.size),
+            (*observation_spec.shape, self.observation.frame_size),
             dtype=torch.float32,
             device=observation_spec.device,
         )

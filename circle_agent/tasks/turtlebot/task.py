@@ -17,8 +17,9 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
-from torchrl.envs import DMControlWrapper, DoubleToFloat, TransformedEnv
+from torchrl.envs import CatFrames, DMControlWrapper, DoubleToFloat, TransformedEnv
 
+from circle_agent.common.options import require
 from circle_agent.tasks.base import ActionValues, Evaluator, GoalFunctions, Task
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.transforms import finish_env
@@ -34,6 +35,8 @@ from circle_agent.tasks.turtlebot.goals import (
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
 from circle_agent.tasks.turtlebot.observation import (
+    HISTORY_OBS,
+    POLICY_OBSERVATION_KEY,
     PolicyObservation,
     PolicyObservationTransform,
 )
@@ -60,8 +63,15 @@ class TurtleBotTask(Task):
         self.reward: CircleReward = REWARDS.build(reward_cfg, env_cfg.radius)
         self.goals: CircleGoals = make_goals(goal_cfg, env_cfg.radius, env_cfg.arena_half_width)
         conditioned = goal_cfg is not None and goal_cfg.in_observation
+        history = env_cfg.history if env_cfg.obs.name == HISTORY_OBS else 1
+        require(
+            not (conditioned and history > 1),
+            "env.obs",
+            "not xy_history with goal.in_observation=true (HER relabels one state)",
+            env_cfg.obs.name,
+        )
         self.observation = PolicyObservation(
-            env_cfg.obs.name, env_cfg.position_scale, goal_conditioned=conditioned
+            env_cfg.obs.name, env_cfg.position_scale, conditioned, history
         )
         self.observation_size = self.observation.size
         self.n_actions = env_cfg.n_actions
@@ -94,7 +104,8 @@ class TurtleBotTask(Task):
         1. ``DiscreteOmegaAction``: ``Categorical(n_actions)`` -> omega grid;
         2. one robot only: ``DoubleToFloat`` (dm_control's float64 observations
            and reward -> float32; the task's reward is already a float32 value);
-        3. ``PolicyObservationTransform``: the policy ``observation``;
+        3. ``PolicyObservationTransform``: the policy ``observation``, and with
+           ``env.obs=xy_history`` torchrl's ``CatFrames``: the last ``env.history``;
         4. ``StepCounter(max_steps)``, ``RewardSum``, ``InitTracker``,
            ``EpisodeCounter`` (``tasks/transforms.py``).
         """
@@ -111,6 +122,10 @@ class TurtleBotTask(Task):
         else:
             env = TransformedEnv(MultiRobotEnv(num_robots, dtype=torch.float32, **kwargs), action)
         env.append_transform(PolicyObservationTransform(self.observation))
+        if self.observation.history > 1:
+            env.append_transform(
+                CatFrames(self.observation.history, dim=-1, in_keys=[POLICY_OBSERVATION_KEY])
+            )
         return finish_env(env, max_steps, seed)
 
     def make_evaluator(self) -> Evaluator:
@@ -186,14 +201,24 @@ class TurtleBotTask(Task):
     def policy_map_input(self, positions: torch.Tensor) -> tuple[torch.Tensor, str]:
         """With a heading in the observation, each position is seen with the heading
         tangent to the evaluation circle (counter-clockwise), that of a robot already
-        going round; the goal is the evaluation goal."""
+        going round; with a history of positions, the robot came along that tangent at
+        ``env.linear_speed``. The goal is the evaluation goal."""
         goal = torch.from_numpy(self.goals.goal)
         relative = positions - goal[1:].to(positions.dtype)
         r = relative.norm(dim=-1, keepdim=True).clamp(min=1e-6)
         tangent = torch.cat([-relative[:, 1:2], relative[:, 0:1]], dim=-1) / r
-        with_heading = "heading" in self.observation.keys
-        note = ", heading tangent to the circle" if with_heading else ""
-        return self.observation(positions, tangent, goal.expand(len(positions), 3)), note
+        goals = goal.expand(len(positions), 3)
+        observation, history = self.observation, self.observation.history
+        step = self.env_cfg.linear_speed * self.env_cfg.control_timestep
+        frames = [
+            observation(positions - lag * step * tangent, tangent, goals)
+            for lag in range(history - 1, -1, -1)
+        ]
+        if history > 1:
+            note = f", the last {history} positions along the circle's tangent"
+        else:
+            note = ", heading tangent to the circle" if "heading" in observation.keys else ""
+        return torch.cat(frames, dim=-1), note
 
     def goal_functions(self) -> GoalFunctions | None:
         """With the goal in the observation (``goal.in_observation``): the circle through

@@ -1,0 +1,16 @@
+# Positions only, the report's sensor (python -m circle_agent.study positions): the default
+# config seeing its (x, y) alone, or the last k positions (env.obs=xy_history, torchrl's
+# CatFrames), against the default's position and heading; then the same in the report's
+# preset. The report's preset runs one robot, about 20x slower per frame: 5 seeds there.
+# Runs stop at their first circling evaluation.
+seeds: 10
+reference: xy_heading
+overrides: [train.stop_when=circling]
+arms:
+  xy_heading: []
+  xy: [env.obs=xy]
+  xy_history_2: [env.obs=xy_history, env.history=2]
+  xy_history_4: [env.obs=xy_history, env.history=4]
+  report_xy: {overrides: [experiment=report], seeds: 5}
+  report_xy_history_2: {overrides: [experiment=report, env.obs=xy_history, env.history=2], seeds: 5}
+  report_xy_history_4: {overrides: [experiment=report, env.obs=xy_history, env.history=4], seeds: 5}
