@@ -133,6 +133,13 @@ class RunDirLock:
             return "an unknown process (unreadable lock)"
         return f"pid {holder.get('pid')} on host {holder.get('host')}"
 
+    def live_holder(self) -> str | None:
+        """Who holds this dir now, if the lock is not stale (``None``: free or stale)."""
+        if not self.path.exists():
+            return None
+        holder = self._holder()
+        return None if self._stale(holder) else self._describe(holder)
+
     def release(self) -> None:
         """Remove the lock if this very process took it (not a forked worker)."""
         if self._owner is None or self._owner != os.getpid():

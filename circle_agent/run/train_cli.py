@@ -77,5 +77,32 @@ def hydra_main(cfg: DictConfig) -> float | None:
     return summary["final_score"]
 
 
-main = hydra_entry_point(hydra_main)
-"""The console entry point: Hydra's start-up errors become one line (exit 2)."""
+def refuse_a_held_run_dir(args: list[str]) -> None:
+    """Exit 2 with one line if ``hydra.run.dir=DIR`` names a dir a live trainer holds.
+
+    Hydra writes its ``.hydra/`` config files into the run dir before the job
+    starts and meets the lock; checked here first, the holder's files stay its own.
+    """
+    from circle_agent.run.lock import RunDirLock
+
+    for arg in args:
+        key, _, value = arg.partition("=")
+        if key.lstrip("+") != "hydra.run.dir" or "${" in value:
+            continue
+        run_dir = Path(value.strip("'\""))
+        lock = RunDirLock(run_dir)
+        holder = lock.live_holder()
+        if holder is not None:
+            print(f"error: run dir {run_dir} is in use by {holder} (lock file {lock.path})",
+                  file=sys.stderr)
+            raise SystemExit(2)
+
+
+_hydra_entry_point = hydra_entry_point(hydra_main)
+
+
+def main() -> None:
+    """The console entry point: a held run dir and Hydra's start-up errors are one line
+    (exit 2)."""
+    refuse_a_held_run_dir(sys.argv[1:])
+    _hydra_entry_point()

@@ -85,3 +85,5 @@ def test_the_train_command_refuses_a_locked_run_dir_in_one_line(tmp_path):
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith(f"error: run dir {run_dir} is in use by pid {os.getpid()}")
     assert not (run_dir / "checkpoints").exists() and not (run_dir / "wandb").exists()
+    # Refused before Hydra starts: the holder's config files are not rewritten.
+    assert not (run_dir / ".hydra").exists()
