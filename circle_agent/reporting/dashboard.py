@@ -182,25 +182,17 @@ def group_table(groups: dict[str, list[Job]]) -> list[dict[str, str]]:
             _stats(first) if first else ""
         )
         episodes = [e for e in (episodes_to_first_circling(job) for job in jobs) if e is not None]
-        row["first circling (episodes)"] = _stats(episodes)
+        row["first circling (episodes per robot)"] = _stats(episodes)
         spreads = [s for s in (policy_spread(job) for job in jobs) if s is not None]
         row["policy map spread (std omega)"] = _stats(spreads)
         rows.append(row)
     return rows
 
 
-def episodes_to_first_circling(job: Job) -> int | None:
-    """Training episodes finished before the first circling evaluation (all robots)."""
-    frames = job.summary.get("first_circling_frames")
-    episodes_csv = job.path / "figures" / "episodes.csv"
-    if frames is None or not episodes_csv.exists():
-        return None
-    try:
-        rows = episodes_csv.read_text().splitlines()[1:]
-        return sum(1 for row in rows if int(row.split(",")[0]) <= frames)
-    except DAMAGED as error:
-        job.problems.append(f"{episodes_csv}: {_first_line(error)} (no episode count)")
-        return None
+def episodes_to_first_circling(job: Job) -> float | None:
+    """Training episodes per robot finished before the first circling evaluation
+    (``first_circling_episodes``, the study's ``episodes_to_circling``)."""
+    return job.summary.get("first_circling_episodes")
 
 
 def policy_spread(job: Job) -> float | None:

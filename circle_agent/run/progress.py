@@ -23,6 +23,8 @@ class Progress:
     wall_time_s: float = 0.0
     first_success_frames: int | None = None
     first_success_wall_time_s: float | None = None
+    first_success_episodes: float | None = None
+    """Finished training episodes per env (robot) at the first success."""
     last_logged_frames: int = 0
     logger_run_id: str | None = None
     history: dict[str, Any] = field(default_factory=dict)

@@ -275,6 +275,7 @@ class Trainer:
         if evaluation.success and progress.first_success_frames is None:
             progress.first_success_frames = progress.frames
             progress.first_success_wall_time_s = time.perf_counter() - self._start
+            progress.first_success_episodes = progress.episodes / max(self.task.num_envs, 1)
         is_best = self.history.add(evaluation)
         self._sync_progress()
         title = f"{progress.frames} frames: {evaluation.metrics.label()}"

@@ -6,9 +6,9 @@ Columns of ``results.csv``:
 - ``frames_to_circling``, ``wall_s_to_circling``: frames and wall-clock seconds
   (start-up included) at the first circling evaluation; empty when censored;
 - ``episodes_to_circling``: episodes per robot at the first circling
-  evaluation, i.e. the run's ``train/episodes`` (every finished episode of all
-  ``env.num_robots`` robots) at that step divided by ``env.num_robots``; with
-  32 robots, 2 episodes per robot are 64 finished episodes;
+  evaluation, the run's ``first_circling_episodes`` (every finished episode of
+  all ``env.num_robots`` robots divided by ``env.num_robots``: with 32 robots,
+  2 episodes per robot are 64 finished episodes), the number the dashboard shows;
 - ``final_radius_error``, ``final_center_offset``: the last evaluation (m);
 - ``circling_rate``: share of evaluations from the first circling one on
   that circle; empty if the run never circled;
@@ -64,23 +64,23 @@ STOP_NOTE = (
 )
 EPISODES_NOTE = (
     "episodes_to_circling: episodes per robot, the run's finished episodes of all robots "
-    "(train/episodes) at the first circling evaluation divided by env.num_robots."
+    "at the first circling evaluation divided by env.num_robots (first_circling_episodes)."
 )
 
 
-def episodes_at(job: Job, frames: int) -> float | None:
-    """Episodes per robot at the last ``train/episodes`` log at or before ``frames``."""
+def _episodes_to_circling(job: Job, frames: int) -> float | None:
+    """The run's ``first_circling_episodes``; for runs written before the trainer kept
+    it, the same count from the last ``train/episodes`` log at or before ``frames``."""
+    recorded = job.summary.get("first_circling_episodes")
+    if recorded is not None:
+        return float(recorded)
     logged = read_series(job.path, {"train/episodes"})["train/episodes"]
     before = [value for step, value in logged if step <= frames]
-    return before[-1] / num_robots(job) if before else None
-
-
-def _episodes_to_circling(job: Job, frames: int) -> float | None:
-    episodes = episodes_at(job, frames)
-    if episodes is None:
-        print(f"warning: {job.path}: no train/episodes in scalars.csv; episodes_to_circling "
-              "counts at the run's final episodes", file=sys.stderr)
-    return episodes
+    if not before:
+        print(f"warning: {job.path}: no first_circling_episodes and no train/episodes",
+              file=sys.stderr)
+        return None
+    return before[-1] / num_robots(job)
 
 
 def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:

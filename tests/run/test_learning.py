@@ -34,3 +34,8 @@ def test_default_config_reaches_circling_within_the_budget(tmp_path):
     final = summary["final_eval"]
     assert final["circling"] and final["radius_error"] <= 0.25 and final["laps"] >= 1
     assert (tmp_path / "checkpoints" / "best.pt").is_file()
+    # Episodes per robot, as the study and the dashboard read them: by frame f each of
+    # the 32 robots finished at least f / 32 / 500 - 1 (episodes of 500 steps or fewer).
+    per_robot = summary["first_circling_frames"] / cfg.env.num_robots / cfg.env.max_steps
+    assert per_robot - 1 <= summary["first_circling_episodes"] < 10 * per_robot
+    assert summary["first_circling_episodes"] <= summary["episodes"] / cfg.env.num_robots
