@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
+from circle_agent.reporting.video import can_write_mp4
 from circle_agent.run.checkpoint import BEST, CHECKPOINT_DIR
 from tests.conftest import (
     REPO_ROOT,
@@ -63,6 +64,15 @@ def test_rendered_rollout_has_the_expected_frames(checkpoint_dir):
     assert frames[0].shape == (480, 480, 3)  # the default eval.video_width x _height
     changes = [np.abs(a.astype(int) - b.astype(int)).sum() for a, b in itertools.pairwise(frames)]
     assert all(change > 0 for change in changes)  # the robot moves from frame to frame
+    if not can_write_mp4():  # the dev extra installs imageio[ffmpeg]
+        assert not os.environ.get("CIRCLE_AGENT_REQUIRE_RENDERING"), "imageio[ffmpeg] missing"
+        return
+    import imageio.v2 as imageio
+
+    movie = imageio.mimread(checkpoint_dir / CHECKPOINT_DIR / "eval_rollout.mp4")
+    assert len(movie) == len(frames) and movie[0].shape == (480, 480, 3)
+    # The same pictures, up to H.264's losses.
+    assert np.abs(movie[-1].astype(int) - frames[-1].astype(int)).mean() < 8
 
 
 def test_video_without_a_renderer_is_a_clear_error(checkpoint_dir):
