@@ -117,6 +117,7 @@ class Trainer:
         )
         self.stats = TrainingStats()
         self.last_eval: Evaluation | None = None
+        self.held_out: dict[str, dict[str, Any]] = {}
         self.evaluator = task.make_evaluator()
         self.logger = make_logger(
             cfg.logger,
@@ -207,6 +208,7 @@ class Trainer:
                     if stop_on_success and self.last_eval and self.last_eval.success:
                         break
             self.save_step_checkpoint()
+            self.held_out = self._evaluate_held_out()
             self._draw(self.figures.final(self.agent.q_network, self.last_eval))
             if self.figures.video is not None:
                 log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
@@ -287,6 +289,17 @@ class Trainer:
             shutil.copyfile(picture, self._checkpoint_picture(BEST))
         return evaluation
 
+    def _evaluate_held_out(self) -> dict[str, dict[str, Any]]:
+        """The final policy on each goal held out of training (``goal.held_out``)."""
+        q_network = self.agent.q_network
+        results = {}
+        for name, evaluator in self.task.held_out_evaluators().items():
+            try:
+                results[name] = evaluator(q_network, q_value_net(q_network)).as_dict()
+            finally:
+                evaluator.close()
+        return results
+
     def _checkpoint_picture(self, name: str) -> Path:
         """The trajectory picture kept beside a named checkpoint."""
         return self.run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
@@ -340,6 +353,9 @@ class Trainer:
         summary[f"{word}_rate"] = self.history.success_rate
         summary["final_eval"] = last.as_dict() if last else None
         summary["final_score"] = last.metrics.score if last else None
+        if self.held_out:
+            summary["held_out"] = self.held_out
+            summary[f"held_out_{word}"] = sum(bool(m.get(word)) for m in self.held_out.values())
         summary["startup_s"] = self.startup_s
         summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
         # Linux reports kilobytes: the process's peak resident memory so far.

@@ -13,7 +13,9 @@ Columns of ``results.csv``:
 - ``circling_rate``: share of evaluations from the first circling one on
   that circle; empty if the run never circled;
 - ``budget_frames``, ``wall_s``, ``episodes``: the run's budget, its wall time
-  and its episodes per robot at the end (the censoring values).
+  and its episodes per robot at the end (the censoring values);
+- ``held_out_circling``: how many of the goals of ``goal.held_out`` the final
+  policy circles (empty without held-out goals).
 
 Censoring: a seed that never circled has no time to circling; it is known only
 to be above what the run spent. It is not dropped: for the IQM, its CI and the
@@ -40,7 +42,7 @@ from circle_agent.study.spec import Study
 COLUMNS = [
     "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
     "episodes_to_circling", "final_radius_error", "final_center_offset", "circling_rate",
-    "budget_frames", "wall_s", "episodes",
+    "budget_frames", "wall_s", "episodes", "held_out_circling",
 ]
 CENSORED = {
     "frames_to_circling": "budget_frames",
@@ -102,6 +104,7 @@ def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:
         "budget_frames": budget_frames(job),
         "wall_s": float(summary["wall_time_s"]),
         "episodes": summary["episodes"] / num_robots(job),
+        "held_out_circling": summary.get("held_out_circling"),
     }
 
 

@@ -113,6 +113,11 @@ class Task(ABC):
         """A goal-conditioned task's functions for hindsight relabelling, else ``None``."""
         return None
 
+    def held_out_evaluators(self) -> dict[str, Evaluator]:
+        """Evaluators of goals held out of training, by name, run once at the end of a
+        run; none for a task without goals."""
+        return {}
+
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str] | None:
         """(distance, reward, title) of the reward against the distance from the
         origin, or ``None`` where the task has no such profile."""

@@ -12,3 +12,8 @@ radius_min: 1.0
 radius_max: 5.0
 margin: 1.0
 in_observation: true     # the policy sees (position - centre) / R, heading, R / env.position_scale
+held_out:                # evaluated once each at the end of a run (summary.json: held_out)
+  - [1.5, 0.0, 0.0]      # [R, cx, cy] (m): radii 1.5, 2.5, 3.5, 4.5, two off-centre
+  - [2.5, 2.0, -2.0]
+  - [3.5, 0.0, 0.0]
+  - [4.5, -2.0, 2.0]

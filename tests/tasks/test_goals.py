@@ -136,3 +136,50 @@ def test_her_needs_the_goal_in_the_observation():
     with pytest.raises(ConfigError, match=r"collector\.num_workers"):
         cfg = compose_config(["replay_buffer=her", "goal=random", "collector.num_workers=2"])
         build_replay_buffer(cfg, task_for(cfg))
+
+
+@pytest.mark.parametrize("rollout", ["mujoco", "torchrl"])
+def test_held_out_evaluators_measure_about_each_commanded_circle(rollout):
+    from circle_agent.dqn.network import q_value_net
+    from tests.conftest import constant_q_network_for
+
+    # omega 0.1 from the origin facing +x: the 3 m circle about (0, 3).
+    cfg = compose_config(
+        ["goal.held_out=[[3.0,0.0,3.0],[1.5,0.0,0.0]]", f"eval.rollout={rollout}",
+         "eval.steps=1400", "eval.window_start=700"]
+    )
+    network = constant_q_network_for(cfg, 11)
+    evaluators = task_for(cfg).held_out_evaluators()
+    assert list(evaluators) == ["R3_c0_3", "R1.5_c0_0"]
+    results = {}
+    for name, evaluator in evaluators.items():
+        try:
+            results[name] = evaluator(network, q_value_net(network)).as_dict()
+        finally:
+            evaluator.close()
+    assert results["R3_c0_3"]["circling"] and results["R3_c0_3"]["radius_error"] < 0.05
+    assert not results["R1.5_c0_0"]["circling"]
+    assert results["R1.5_c0_0"]["center_offset"] == pytest.approx(3.0, abs=0.1)
+
+
+def test_held_out_goals_must_lie_inside_the_arena():
+    with pytest.raises(ConfigError, match=r"goal\.held_out\[1\]"):
+        task_for(compose_config(["goal.held_out=[[2,0,0],[4,7,0]]"]))
+    with pytest.raises(ConfigError, match=r"goal\.held_out\[0\]"):
+        from circle_agent.run.config import validate
+
+        validate(compose_config(["goal.held_out=[[0,1,1]]"]))
+
+
+def test_a_run_ends_with_its_policy_on_every_held_out_goal(tmp_path):
+    from circle_agent.run.trainer import train
+
+    cfg = compose_config(
+        ["experiment=goal_her", "collector.total_frames=512", "collector=sync",
+         "collector.init_random_frames=256", "eval.interval=512", "eval.steps=300",
+         "eval.window_start=100", "logger=none", "train.progress_bar=false"]
+    )
+    summary = train(cfg, tmp_path)
+    assert sorted(summary["held_out"]) == ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2"]
+    assert 0 <= summary["held_out_circling"] <= 4
+    assert all("radius_error" in metrics for metrics in summary["held_out"].values())

@@ -5,7 +5,9 @@ origin, today's task); ``goal=random`` draws a circle for each robot at each
 episode start: the radius uniform in ``[radius_min, radius_max]``, the centre
 uniform where the whole circle stays ``margin`` metres inside the arena.
 ``goal.radius`` and ``goal.center`` are the circle the greedy evaluation
-drives (with ``goal=random`` too). ``goal.in_observation`` puts the goal in
+drives (with ``goal=random`` too); ``goal.held_out`` lists circles
+``[R, cx, cy]`` never commanded as such in training, each driven once more at
+the end of a run (``summary.json``: ``held_out``). ``goal.in_observation`` puts the goal in
 the policy's observation (``observation.py``: position about the centre
 scaled by the radius, and the radius); with ``goal=fixed`` it is off and
 the observation is today's.
@@ -13,7 +15,9 @@ the observation is today's.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -91,6 +95,9 @@ class GoalConfig:
     margin: float = 1.0
     """Drawn circles stay this far inside the arena's edge (m)."""
     in_observation: bool = False
+    held_out: list[Any] = field(default_factory=list)
+    """Circles ``[R, cx, cy]`` evaluated once each at the end of training (lists of
+    numbers: OmegaConf's nested ``float`` lists refuse an integer)."""
 
 
 def _check_goal(goal: DictConfig) -> None:
@@ -104,6 +111,29 @@ def _check_goal(goal: DictConfig) -> None:
         goal.radius_min,
     )
     require(goal.margin >= 0, "goal.margin", ">= 0", goal.margin)
+    for i, circle in enumerate(goal.held_out):
+        numbers = isinstance(circle, Sequence) and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in circle
+        )
+        require(
+            numbers and len(circle) == GOAL_SIZE and circle[0] > 0,
+            f"goal.held_out[{i}]",
+            "[R, cx, cy] with R > 0",
+            list(circle),
+        )
+
+
+def held_out_goals(goal: DictConfig | None, arena_half_width: float) -> list[np.ndarray]:
+    """The circles of ``goal.held_out`` ``[3]`` (float32), each inside the arena."""
+    circles = [] if goal is None else [np.array(c, dtype=np.float32) for c in goal.held_out]
+    for i, (radius, cx, cy) in enumerate(circles):
+        require(
+            max(abs(cx), abs(cy)) + radius < arena_half_width,
+            f"goal.held_out[{i}]",
+            f"a circle inside the arena (|c| + R < env.arena_half_width = {arena_half_width})",
+            [float(v) for v in circles[i]],
+        )
+    return circles
 
 
 GOALS = OptionGroup(

@@ -125,6 +125,8 @@ class FrameHistory:
         return self.observation()
 
     def observation(self) -> torch.Tensor:
+        if self._frames.maxlen == 1:  # no history: the frame itself, no copy
+            return self._frames[0]
         return torch.cat(tuple(self._frames), dim=-1)
 
 

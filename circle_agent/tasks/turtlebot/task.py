@@ -8,6 +8,7 @@ batched :class:`~.env.MultiRobotEnv`, which gives the same keys itself.
 
 from __future__ import annotations
 
+import copy
 import functools
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,7 @@ from circle_agent.tasks.turtlebot.goals import (
     GOAL_KEY,
     CircleGoals,
     circle_achieved_goal,
+    held_out_goals,
     make_goals,
 )
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
@@ -62,6 +64,7 @@ class TurtleBotTask(Task):
         self.reward_cfg = reward_cfg
         self.reward: CircleReward = REWARDS.build(reward_cfg, env_cfg.radius)
         self.goals: CircleGoals = make_goals(goal_cfg, env_cfg.radius, env_cfg.arena_half_width)
+        self.held_out = held_out_goals(goal_cfg, env_cfg.arena_half_width)
         conditioned = goal_cfg is not None and goal_cfg.in_observation
         history = env_cfg.history if env_cfg.obs.name == HISTORY_OBS else 1
         require(
@@ -219,6 +222,16 @@ class TurtleBotTask(Task):
         else:
             note = ", heading tangent to the circle" if "heading" in observation.keys else ""
         return torch.cat(frames, dim=-1), note
+
+    def held_out_evaluators(self) -> dict[str, Evaluator]:
+        """``goal.held_out``: for each circle, the evaluator of this task commanding it
+        (``"R1.5_c0_0"``: radius 1.5 m about (0, 0)), from the same start state."""
+        evaluators = {}
+        for radius, cx, cy in self.held_out:
+            commanded = copy.copy(self)
+            commanded.goals = self.goals.switched(float(radius), (float(cx), float(cy)))
+            evaluators[f"R{radius:g}_c{cx:g}_{cy:g}"] = commanded.make_evaluator()
+        return evaluators
 
     def goal_functions(self) -> GoalFunctions | None:
         """With the goal in the observation (``goal.in_observation``): the circle through
