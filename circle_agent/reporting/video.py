@@ -49,10 +49,19 @@ def require_rendering() -> None:
         )
 
 
-def view_half_width(radius: float, positions: np.ndarray, arena_half_width: float) -> float:
-    """Half the side of the square the frame must show, metres, about the origin."""
+def view_half_width(
+    radius: float,
+    positions: np.ndarray,
+    arena_half_width: float,
+    goals: np.ndarray | None = None,
+) -> float:
+    """Half the side of the square the frame must show, metres, about the origin: the
+    ring (each commanded circle ``[R, cx, cy]`` of ``goals``) with a margin, and the path."""
     reach = float(np.abs(positions).max()) + 0.5 if len(positions) else 0.0
-    return min(max(RING_MARGIN * radius, reach), arena_half_width + 0.5)
+    rings = RING_MARGIN * radius
+    if goals is not None and len(goals):
+        rings = float((np.abs(goals[:, 1:]).max(axis=1) + RING_MARGIN * goals[:, 0]).max())
+    return min(max(rings, reach), arena_half_width + 0.5)
 
 
 def frame_the_view(model: mujoco.MjModel, half: float, width: int, height: int) -> None:
@@ -81,19 +90,28 @@ def add_trail(scene: mujoco.MjvScene, path: np.ndarray) -> None:
 
 
 def render_rollout(
-    env: DictConfig, ev: DictConfig, positions: np.ndarray, headings: np.ndarray
+    env: DictConfig,
+    ev: DictConfig,
+    positions: np.ndarray,
+    headings: np.ndarray,
+    goals: np.ndarray | None = None,
 ) -> list[np.ndarray]:
     """Frames ``[H, W, 3]`` of the robot at ``positions [T, 2]`` facing ``headings [T, 2]``,
-    with its path so far (``env``, ``ev``: the ``env=turtlebot`` and ``eval`` groups)."""
+    with its path so far and the circle commanded at each state (``goals [T, 3]``:
+    ``[R, cx, cy]``; ``None``: ``env.radius`` about the origin). ``env``, ``ev``: the
+    ``env=turtlebot`` and ``eval`` groups."""
     require_rendering()
     physics = make_physics(env.radius, 1, env.physics_timestep)
     model, data = physics.model.ptr, physics.data.ptr
-    half = view_half_width(env.radius, positions, env.arena_half_width)
+    half = view_half_width(env.radius, positions, env.arena_half_width, goals)
     frame_the_view(model, half, ev.video_width, ev.video_height)
     renderer = mujoco.Renderer(model, ev.video_height, ev.video_width)
-    frames = []
+    frames, ring = [], (float(env.radius), 0.0, 0.0)
     try:
         for step in range(0, len(positions), ev.video_every):
+            if goals is not None and tuple(goals[step]) != ring:
+                ring = tuple(float(v) for v in goals[step])
+                physics.place_target_ring(ring[0], ring[1:])
             yaw = math.atan2(headings[step, 1], headings[step, 0])
             physics.place_robots(np.array([0]), positions[step : step + 1], np.array([yaw]), 0.0)
             physics.forward()
@@ -134,6 +152,9 @@ def save_mp4(frames: list[np.ndarray], path: Path, fps: int = 20) -> Path | None
 def save_video(evaluation: Evaluation, env: DictConfig, ev: DictConfig, path: Path) -> Path:
     """A GIF of an evaluation's rollout from the top camera (``eval.video``), and the
     same as ``path`` with ``.mp4`` where ``imageio[ffmpeg]`` is installed."""
-    frames = render_rollout(env, ev, evaluation.trajectory, evaluation.headings)
+    goals = evaluation.goals
+    if goals is not None:  # one per state reached; the start state has the first one
+        goals = np.concatenate([goals[:1], goals])
+    frames = render_rollout(env, ev, evaluation.trajectory, evaluation.headings, goals)
     save_mp4(frames, path.with_suffix(".mp4"))
     return save_gif(frames, path)

@@ -142,3 +142,45 @@ def test_frames_show_the_whole_ring_with_a_margin_and_the_path_as_a_trail(tmp_pa
     metres_per_pixel = 2 * RING_MARGIN * 3.0 / 480
     assert abs(ys.mean() - 240) < 3  # along y = 0 ...
     assert xs.min() < 250 and abs(xs.max() * metres_per_pixel - (2.0 + RING_MARGIN * 3.0)) < 0.3
+
+
+_RENDER_A_GOAL_SWITCH = """
+import sys
+import numpy as np
+from tests.conftest import compose_config
+from circle_agent.reporting.video import render_rollout
+
+cfg = compose_config(["eval.video_every=50"])
+positions = np.zeros((101, 2))
+headings = np.tile([1.0, 0.0], (101, 1))
+goals = np.tile(np.float32([3.0, 0.0, 0.0]), (101, 1))
+goals[50:] = [1.5, 2.0, 0.0]  # switched at step 50: 1.5 m about (2, 0)
+np.save(sys.argv[1], np.stack(render_rollout(cfg.env, cfg.eval, positions, headings, goals)))
+"""
+
+
+def test_a_switched_goal_moves_the_drawn_circle(tmp_path):
+    """Frames before the switch show the 3 m circle about the origin; after it, the
+    1.5 m circle about (2, 0) m: half the diameter, its centre 2 m to the right."""
+    require_osmesa()
+    from circle_agent.reporting.video import RING_MARGIN
+
+    out = tmp_path / "frames.npy"
+    result = subprocess.run(
+        [sys.executable, "-c", _RENDER_A_GOAL_SWITCH, str(out)],
+        cwd=REPO_ROOT,
+        env={**os.environ, "MUJOCO_GL": "osmesa"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    frames = np.load(out)
+    metres_per_pixel = 2 * RING_MARGIN * 3.0 / 480  # the view still frames the 3 m circle
+    before, after = (np.nonzero(ring_pixels(frames[i])) for i in (0, 2))
+    width_before = (before[1].max() - before[1].min()) * metres_per_pixel
+    width_after = (after[1].max() - after[1].min()) * metres_per_pixel
+    assert width_before == pytest.approx(6.0, abs=0.2)
+    assert width_after == pytest.approx(3.0, abs=0.2)
+    centre_after = ((after[1].max() + after[1].min()) / 2 - 240) * metres_per_pixel
+    assert centre_after == pytest.approx(2.0, abs=0.15)

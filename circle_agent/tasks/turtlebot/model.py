@@ -184,6 +184,20 @@ class Physics(mujoco.Physics):
         self.data.ctrl[motors[:, 0]] = left
         self.data.ctrl[motors[:, 1]] = right
 
+    def place_target_ring(self, radius: float, center: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Move the drawn target circle (the ``target_ring_*`` capsules of
+        :func:`get_model`) to the circle of ``radius`` about ``center``: a picture of
+        another commanded circle. Visual geoms only; the dynamics do not change."""
+        model = self.model
+        for index in range(_RING_SEGMENTS):
+            geom = model.name2id(f"target_ring_{index}", "geom")
+            angle = 2 * math.pi * (index + 0.5) / _RING_SEGMENTS
+            model.geom_pos[geom, :2] = [
+                center[0] + radius * math.cos(angle),
+                center[1] + radius * math.sin(angle),
+            ]
+            model.geom_size[geom, 1] = math.pi * radius / _RING_SEGMENTS
+
     def place_robots(
         self,
         robots: np.ndarray,
