@@ -360,3 +360,26 @@ def test_torchrl_her_per_robot_crosses_episodes_after_wrapping(strategy):
         assert other_episode == 0.0
     else:
         assert other_episode > 0.1
+
+
+def test_a_her_run_resumes_with_its_buffer_whole(tmp_path):
+    """``checkpoint.replay_buffer=true`` with HER: the resumed run starts from the same
+    per-robot rings (every step of every robot), not an empty buffer."""
+    from circle_agent.run.trainer import Trainer, train
+    from tests.conftest import TINY_RUN, compose_config
+
+    overrides = [*TINY_RUN, "experiment=goal_her", "checkpoint.replay_buffer=true",
+                 "logger=none", "collector=sync"]
+    first = train(compose_config(overrides), tmp_path)
+    robots = 16  # TINY_RUN's env.num_robots
+    extended = compose_config([*overrides, "collector.total_frames=960"])
+    resumed = Trainer(extended, tmp_path, "her", resume=True)
+    try:
+        assert resumed.progress.frames == first["frames"] == 640
+        assert resumed.buffer.stored_steps == 640 // robots
+        assert len(resumed.buffer) == 640
+        batch = resumed.buffer.sample(64)
+        assert batch["observation"].shape == (64, resumed.task.observation_size)
+    finally:
+        resumed.collector.shutdown()
+        resumed.evaluator.close()
