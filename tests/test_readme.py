@@ -45,6 +45,7 @@ HELP_MAINS = {
     "circle_agent.evaluate": "circle_agent.run.evaluate_cli",
     "circle_agent.report": "circle_agent.reporting.dashboard",
     "circle_agent.bench": "circle_agent.bench.__main__",
+    "circle_agent.study.markdown": "circle_agent.study.markdown",
 }
 
 

@@ -254,6 +254,26 @@ def test_a_tiny_study_writes_results_summary_and_figures(finished_study):
     assert "Launching 1 jobs" in (study_dir / "obs_xy" / "study.log").read_text()
 
 
+def test_the_readme_table_of_a_study(finished_study, capsys):
+    from circle_agent.study.markdown import main
+
+    study_dir, _ = finished_study
+    assert main([str(study_dir), "oracle=0.002"]) == 0
+    header, rule, *rows = capsys.readouterr().out.strip().splitlines()
+    assert header.count("|") == rule.count("|") == 11
+    assert [row.split(" | ")[0] for row in rows] == ["| `default`", "| `obs_xy`"]
+    default, obs_xy = (row.split(" | ") for row in rows)
+    assert default[1] == "-" and obs_xy[1] == "`env.obs=xy`"  # the arm's own overrides
+    summary = json.loads((study_dir / "summary.json").read_text())
+    error = summary["arms"]["obs_xy"]["metrics"]["final_radius_error"]["iqm"]
+    assert obs_xy[7] == f"{error / 0.002:.0f}"  # x oracle
+    assert obs_xy[-1].startswith(
+        f"{summary['probability_of_improvement']['frames_to_circling']['obs_xy']['value']:.2f} ["
+    )
+    assert main([str(study_dir / "nope")]) == 2
+    assert "nope/summary.json" in capsys.readouterr().err
+
+
 def _copy(finished_study, tmp_path) -> Path:
     copy = tmp_path / "ablation"
     shutil.copytree(finished_study[0], copy)

@@ -14,6 +14,7 @@ COMMANDS = {
     "circle_agent.noise": ["octaves", "logger: csv, none, wandb"],
     "circle_agent.maze": ["maze: 1d, 2d", "iterations"],
     "circle_agent.study": ["study.seeds", "ablation", "exploration"],
+    "circle_agent.study.markdown": ["STUDY_DIR", "oracle=METRES"],
 }
 
 

@@ -1,0 +1,103 @@
+"""``python -m circle_agent.study.markdown STUDY_DIR [oracle=M]``: a study's table for README.
+
+Prints one Markdown table of the study dir's ``summary.json`` (run or rerun
+the study first): per arm its overrides, seeds, circling seeds with their
+Wilson interval, and the IQM [95% CI] of frames and episodes per robot to the
+first circling evaluation, of the final radius error and of the centre
+offset, then the arm's radius error over the oracle's (``oracle=M``, metres;
+default: the oracle's error measured by ``python -m circle_agent.evaluate
+policy=oracle``, passed in so that this command builds nothing) and the
+probability that a seed of the arm circles in fewer frames than a seed of
+the reference arm. The tables in README are this command's output.
+
+Example: python -m circle_agent.study.markdown outputs/studies/ablation oracle=0.0014
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+ORACLE_RADIUS_ERROR = 0.0014
+"""m: ``python -m circle_agent.evaluate policy=oracle`` on the default config (README)."""
+
+
+def _interval(entry: dict[str, Any], digits: str) -> str:
+    low, high = entry["ci95"]
+    return f"{entry['iqm']:{digits}} [{low:{digits}}, {high:{digits}}]"
+
+
+def _frames(entry: dict[str, Any], budget_note: bool) -> str:
+    text = _interval(entry, ",.0f")
+    return f"{text} ({entry['censored']} censored)" if budget_note and entry["censored"] else text
+
+
+def markdown_table(summary: dict[str, Any], oracle: float = ORACLE_RADIUS_ERROR) -> str:
+    """The Markdown table of a study's ``summary.json``; an arm's overrides are shown
+    without those every arm has (the study's own)."""
+    arms = summary["arms"]
+    reference = summary["reference"]
+    improvement = summary["probability_of_improvement"].get("frames_to_circling", {})
+    shared = set.intersection(*(set(arm["overrides"]) for arm in arms.values()))
+    header = [
+        "arm", "overrides", "seeds", "circled", "frames to circling", "episodes per robot",
+        "final radius error (m)", "x oracle", "centre offset (m)",
+        f"P(fewer frames than `{reference}`)",
+    ]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, arm in arms.items():
+        metrics, rate = arm["metrics"], arm["success_rate"]
+        own = " ".join(f"`{o}`" for o in arm["overrides"] if o not in shared) or "-"
+        if not arm["n"]:
+            lines.append("| " + " | ".join([f"`{name}`", own, "0", "not run yet"]) + " |" * 7)
+            continue
+        low, high = rate["ci95"]
+        p = improvement.get(name)
+        cells = [
+            f"`{name}`",
+            own,
+            str(arm["n"]),
+            f"{rate['successes']}/{arm['n']} [{low:.2f}, {high:.2f}]",
+            _frames(metrics["frames_to_circling"], True),
+            _interval(metrics["episodes_to_circling"], ".1f"),
+            _interval(metrics["final_radius_error"], ".3f"),
+            f"{metrics['final_radius_error']['iqm'] / oracle:.0f}",
+            _interval(metrics["final_center_offset"], ".2f"),
+            "-" if p is None else f"{p['value']:.2f} [{p['ci95'][0]:.2f}, {p['ci95'][1]:.2f}]",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if not args or args[0] in ("-h", "--help"):
+        usage = "usage: python -m circle_agent.study.markdown STUDY_DIR [oracle=METRES]"
+        print(f"{usage}\n\n{__doc__.strip()}", file=sys.stdout if args else sys.stderr)
+        return 0 if args else 2
+    study_dir, oracle = Path(args[0]), ORACLE_RADIUS_ERROR
+    for arg in args[1:]:
+        key, _, value = arg.partition("=")
+        if key != "oracle":
+            print(f"error: {arg}: expected oracle=METRES", file=sys.stderr)
+            return 2
+        try:
+            oracle = float(value)
+        except ValueError:
+            print(f"error: oracle={value}: not a number of metres", file=sys.stderr)
+            return 2
+    path = study_dir / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+        table = markdown_table(summary, oracle)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        print(f"error: {path}: {type(error).__name__}: {error}", file=sys.stderr)
+        return 2
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
