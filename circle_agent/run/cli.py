@@ -14,7 +14,7 @@ import io
 import sys
 from collections.abc import Callable
 
-from circle_agent.run import help as _help  # noqa: F401  (the resolver of the --help templates)
+from circle_agent.run import help as _help  # the resolver of the --help templates
 
 _held: dict[str, object] = {}
 _NOISE = ("Set the environment variable HYDRA_FULL_ERROR", "To append to your config use")
@@ -73,6 +73,8 @@ def hydra_entry_point(hydra_main: Callable[[], object]) -> Callable[[], None]:
     """Wrap a ``@hydra.main`` function into a console entry point."""
 
     def main() -> None:
+        if "--help" in sys.argv[1:] or "-h" in sys.argv[1:]:
+            _help.format_groups_only_where_asked()
         real, held = sys.stderr, io.StringIO()
         _held["stderr"] = real
         sys.stderr = held

@@ -6,6 +6,8 @@ Hydra apps keep Hydra's ``--help``; their template (``conf/hydra/help/``)
 lists only the groups the app uses, through the ``config_groups`` resolver,
 since Hydra's own ``$APP_CONFIG_GROUPS`` lists every folder of ``conf/``
 (the ``schema/`` groups and the other apps' groups included).
+:func:`format_groups_only_where_asked` keeps Hydra from building those unused
+lists, most of ``--help``'s time.
 """
 
 from __future__ import annotations
@@ -46,3 +48,32 @@ def config_groups(*groups: str) -> str:
 
 
 OmegaConf.register_new_resolver("config_groups", config_groups, replace=True)
+
+
+def format_groups_only_where_asked() -> None:
+    """Patch Hydra's help (hydra-core 1.3) to list config groups only for a template
+    that has ``$APP_CONFIG_GROUPS`` or ``$HYDRA_CONFIG_GROUPS``.
+
+    ``Hydra.get_help`` formats both lists before it looks at the template, and
+    each option of each group costs a deep copy of the whole ``ConfigStore``
+    (about 195 of them here): 70% of a ``--help`` under ``cProfile``. The
+    templates of ``conf/hydra/help/`` use neither; ``--hydra-help``'s does,
+    and gets Hydra's own lists.
+    """
+    from hydra._internal.hydra import Hydra
+
+    original = Hydra.get_help
+    if getattr(original, "groups_only_where_asked", False):
+        return
+
+    def get_help(self, help_cfg, cfg, args_parser, resolve):
+        if "CONFIG_GROUPS" in help_cfg.template:
+            return original(self, help_cfg, cfg, args_parser, resolve)
+        self.format_config_groups = lambda *args, **kwargs: ""
+        try:
+            return original(self, help_cfg, cfg, args_parser, resolve)
+        finally:
+            del self.format_config_groups
+
+    get_help.groups_only_where_asked = True
+    Hydra.get_help = get_help
