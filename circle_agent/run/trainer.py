@@ -23,7 +23,7 @@ import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -57,6 +57,7 @@ from circle_agent.run.loggers import (
     run_id,
 )
 from circle_agent.run.memory import peak_rss_total_mb
+from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import Progress, StopRequest, TrainingStats, eval_metrics
 from circle_agent.run.storage import write_text
 from circle_agent.tasks.evaluation import Evaluation
@@ -80,6 +81,9 @@ def seed_everything(seed: int) -> None:
 
 class Trainer:
     """One training run into ``run_dir``: the components and the loop that drives them."""
+
+    _started: ClassVar[bool] = False
+    """Whether a run has been built in this process before (a sweep's later jobs)."""
 
     def __init__(self, cfg: DictConfig, run_dir: Path, run_name: str, resume: bool = False):
         # Wall clock counts from here: building the env, logger and collector
@@ -138,6 +142,11 @@ class Trainer:
         self._start = started - self.progress.wall_time_s
         self.startup_s = time.perf_counter() - started
         """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
+        self.first_batch_s: float | None = None
+        """Seconds from the process's start (imports included) to its first batch; only
+        for the process's first run (a sweep's later jobs started with the sweep)."""
+        self._first_of_process = not Trainer._started
+        Trainer._started = True
 
     # ------------------------------------------------------------ checkpoints
 
@@ -180,6 +189,8 @@ class Trainer:
         try:
             with StopRequest() as stop:
                 for data in self.collector:
+                    if self._first_of_process and self.first_batch_s is None:
+                        self.first_batch_s = process_age_s()
                     self._learn_from(data)
                     final = self.progress.frames >= self.budget
                     metrics: dict[str, float] = {}
@@ -357,6 +368,7 @@ class Trainer:
             summary["held_out"] = self.held_out
             summary[f"held_out_{word}"] = sum(bool(m.get(word)) for m in self.held_out.values())
         summary["startup_s"] = self.startup_s
+        summary["process_to_first_batch_s"] = self.first_batch_s
         summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
         # Linux reports kilobytes: the process's peak resident memory so far.
         summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
