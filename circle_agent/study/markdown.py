@@ -10,7 +10,7 @@ policy=oracle``, passed in so that this command builds nothing) and the
 probability that a seed of the arm circles in fewer frames than a seed of
 the reference arm. The tables in README are this command's output.
 
-Example: python -m circle_agent.study.markdown outputs/studies/ablation oracle=0.0014
+Example: python -m circle_agent.study.markdown outputs/studies/ablation oracle=0.00138
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-ORACLE_RADIUS_ERROR = 0.0014
+ORACLE_RADIUS_ERROR = 0.00138
 """m: ``python -m circle_agent.evaluate policy=oracle`` on the default config (README)."""
 
 
