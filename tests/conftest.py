@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Callable
@@ -30,6 +32,33 @@ TINY_RUN = [
     "train.progress_bar=false",
 ]
 """Overrides that shrink a training run to a few seconds."""
+
+
+STARTS_A_PROCESS_OR_A_RUN = re.compile(
+    r"(?<![\w.])(run_module|run_study|start_training|train|Trainer)\(|subprocess\.(run|Popen)\("
+)
+"""Calls that make a test slow: a command in a subprocess, a training run."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark ``slow`` every test that starts a process or a training run, itself or in
+    a fixture it uses, so that ``pytest -m "not slow"`` stays a quick loop of the
+    in-process tests; CI (``.ci/run``) runs them all."""
+    for item in items:
+        function = getattr(item, "function", None)
+        if function is None or item.get_closest_marker("slow"):
+            continue
+        sources = [function]
+        for definitions in item._fixtureinfo.name2fixturedefs.values():
+            sources += [definition.func for definition in definitions]
+        for source in sources:
+            try:
+                text = inspect.getsource(source)
+            except (OSError, TypeError):
+                continue
+            if STARTS_A_PROCESS_OR_A_RUN.search(text):
+                item.add_marker(pytest.mark.slow)
+                break
 
 
 ONE_ROBOT_FROM_THE_ORIGIN = ["env.num_robots=1", "env.random_heading=false", "env.start_radius=0"]

@@ -145,6 +145,7 @@ def test_commands_of_other_programs_are_only_pip_ray_and_wandb():
     assert others <= {"pip", "ray", "wandb"}, others
 
 
+@pytest.mark.slow  # each composes a whole Hydra app: seconds apiece, dozens of commands
 @pytest.mark.parametrize(("module", "args", "env"), list(_circle_agent_commands()))
 def test_bash_command_composes_or_answers_help(module, args, env, capsys, monkeypatch):
     for key, value in env.items():  # e.g. MUJOCO_GL=osmesa, which eval.video=true needs

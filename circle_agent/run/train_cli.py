@@ -15,6 +15,7 @@ Hydra's config errors come without it.
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -38,6 +39,14 @@ def _fail(message: str, code: int = 2) -> None:
     raise SystemExit(code)
 
 
+def _discard_resume_files(hydra_cfg) -> None:
+    """Remove the ``.hydra/resume-<time>/`` files Hydra wrote for a resume that did not
+    run (refused, finished, unreadable): the run dir stays as it was."""
+    subdir = hydra_cfg.output_subdir
+    if subdir and str(subdir).startswith(".hydra/resume-"):
+        shutil.rmtree(Path(hydra_cfg.runtime.output_dir) / subdir, ignore_errors=True)
+
+
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def hydra_main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
@@ -57,15 +66,18 @@ def hydra_main(cfg: DictConfig) -> float | None:
             cfg, run_dir = resume.cfg, resume.run_dir
         validate(cfg)
     except (ConfigError, ResumeError, CheckpointLoadError) as error:
+        _discard_resume_files(hydra_cfg)
         _fail(str(error))
     if resuming and resume.finished():
+        _discard_resume_files(hydra_cfg)
         print(resume.finished())
         return None
     run_name = hydra_cfg.job.override_dirname or "default"
     try:
         with pandas_probe_skipped():
             summary = train(cfg, run_dir, run_name, resume=resuming)
-    except RunDirLocked as error:
+    except (RunDirLocked, CheckpointLoadError) as error:
+        _discard_resume_files(hydra_cfg)
         _fail(str(error))
     except StorageError as error:
         _fail(str(error), code=1)

@@ -105,6 +105,31 @@ def test_sigkill_then_a_corrupt_newest_checkpoint_falls_back(tmp_path):
     assert summary["frames"] == BUDGET
 
 
+def test_resume_with_every_checkpoint_damaged_is_one_line_and_touches_nothing(tmp_path):
+    from tests.conftest import TINY_RUN
+
+    run_dir = tmp_path / "run"
+    first = run_module(
+        "circle_agent.train",
+        [*TINY_RUN, "logger=none", "collector.total_frames=320", f"hydra.run.dir={run_dir}"],
+        REPO_ROOT,
+    )
+    assert first.returncode == 0, first.stderr[-2000:]
+    checkpoints = sorted((run_dir / "checkpoints").glob("*.pt"))
+    assert checkpoints
+    for path in checkpoints:
+        path.write_bytes(path.read_bytes()[:100])  # half-written, every one
+    before = {path: path.read_bytes() for path in run_dir.rglob("*") if path.is_file()}
+    result = run_module(
+        "circle_agent.train", [f"resume={run_dir}", "collector.total_frames=640"], REPO_ROOT
+    )
+    assert result.returncode == 2, result.stderr[-2000:]
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: ") and str(run_dir) in last
+    after = {path: path.read_bytes() for path in run_dir.rglob("*") if path.is_file()}
+    assert after == before  # no file changed, none added
+
+
 def test_resume_of_something_that_is_not_a_run_dir(tmp_path):
     plain = tmp_path / "plain"
     plain.mkdir()
