@@ -168,7 +168,7 @@ def test_async_worker_collects_each_batch_with_one_set_of_weights():
     assert torch.equal(second["action"], greedy(second))  # all of it with the old weights
 
 
-@pytest.mark.parametrize("method", ["fork", "spawn"])
+@pytest.mark.parametrize("method", ["fork", pytest.param("spawn", marks=pytest.mark.slow)])
 def test_workers_start_with_the_configured_method(method):
     """collector.start_method picks how the worker starts; the process's own setting stays."""
     import multiprocessing

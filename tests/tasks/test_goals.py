@@ -138,7 +138,7 @@ def test_her_needs_the_goal_in_the_observation():
         build_replay_buffer(cfg, task_for(cfg))
 
 
-@pytest.mark.parametrize("rollout", ["mujoco", "torchrl"])
+@pytest.mark.parametrize("rollout", ["mujoco", pytest.param("torchrl", marks=pytest.mark.slow)])
 def test_held_out_evaluators_measure_about_each_commanded_circle(rollout):
     from circle_agent.dqn.network import q_value_net
     from tests.conftest import constant_q_network_for
