@@ -90,10 +90,7 @@ class RunDirLock:
                 return
             holder = self._holder()
             if not self._stale(holder):
-                raise RunDirLocked(
-                    f"run dir {self.path.parent} is in use by {self._describe(holder)} "
-                    f"(lock file {self.path})"
-                )
+                raise self._refusal(holder)
             log.warning("taking over the stale lock %s of %s", self.path, self._describe(holder))
             self.path.unlink(missing_ok=True)
         raise RunDirLocked(f"run dir {self.path.parent}: another process took the lock {self.path}")
@@ -133,12 +130,19 @@ class RunDirLock:
             return "an unknown process (unreadable lock)"
         return f"pid {holder.get('pid')} on host {holder.get('host')}"
 
-    def live_holder(self) -> str | None:
-        """Who holds this dir now, if the lock is not stale (``None``: free or stale)."""
-        if not self.path.exists():
-            return None
-        holder = self._holder()
-        return None if self._stale(holder) else self._describe(holder)
+    def refuse_if_held(self) -> None:
+        """Raise :class:`RunDirLocked` if a live process holds this dir, without taking it
+        (free or stale: nothing happens)."""
+        if self.path.exists():
+            holder = self._holder()
+            if not self._stale(holder):
+                raise self._refusal(holder)
+
+    def _refusal(self, holder: dict) -> RunDirLocked:
+        return RunDirLocked(
+            f"run dir {self.path.parent} is in use by {self._describe(holder)} "
+            f"(lock file {self.path})"
+        )
 
     def release(self) -> None:
         """Remove the lock if this very process took it (not a forked worker)."""

@@ -95,19 +95,17 @@ def refuse_a_held_run_dir(args: list[str]) -> None:
     Hydra writes its ``.hydra/`` config files into the run dir before the job
     starts and meets the lock; checked here first, the holder's files stay its own.
     """
-    from circle_agent.run.lock import RunDirLock
+    from circle_agent.run.lock import RunDirLock, RunDirLocked
 
     for arg in args:
         key, _, value = arg.partition("=")
         if key.lstrip("+") != "hydra.run.dir" or "${" in value:
             continue
-        run_dir = Path(value.strip("'\""))
-        lock = RunDirLock(run_dir)
-        holder = lock.live_holder()
-        if holder is not None:
-            print(f"error: run dir {run_dir} is in use by {holder} (lock file {lock.path})",
-                  file=sys.stderr)
-            raise SystemExit(2)
+        try:
+            RunDirLock(Path(value.strip("'\""))).refuse_if_held()
+        except RunDirLocked as error:
+            print(f"error: {error}", file=sys.stderr)
+            raise SystemExit(2) from None
 
 
 _hydra_entry_point = hydra_entry_point(hydra_main)

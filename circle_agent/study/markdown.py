@@ -29,9 +29,9 @@ def _interval(entry: dict[str, Any], digits: str) -> str:
     return f"{entry['iqm']:{digits}} [{low:{digits}}, {high:{digits}}]"
 
 
-def _frames(entry: dict[str, Any], budget_note: bool) -> str:
+def _frames(entry: dict[str, Any]) -> str:
     text = _interval(entry, ",.0f")
-    return f"{text} ({entry['censored']} censored)" if budget_note and entry["censored"] else text
+    return f"{text} ({entry['censored']} censored)" if entry["censored"] else text
 
 
 def markdown_table(summary: dict[str, Any], oracle: float = ORACLE_RADIUS_ERROR) -> str:
@@ -60,7 +60,7 @@ def markdown_table(summary: dict[str, Any], oracle: float = ORACLE_RADIUS_ERROR)
             own,
             str(arm["n"]),
             f"{rate['successes']}/{arm['n']} [{low:.2f}, {high:.2f}]",
-            _frames(metrics["frames_to_circling"], True),
+            _frames(metrics["frames_to_circling"]),
             _interval(metrics["episodes_to_circling"], ".1f"),
             _interval(metrics["final_radius_error"], ".3f"),
             f"{metrics['final_radius_error']['iqm'] / oracle:.0f}",

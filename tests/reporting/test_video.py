@@ -98,6 +98,23 @@ def trail_pixels(frame: np.ndarray) -> np.ndarray:
     return (b > 200) & (g > 150) & (r < 150)
 
 
+def render_in_a_process(script: str, tmp_path) -> np.ndarray:
+    """The frames that ``script`` saves to ``argv[1]``, rendered in a process of its own
+    (MuJoCo picks its GL backend at import)."""
+    require_osmesa()
+    out = tmp_path / "frames.npy"
+    result = subprocess.run(
+        [sys.executable, "-c", script, str(out)],
+        cwd=REPO_ROOT,
+        env={**os.environ, "MUJOCO_GL": "osmesa"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    return np.load(out)
+
+
 _RENDER_A_STRAIGHT_DRIVE = """
 import sys
 import numpy as np
@@ -116,20 +133,9 @@ def test_frames_show_the_whole_ring_with_a_margin_and_the_path_as_a_trail(tmp_pa
     process of its own: MuJoCo picks its GL backend at import): the ring (radius
     3 m) spans the frame with a margin on every side, and the trail grows along +x
     from the frame's centre."""
-    require_osmesa()
     from circle_agent.reporting.video import RING_MARGIN
 
-    out = tmp_path / "frames.npy"
-    result = subprocess.run(
-        [sys.executable, "-c", _RENDER_A_STRAIGHT_DRIVE, str(out)],
-        cwd=REPO_ROOT,
-        env={**os.environ, "MUJOCO_GL": "osmesa"},
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stderr[-2000:]
-    frames = np.load(out)
+    frames = render_in_a_process(_RENDER_A_STRAIGHT_DRIVE, tmp_path)
     assert frames.shape == (3, 480, 480, 3)
     ys, xs = np.nonzero(ring_pixels(frames[0]))
     for low, high in ((xs.min(), xs.max()), (ys.min(), ys.max())):
@@ -162,20 +168,9 @@ np.save(sys.argv[1], np.stack(render_rollout(cfg.env, cfg.eval, positions, headi
 def test_a_switched_goal_moves_the_drawn_circle(tmp_path):
     """Frames before the switch show the 3 m circle about the origin; after it, the
     1.5 m circle about (2, 0) m: half the diameter, its centre 2 m to the right."""
-    require_osmesa()
     from circle_agent.reporting.video import RING_MARGIN
 
-    out = tmp_path / "frames.npy"
-    result = subprocess.run(
-        [sys.executable, "-c", _RENDER_A_GOAL_SWITCH, str(out)],
-        cwd=REPO_ROOT,
-        env={**os.environ, "MUJOCO_GL": "osmesa"},
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stderr[-2000:]
-    frames = np.load(out)
+    frames = render_in_a_process(_RENDER_A_GOAL_SWITCH, tmp_path)
     metres_per_pixel = 2 * RING_MARGIN * 3.0 / 480  # the view still frames the 3 m circle
     before, after = (np.nonzero(ring_pixels(frames[i])) for i in (0, 2))
     width_before = (before[1].max() - before[1].min()) * metres_per_pixel
