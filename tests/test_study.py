@@ -343,3 +343,66 @@ def test_a_failing_job_does_not_stop_the_study(tmp_path):
     assert "Traceback" not in result.stderr
     assert result.stdout.strip().splitlines()[-1] == str(study_dir / "summary.json")
     assert json.loads((study_dir / "summary.json").read_text())["arms"]["default"]["n"] == 0
+
+
+# ------------------------------------------------------------------ held-out goals
+
+
+def _goal_row(arm: str, seed: int, circled: list[bool], error: float) -> dict:
+    from circle_agent.study.results import _held_out_columns
+
+    names = ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2"]
+    won = dict(zip(names, circled, strict=True))
+    held_out = {name: {"circling": won[name], "radius_error": error} for name in names}
+    return {
+        "arm": arm, "seed": seed, "circled": True, "frames_to_circling": 1000,
+        "wall_s_to_circling": 1.0, "episodes_to_circling": 1.0, "final_radius_error": 0.1,
+        "final_center_offset": 0.1, "circling_rate": 1.0, "budget_frames": 2000,
+        "wall_s": 2.0, "episodes": 2.0, **_held_out_columns(held_out),
+    }
+
+
+def test_held_out_goals_are_counted_per_goal_and_per_seed(tmp_path):
+    from circle_agent.study.results import held_out_circled, results_csv, summarise
+
+    rows = [
+        _goal_row("a", 0, [True, True, True, True], 0.1),
+        _goal_row("a", 1, [True, False, True, True], 0.2),
+        _goal_row("a", 2, [False, False, True, True], 0.3),
+        _goal_row("a", 3, [False, False, False, True], 0.4),
+    ]
+    assert rows[1]["held_out_goals"] == "R1.5_c0_0=1;R2.5_c2_-2=0;R3.5_c0_0=1;R4.5_c-2_2=1"
+    assert rows[2]["held_out_circling"] == 2
+    assert held_out_circled(rows[3]) == {
+        "R1.5_c0_0": False, "R2.5_c2_-2": False, "R3.5_c0_0": False, "R4.5_c-2_2": True
+    }
+    assert "R1.5_c0_0=1;R2.5_c2_-2=1" in results_csv(rows)
+    study = spec.Study("s", tmp_path / "s.yaml", (spec.Arm("a", (), 4),), "a")
+    held_out = summarise(study, tmp_path, rows, {}, reps=200)["arms"]["a"]["held_out"]
+    rates = {goal: entry["value"] for goal, entry in held_out["goals"].items()}
+    assert rates == {"R1.5_c0_0": 0.5, "R2.5_c2_-2": 0.25, "R3.5_c0_0": 0.75, "R4.5_c-2_2": 1.0}
+    assert held_out["all_but_one"]["successes"] == 2  # seeds 0 and 1: at least 3 of 4
+    assert held_out["radius_error"]["iqm"] == pytest.approx(0.25)  # the middle two seeds
+
+
+def test_arms_without_held_out_goals_have_no_held_out_summary(tmp_path):
+    from circle_agent.study.results import _held_out_columns, summarise
+
+    row = {**_goal_row("a", 0, [True] * 4, 0.1), **_held_out_columns(None)}
+    study = spec.Study("s", tmp_path / "s.yaml", (spec.Arm("a", (), 1),), "a")
+    assert "held_out" not in summarise(study, tmp_path, [row], {}, reps=200)["arms"]["a"]
+
+
+def test_the_held_out_table_of_a_goal_study(tmp_path):
+    from circle_agent.study.markdown import held_out_table
+    from circle_agent.study.results import summarise
+
+    rows = [_goal_row("her", seed, [True, seed < 2, True, False], 0.1) for seed in range(3)]
+    study = spec.Study("s", tmp_path / "s.yaml", (spec.Arm("her", (), 3),), "her")
+    table = held_out_table(summarise(study, tmp_path, rows, {}, reps=200)["arms"]).splitlines()
+    assert table[0].startswith("| arm | seeds | circles `R1.5_c0_0` | circles `R2.5_c2_-2` |")
+    cells = [cell.strip() for cell in table[2].split("|")[1:-1]]
+    assert cells[:2] == ["`her`", "3"]
+    assert [cell.split()[0] for cell in cells[2:6]] == ["3/3", "2/3", "3/3", "0/3"]
+    assert cells[6].startswith("2/3 ")  # 3 of 4 goals: seeds 0 and 1
+    assert cells[7].startswith("0.100 [0.100, 0.100]")

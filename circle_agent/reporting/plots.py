@@ -51,12 +51,47 @@ def plot_trajectory(
         ax.plot(*positions[: start + 1].T, color="tab:blue", alpha=0.35, lw=1.0)
     ax.plot(*positions[start:].T, color="tab:blue", lw=1.2, label="greedy rollout")
     ax.plot(*positions[0], "o", color="black", ms=4, label="start")
-    half = arena_half_width
+    reach = max(max(abs(cx), abs(cy)) + r * 1.6 for r, cx, cy in targets)
+    extent = max(reach, float(np.abs(positions).max()) * 1.1 if len(positions) else 0)
+    _arena_axes(ax, arena_half_width, extent, title, legend_size=8)
+    # Fixed margins: drawn after every evaluation, and tight_layout would
+    # double the time of this picture (it draws the figure once more).
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.1, top=0.88)
+    return save_figure(fig, path, tight=False)
+
+
+def plot_commanded_circles(
+    paths: dict[str, tuple[np.ndarray, tuple[float, float, float], bool]],
+    path: str | Path,
+    *,
+    arena_half_width: float,
+    window_start: int = 0,
+    title: str = "",
+) -> Path:
+    """One policy driving several commanded circles: for each name, the path ``[T, 2]``
+    (steps from ``window_start`` on) in its own colour beside its circle
+    ``(radius, cx, cy)`` drawn dashed, with whether it counted (``circling``)."""
+    fig, ax = plt.subplots(figsize=(5.6, 5.6), dpi=110)
+    angle = np.linspace(0, 2 * np.pi, 361)
+    colours = plt.get_cmap("tab10").colors
+    for index, (name, (positions, (r, cx, cy), success)) in enumerate(paths.items()):
+        colour = colours[index % len(colours)]
+        ax.plot(cx + r * np.cos(angle), cy + r * np.sin(angle), "--", color=colour, lw=1.0)
+        start = min(window_start, max(len(positions) - 1, 0))
+        mark = "circles" if success else "misses"
+        ax.plot(*np.asarray(positions)[start:].T, color=colour, lw=1.1, label=f"{name}: {mark}")
+    reach = [max(abs(cx), abs(cy)) + r for _, (r, cx, cy), _ in paths.values()]
+    reach += [float(np.abs(positions).max(initial=0.0)) for positions, _, _ in paths.values()]
+    _arena_axes(ax, arena_half_width, max(max(reach) * 1.15, 1.0), title, legend_size=7)
+    return save_figure(fig, path)
+
+
+def _arena_axes(ax, half: float, extent: float, title: str, legend_size: int) -> None:
+    """The arena's square, equal axes of ``+-extent`` metres (at most the arena's),
+    grid, legend and title, as every planar picture has them."""
     ax.plot(
         [-half, half, half, -half, -half], [-half, -half, half, half, -half], color="0.6", lw=0.8
     )
-    reach = max(max(abs(cx), abs(cy)) + r * 1.6 for r, cx, cy in targets)
-    extent = max(reach, float(np.abs(positions).max()) * 1.1 if len(positions) else 0)
     extent = min(extent, half * 1.05)
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
@@ -64,13 +99,9 @@ def plot_trajectory(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper right", fontsize=legend_size)
     if title:
         ax.set_title(textwrap.fill(title, 60), fontsize=9)
-    # Fixed margins: drawn after every evaluation, and tight_layout would
-    # double the time of this picture (it draws the figure once more).
-    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.1, top=0.88)
-    return save_figure(fig, path, tight=False)
 
 
 def save_figure(fig: plt.Figure, path: str | Path, tight: bool = True) -> Path:

@@ -153,6 +153,13 @@ class RunFigures:
             omega_range=(float(grid[0]), float(grid[-1])),
         )
 
+    def held_out(self, evaluations: dict[str, Evaluation]) -> dict[str, Path]:
+        """The held-out goals' evaluations in one picture (``held_out.png``), if any."""
+        if not evaluations:
+            return {}
+        picture = self.task.held_out_figure(evaluations, self.directory / "held_out.png")
+        return {} if picture is None else {"figures/held_out": picture}
+
     def final(self, q_network, last_eval: Evaluation | None) -> dict[str, Path]:
         """All end-of-run figures; returns ``{wandb image name: path}``."""
         from circle_agent.reporting.plots import (

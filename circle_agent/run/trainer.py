@@ -301,15 +301,17 @@ class Trainer:
         return evaluation
 
     def _evaluate_held_out(self) -> dict[str, dict[str, Any]]:
-        """The final policy on each goal held out of training (``goal.held_out``)."""
+        """The final policy on each goal held out of training (``goal.held_out``), and
+        their picture together (``figures/held_out.png``)."""
         q_network = self.agent.q_network
-        results = {}
+        evaluations = {}
         for name, evaluator in self.task.held_out_evaluators().items():
             try:
-                results[name] = evaluator(q_network, q_value_net(q_network)).as_dict()
+                evaluations[name] = evaluator(q_network, q_value_net(q_network))
             finally:
                 evaluator.close()
-        return results
+        self._draw(self.figures.held_out(evaluations))
+        return {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
 
     def _checkpoint_picture(self, name: str) -> Path:
         """The trajectory picture kept beside a named checkpoint."""

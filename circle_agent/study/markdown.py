@@ -8,7 +8,10 @@ offset, then the arm's radius error over the oracle's (``oracle=M``, metres;
 default: the oracle's error measured by ``python -m circle_agent.evaluate
 policy=oracle``, passed in so that this command builds nothing) and the
 probability that a seed of the arm circles in fewer frames than a seed of
-the reference arm. The tables in README are this command's output.
+the reference arm. Where the arms were evaluated on held-out goals
+(``goal.held_out``), a second table gives, per arm, the seeds whose final
+policy circles each goal and all goals but one, and the held-out radius error.
+The tables in README are this command's output.
 
 Example: python -m circle_agent.study.markdown outputs/studies/ablation oracle=0.00138
 """
@@ -67,6 +70,32 @@ def markdown_table(summary: dict[str, Any], oracle: float = ORACLE_RADIUS_ERROR)
             _interval(metrics["final_center_offset"], ".2f"),
             "-" if p is None else f"{p['value']:.2f} [{p['ci95'][0]:.2f}, {p['ci95'][1]:.2f}]",
         ]
+        lines.append("| " + " | ".join(cells) + " |")
+    held_out = held_out_table(arms)
+    return "\n".join(lines) + (f"\n\n{held_out}" if held_out else "")
+
+
+def _rate(entry: dict[str, Any], n: int) -> str:
+    low, high = entry["ci95"]
+    return f"{entry['successes']}/{n} [{low:.2f}, {high:.2f}]"
+
+
+def held_out_table(arms: dict[str, dict[str, Any]]) -> str:
+    """The table of the final policies on the held-out goals (arms evaluated on them):
+    seeds circling each goal, seeds circling all goals but at most one, and the IQM of
+    the mean radius error about them; empty if no arm has held-out goals."""
+    evaluated = {name: arm for name, arm in arms.items() if arm.get("held_out")}
+    if not evaluated:
+        return ""
+    goals = list(next(iter(evaluated.values()))["held_out"]["goals"])
+    header = ["arm", "seeds", *(f"circles `{goal}`" for goal in goals)]
+    header += [f"circles {len(goals) - 1}+ of {len(goals)}", "held-out radius error (m)"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, arm in evaluated.items():
+        held_out, n = arm["held_out"], arm["n"]
+        cells = [f"`{name}`", str(n)]
+        cells += [_rate(held_out["goals"][goal], n) for goal in goals]
+        cells += [_rate(held_out["all_but_one"], n), _interval(held_out["radius_error"], ".3f")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -15,7 +15,10 @@ Columns of ``results.csv``:
 - ``budget_frames``, ``wall_s``, ``episodes``: the run's budget, its wall time
   and its episodes per robot at the end (the censoring values);
 - ``held_out_circling``: how many of the goals of ``goal.held_out`` the final
-  policy circles (empty without held-out goals).
+  policy circles (empty without held-out goals); ``held_out_goals``: each goal
+  and whether it circles it (``R1.5_c0_0=1;R2.5_c2_-2=0;...``);
+  ``held_out_radius_error``: the mean of the final policy's radius errors about
+  the held-out circles (m).
 
 Censoring: a seed that never circled has no time to circling; it is known only
 to be above what the run spent. It is not dropped: for the IQM, its CI and the
@@ -42,7 +45,8 @@ from circle_agent.study.spec import Study
 COLUMNS = [
     "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
     "episodes_to_circling", "final_radius_error", "final_center_offset", "circling_rate",
-    "budget_frames", "wall_s", "episodes", "held_out_circling",
+    "budget_frames", "wall_s", "episodes", "held_out_circling", "held_out_goals",
+    "held_out_radius_error",
 ]
 CENSORED = {
     "frames_to_circling": "budget_frames",
@@ -104,7 +108,51 @@ def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:
         "budget_frames": budget_frames(job),
         "wall_s": float(summary["wall_time_s"]),
         "episodes": summary["episodes"] / num_robots(job),
-        "held_out_circling": summary.get("held_out_circling"),
+        **_held_out_columns(summary.get("held_out")),
+    }
+
+
+def _held_out_columns(held_out: dict[str, dict[str, Any]] | None) -> dict[str, Any]:
+    """The held-out columns of a run's ``summary.json["held_out"]`` (``None`` without)."""
+    if not held_out:
+        return dict.fromkeys(["held_out_circling", "held_out_goals", "held_out_radius_error"])
+    circled = {name: bool(metrics["circling"]) for name, metrics in held_out.items()}
+    errors = [float(metrics["radius_error"]) for metrics in held_out.values()]
+    return {
+        "held_out_circling": sum(circled.values()),
+        "held_out_goals": ";".join(f"{name}={int(won)}" for name, won in circled.items()),
+        "held_out_radius_error": float(np.mean(errors)),
+    }
+
+
+def held_out_circled(row: dict[str, Any]) -> dict[str, bool]:
+    """``{goal: circled}`` of a row's ``held_out_goals`` (empty without held-out goals)."""
+    pairs = (item.rpartition("=") for item in (row["held_out_goals"] or "").split(";") if item)
+    return {name: won == "1" for name, _, won in pairs}
+
+
+def _held_out_summary(rows: list[dict[str, Any]], reps: int) -> dict | None:
+    """Per held-out goal the share of seeds whose final policy circles it, the share
+    circling all goals but at most one, and the IQM of the mean radius error about
+    them; ``None`` unless every seed was evaluated on the same held-out goals."""
+    from circle_agent.reporting import statistics
+
+    circled = [held_out_circled(row) for row in rows]
+    goals = list(circled[0]) if circled else []
+    if not goals or any(list(seed) != goals for seed in circled):
+        return None
+
+    def rate(successes: list[bool]) -> dict[str, Any]:
+        estimate = statistics.success_rate(np.array(successes))
+        return {**estimate.as_dict(), "successes": sum(successes)}
+
+    error = statistics.iqm_estimates(
+        {"e": np.array([row["held_out_radius_error"] for row in rows], float)}, reps=reps
+    )["e"]
+    return {
+        "goals": {goal: rate([seed[goal] for seed in circled]) for goal in goals},
+        "all_but_one": rate([sum(seed.values()) >= len(goals) - 1 for seed in circled]),
+        "radius_error": {"iqm": error.value, "ci95": [error.low, error.high], "n": len(rows)},
     }
 
 
@@ -163,11 +211,15 @@ def _arm_summary(rows: list[dict[str, Any]], reps: int) -> dict[str, Any]:
                                     "n": len(rates)}
     else:
         metrics["circling_rate"] = None
-    return {
+    summary = {
         "n": len(rows),
         "success_rate": {**success.as_dict(), "successes": sum(row["circled"] for row in rows)},
         "metrics": metrics,
     }
+    held_out = _held_out_summary(rows, reps)
+    if held_out is not None:
+        summary["held_out"] = held_out
+    return summary
 
 
 def _improvements(study: Study, by_arm: dict[str, list[dict]], reps: int) -> dict[str, Any]:

@@ -118,6 +118,10 @@ class Task(ABC):
         run; none for a task without goals."""
         return {}
 
+    def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path | None:
+        """The picture of the held-out evaluations together, or ``None`` (no such picture)."""
+        return None
+
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str] | None:
         """(distance, reward, title) of the reward against the distance from the
         origin, or ``None`` where the task has no such profile."""

@@ -139,7 +139,9 @@ def test_her_needs_the_goal_in_the_observation():
 
 
 @pytest.mark.parametrize("rollout", ["mujoco", pytest.param("torchrl", marks=pytest.mark.slow)])
-def test_held_out_evaluators_measure_about_each_commanded_circle(rollout):
+def test_held_out_evaluators_measure_about_each_commanded_circle(rollout, tmp_path):
+    import matplotlib.image
+
     from circle_agent.dqn.network import q_value_net
     from tests.conftest import constant_q_network_for
 
@@ -149,14 +151,18 @@ def test_held_out_evaluators_measure_about_each_commanded_circle(rollout):
          "eval.steps=1400", "eval.window_start=700"]
     )
     network = constant_q_network_for(cfg, 11)
-    evaluators = task_for(cfg).held_out_evaluators()
+    task = task_for(cfg)
+    evaluators = task.held_out_evaluators()
     assert list(evaluators) == ["R3_c0_3", "R1.5_c0_0"]
-    results = {}
+    evaluations = {}
     for name, evaluator in evaluators.items():
         try:
-            results[name] = evaluator(network, q_value_net(network)).as_dict()
+            evaluations[name] = evaluator(network, q_value_net(network))
         finally:
             evaluator.close()
+    results = {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
+    picture = task.held_out_figure(evaluations, tmp_path / "held_out.png")
+    assert matplotlib.image.imread(picture).shape[:2] == (616, 616)  # 5.6 in at 110 dpi
     assert results["R3_c0_3"]["circling"] and results["R3_c0_3"]["radius_error"] < 0.05
     assert not results["R1.5_c0_0"]["circling"]
     assert results["R1.5_c0_0"]["center_offset"] == pytest.approx(3.0, abs=0.1)
@@ -183,3 +189,4 @@ def test_a_run_ends_with_its_policy_on_every_held_out_goal(tmp_path):
     assert sorted(summary["held_out"]) == ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2"]
     assert 0 <= summary["held_out_circling"] <= 4
     assert all("radius_error" in metrics for metrics in summary["held_out"].values())
+    assert (tmp_path / "figures" / "held_out.png").stat().st_size > 0

@@ -233,6 +233,27 @@ class TurtleBotTask(Task):
             evaluators[f"R{radius:g}_c{cx:g}_{cy:g}"] = commanded.make_evaluator()
         return evaluators
 
+    def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path:
+        """Each held-out evaluation's path beside the circle it was commanded."""
+        from circle_agent.reporting.plots import plot_commanded_circles  # matplotlib
+
+        paths = {
+            name: (
+                evaluation.trajectory,
+                tuple(float(v) for v in evaluation.goals[0]),
+                evaluation.success,
+            )
+            for name, evaluation in evaluations.items()
+        }
+        won = sum(evaluation.success for evaluation in evaluations.values())
+        return plot_commanded_circles(
+            paths,
+            path,
+            arena_half_width=self.env_cfg.arena_half_width,
+            window_start=self.eval_cfg.window_start,
+            title=f"one policy, {len(paths)} commanded circles: circling on {won}",
+        )
+
     def goal_functions(self) -> GoalFunctions | None:
         """With the goal in the observation (``goal.in_observation``): the circle through
         the position reached (radius clipped to the drawn range), the training reward and
