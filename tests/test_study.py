@@ -81,6 +81,21 @@ def test_every_arm_of_every_study_composes_and_builds_its_task(name):
         assert task.observation_size >= 2, arm.name
 
 
+@pytest.mark.parametrize(("preset", "arm"), [("goal_her", "dense_her"), ("goal_dense", "dense")])
+def test_goal_presets_are_the_her_study_arms_they_name(preset, arm):
+    from omegaconf import OmegaConf
+
+    from tests.conftest import compose_config
+
+    study = load_study("her")
+    arm_cfg = compose_config(list(study.arm(arm).overrides))
+    assert OmegaConf.to_container(compose_config([f"experiment={preset}"])) == (
+        OmegaConf.to_container(arm_cfg)
+    )
+    sparse = compose_config(list(study.arm("sparse_her").overrides))
+    assert sparse.reward.kind == "sparse_band" and sparse.replay_buffer.kind == "her"
+
+
 def test_positions_arms_see_positions_only():
     from tests.conftest import compose_config, task_for
 

@@ -1,10 +1,10 @@
 # @package _global_
-# Goal-conditioned circles with the dense reward (tangential, about each
-# commanded circle) and uniform replay. A first guess for the comparison.
+# Goal-conditioned circles with the dense reward (tangential, about each commanded
+# circle) and uniform replay: goal_her without hindsight relabelling.
 defaults:
   - override /goal: random
   - override /reward: tangential
   - override /replay_buffer: uniform
 
 collector:
-  total_frames: 400000
+  total_frames: 200000

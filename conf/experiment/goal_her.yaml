@@ -1,11 +1,13 @@
 # @package _global_
-# Goal-conditioned circles (issue: drive any commanded circle) with the sparse
-# band reward and hindsight replay. A first guess, not yet the best setting
-# measured: the HER vs no-HER comparison decides its values.
+# Goal-conditioned circles with hindsight replay: the best HER arm of the HER study
+# (python -m circle_agent.study her, the dense_her arm; README "Goal-conditioned
+# circles: does hindsight replay help?"): the tangential reward about each commanded
+# circle, the lowest radius errors of the HER arms; at 6 seeds, 5 circled at least 3
+# of the 4 held-out goals within 200k frames.
 defaults:
   - override /goal: random
-  - override /reward: sparse_band
+  - override /reward: tangential
   - override /replay_buffer: her
 
 collector:
-  total_frames: 400000
+  total_frames: 200000
