@@ -57,6 +57,39 @@ def study_rows(summary: dict) -> list[dict[str, str]]:
     return rows
 
 
+def held_out_rows(summary: dict) -> list[dict[str, str]]:
+    """One row per arm evaluated on held-out goals: the seeds whose final policy circles
+    each goal and all but one of them, and the IQM [95% CI] of the held-out radius error."""
+    rows = []
+    for name, arm in summary["arms"].items():
+        held_out = arm.get("held_out")
+        if not held_out:
+            continue
+        n = arm["n"]
+
+        def rate(entry: dict, n: int = n) -> str:
+            return f"{entry['successes']}/{n} " + _interval(entry, "value")
+
+        row = {"arm": name, "seeds": str(n)}
+        row.update({f"circles {goal}": rate(entry) for goal, entry in held_out["goals"].items()})
+        row[f"circles {len(held_out['goals']) - 1}+ of {len(held_out['goals'])}"] = rate(
+            held_out["all_but_one"]
+        )
+        row["IQM held-out radius error (m)"] = _interval(held_out["radius_error"])
+        rows.append(row)
+    return rows
+
+
+def _html_table(rows: list[dict[str, str]], table_id: str) -> str:
+    columns = list(rows[0]) if rows else ["arm"]
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(row[c])}</td>" for c in columns) + "</tr>"
+        for row in rows
+    )
+    return f'<table id="{table_id}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
 def study_section(path: Path, out: Path) -> str:
     """HTML of the study in ``path`` (its figures copied into ``out``); ``""`` if none.
 
@@ -65,18 +98,12 @@ def study_section(path: Path, out: Path) -> str:
         return ""
     try:
         summary = json.loads((path / SUMMARY_JSON).read_text())
-        rows = study_rows(summary)
+        rows, held_out = study_rows(summary), held_out_rows(summary)
     except (OSError, ValueError, KeyError, TypeError) as error:
         return (
             f"<p>study summary {html.escape(str(path / SUMMARY_JSON))} unreadable: "
             f"{html.escape(type(error).__name__)}</p>"
         )
-    columns = list(rows[0]) if rows else ["arm"]
-    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(row[c])}</td>" for c in columns) + "</tr>"
-        for row in rows
-    )
     figures = []
     for figure in sorted((path / "figures").glob("*.png")):
         target = out / f"study_{figure.name}"
@@ -91,6 +118,12 @@ def study_section(path: Path, out: Path) -> str:
         f"<h2>Study {html.escape(str(summary.get('study', path.name)))}</h2>"
         "<p>IQM [95% stratified-bootstrap CI] over the seeds of each arm (rliable); "
         "success rate with its Wilson interval.</p>"
-        f'<table id="study"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
-        f"<ul>{notes}</ul>{''.join(figures)}"
+        f"{_html_table(rows, 'study')}"
+        + (
+            "<p>The final policies on the held-out goals (goal.held_out): seeds circling "
+            f"each.</p>{_html_table(held_out, 'held_out')}"
+            if held_out
+            else ""
+        )
+        + f"<ul>{notes}</ul>{''.join(figures)}"
     )

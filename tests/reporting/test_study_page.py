@@ -64,3 +64,26 @@ def test_study_section_copies_figures_and_names_a_damaged_summary(tmp_path):
 def test_find_jobs_leaves_the_study_summary_out(tmp_path):
     study = _study_dir(tmp_path, json.dumps(SUMMARY))
     assert find_jobs(study) == []
+
+
+def test_held_out_goals_get_their_own_table(tmp_path):
+    from circle_agent.reporting.study_page import held_out_rows
+
+    assert held_out_rows(SUMMARY) == []  # no arm was evaluated on held-out goals
+    summary = json.loads(json.dumps(SUMMARY))
+    summary["arms"]["default"]["held_out"] = {
+        "goals": {
+            "R1.5_c0_0": {"value": 0.8, "ci95": [0.49, 0.94], "successes": 8},
+            "R3.5_c0_0": {"value": 1.0, "ci95": [0.72, 1.0], "successes": 10},
+        },
+        "all_but_one": {"value": 1.0, "ci95": [0.72, 1.0], "successes": 10},
+        "radius_error": {"iqm": 0.1, "ci95": [0.08, 0.12], "n": 10},
+    }
+    (row,) = held_out_rows(summary)
+    assert row["circles R1.5_c0_0"] == "8/10 0.8 [0.49, 0.94]"
+    assert row["circles 1+ of 2"] == "10/10 1 [0.72, 1]"
+    assert row["IQM held-out radius error (m)"] == "0.1 [0.08, 0.12]"
+    out = tmp_path / "out"
+    out.mkdir()
+    page = study_section(_study_dir(tmp_path, json.dumps(summary)), out)
+    assert '<table id="held_out">' in page and "circles R3.5_c0_0" in page
