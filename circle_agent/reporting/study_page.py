@@ -35,6 +35,11 @@ def _interval(entry: dict | None, key: str = "iqm") -> str:
     return f"{entry[key]:.3g} [{low:.3g}, {high:.3g}]"
 
 
+def _rate(entry: dict, n: int) -> str:
+    """A success rate of ``n`` seeds: successes/n, the rate and its interval."""
+    return f"{entry['successes']}/{n} " + _interval(entry, "value")
+
+
 def study_rows(summary: dict) -> list[dict[str, str]]:
     """One row per arm: success rate and the IQM [95% CI] of each metric."""
     improvement = (summary.get("probability_of_improvement") or {}).get("frames_to_circling", {})
@@ -45,7 +50,7 @@ def study_rows(summary: dict) -> list[dict[str, str]]:
             "arm": name,
             "overrides": " ".join(arm["overrides"]),
             "seeds": str(arm["n"]),
-            "circled": f"{rate['successes']}/{arm['n']} " + _interval(rate, "value"),
+            "circled": _rate(rate, arm["n"]),
         }
         for key, label in METRICS.items():
             row[f"IQM {label}"] = _interval(arm["metrics"].get(key))
@@ -65,16 +70,10 @@ def held_out_rows(summary: dict) -> list[dict[str, str]]:
         held_out = arm.get("held_out")
         if not held_out:
             continue
-        n = arm["n"]
-
-        def rate(entry: dict, n: int = n) -> str:
-            return f"{entry['successes']}/{n} " + _interval(entry, "value")
-
+        n, goals = arm["n"], held_out["goals"]
         row = {"arm": name, "seeds": str(n)}
-        row.update({f"circles {goal}": rate(entry) for goal, entry in held_out["goals"].items()})
-        row[f"circles {len(held_out['goals']) - 1}+ of {len(held_out['goals'])}"] = rate(
-            held_out["all_but_one"]
-        )
+        row.update({f"circles {goal}": _rate(entry, n) for goal, entry in goals.items()})
+        row[f"circles {len(goals) - 1}+ of {len(goals)}"] = _rate(held_out["all_but_one"], n)
         row["IQM held-out radius error (m)"] = _interval(held_out["radius_error"])
         rows.append(row)
     return rows

@@ -56,13 +56,12 @@ def markdown_table(summary: dict[str, Any], oracle: float = ORACLE_RADIUS_ERROR)
         if not arm["n"]:
             lines.append("| " + " | ".join([f"`{name}`", own, "0", "not run yet"]) + " |" * 7)
             continue
-        low, high = rate["ci95"]
         p = improvement.get(name)
         cells = [
             f"`{name}`",
             own,
             str(arm["n"]),
-            f"{rate['successes']}/{arm['n']} [{low:.2f}, {high:.2f}]",
+            _rate(rate, arm["n"]),
             _frames(metrics["frames_to_circling"]),
             _interval(metrics["episodes_to_circling"], ".1f"),
             _interval(metrics["final_radius_error"], ".3f"),
