@@ -38,6 +38,30 @@ def test_goal_frame_is_the_position_about_the_centre_over_the_radius_and_the_rad
         observe(position, heading)
 
 
+@pytest.mark.parametrize(
+    "observe",
+    [
+        PolicyObservation("xy_heading", 3.0),
+        PolicyObservation("xy", 10.0),
+        PolicyObservation("xy_heading", 3.0, goal_conditioned=True),
+    ],
+    ids=["xy_heading", "xy", "goal_frame"],
+)
+def test_the_observation_of_numpy_arrays_is_the_torch_one_bit_for_bit(observe):
+    # The greedy rollout builds observations in NumPy, the TorchRL env in torch, from
+    # float64 physics: both must feed the network the same float32 numbers.
+    rng = np.random.default_rng(2)
+    position = rng.uniform(-9, 9, (5000, 2))
+    heading = rng.normal(size=(5000, 2))
+    heading /= np.linalg.norm(heading, axis=-1, keepdims=True)
+    goal = np.column_stack([rng.uniform(1, 5, 5000), rng.uniform(-3, 3, (5000, 2))])
+    goal = goal.astype(np.float32)
+    from_numpy = observe(position, heading, goal)
+    from_torch = observe(*(torch.from_numpy(a) for a in (position, heading, goal))).numpy()
+    assert from_numpy.dtype == np.float32 and from_numpy.shape == (5000, observe.frame_size)
+    np.testing.assert_array_equal(from_numpy.view(np.int32), from_torch.view(np.int32))
+
+
 def test_the_fixed_goal_observes_and_rewards_bit_for_bit_as_without_a_goal():
     generator = torch.Generator().manual_seed(0)
     position = torch.randn(1000, 2, generator=generator) * 4

@@ -29,9 +29,19 @@ def both_evaluations(overrides: list[str], network=None):
     return evaluations
 
 
-@pytest.mark.parametrize("obs", ["xy_heading", "xy", "xy_history"])
-def test_same_trajectory_return_and_metrics(obs):
-    direct, reference = both_evaluations([f"env.obs={obs}", "env.history=3", "eval.steps=400"])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["env.obs=xy_heading"],
+        ["env.obs=xy"],
+        ["env.obs=xy_history", "env.history=3"],
+        # The goal frame: about an off-centre circle, divided by its radius.
+        ["goal.in_observation=true", "goal.radius=2.5", "goal.center=[1.0,-0.5]"],
+    ],
+    ids=["xy_heading", "xy", "xy_history", "goal_frame"],
+)
+def test_same_trajectory_return_and_metrics(overrides):
+    direct, reference = both_evaluations([*overrides, "eval.steps=400"])
     assert direct.trajectory.shape == (401, 2)
     # Every action is the same: the float64 path, rounded as DoubleToFloat
     # rounds it, is the TorchRL path bit for bit.

@@ -11,6 +11,7 @@ from circle_agent.tasks.turtlebot.rewards import (
     SparseBandReward,
     TangentialReward,
     radius_error,
+    state_reward,
 )
 
 
@@ -52,6 +53,40 @@ def test_numpy_and_torch_batches_agree():
     from_torch = reward(torch.as_tensor(points))
     assert from_numpy.shape == (4, 5) and from_torch.shape == (4, 5)
     np.testing.assert_allclose(from_torch.numpy(), from_numpy)
+
+
+@pytest.mark.parametrize(
+    "reward",
+    [
+        TangentialReward(radius=3.0, cap=10.0),
+        InverseErrorReward(radius=3.0, cap=2.0, floor=0.3),
+        SparseBandReward(radius=3.0, band=0.25),
+    ],
+    ids=["tangential", "inverse_cap2_floor", "sparse_band"],
+)
+@pytest.mark.parametrize("with_goal", [False, True])
+def test_state_reward_in_numpy_is_the_torch_reward_bit_for_bit(reward, with_goal):
+    # The step paths pay state_reward (NumPy float32), HER's relabelling the same
+    # reward on torch tensors: a learner must see one number for one state. States near
+    # the ring, where the reward is steep, and one robot as well as 32.
+    rng = np.random.default_rng(1)
+    radius = rng.uniform(2.5, 3.5, size=(4000, 1))
+    angle = rng.uniform(0, 2 * np.pi, size=(4000, 1))
+    position = np.concatenate([radius * np.cos(angle), radius * np.sin(angle)], axis=-1)
+    velocity = rng.uniform(-0.3, 0.3, size=(4000, 3))
+    goal = None
+    if with_goal:
+        goal = np.column_stack([rng.uniform(1, 5, 4000), rng.uniform(-2, 2, (4000, 2))])
+        goal = goal.astype(np.float32)
+    in_torch = reward(
+        *(torch.from_numpy(a.astype(np.float32)) for a in (position, velocity)),
+        None if goal is None else torch.from_numpy(goal),
+    ).numpy()
+    in_numpy = state_reward(reward, position, velocity, goal)
+    assert in_numpy.dtype == np.float32 and in_numpy.shape == (4000,)
+    np.testing.assert_array_equal(in_numpy.view(np.int32), in_torch.view(np.int32))
+    one = state_reward(reward, position[:1], velocity[:1], None if goal is None else goal[:1])
+    assert one.view(np.int32)[0] == in_torch.view(np.int32)[0]
 
 
 def test_of_distance_and_radius_error():

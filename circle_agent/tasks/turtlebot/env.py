@@ -76,8 +76,8 @@ class MultiRobotEnv(EnvBase):
             shape=shape,
         )
 
-    def _observation(self) -> TensorDict:
-        obs = self.robots.observation()
+    def _observation(self, obs: dict | None = None) -> TensorDict:
+        obs = self.robots.observation() if obs is None else obs
         return TensorDict(
             {key: torch.from_numpy(value).to(self.float_dtype) for key, value in obs.items()},
             batch_size=self.batch_size,
@@ -97,13 +97,11 @@ class MultiRobotEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         self.robots.step(tensordict.get("action").numpy())
-        out = self._observation()
-        # The reward of the state just read out, rounded to float32 as state_reward rounds
-        # it, rather than reading the physics and converting the state a second time.
-        position, velocity, goal = (
-            out.get(key).to(torch.float32) for key in ("position", "velocity", GOAL_KEY)
-        )
-        reward = self.robots.task.reward(position, velocity, goal).to(self.float_dtype)
+        obs = self.robots.observation()
+        # The reward of the state just read out, rather than reading the physics again.
+        reward = self.robots.reward_of(obs["position"], obs["velocity"], obs[GOAL_KEY])
+        out = self._observation(obs)
+        reward = torch.from_numpy(reward).to(self.float_dtype)
         terminated = torch.from_numpy(self.robots.outside()).unsqueeze(-1)
         out.update(
             {

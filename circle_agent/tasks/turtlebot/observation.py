@@ -24,7 +24,9 @@ from __future__ import annotations
 import functools
 from collections import deque
 from dataclasses import dataclass
+from typing import TypeVar
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
@@ -39,6 +41,7 @@ OBSERVATION_KEYS = {
     "xy_history": ("position",),
 }
 """The task observations that make up each ``env.obs`` choice's frame, in order."""
+Array = TypeVar("Array", np.ndarray, torch.Tensor)
 HISTORY_OBS = "xy_history"
 """The ``env.obs`` choice whose observation is several frames."""
 
@@ -78,31 +81,43 @@ class PolicyObservation:
         return self.frame_size * self.history
 
     @functools.cached_property
-    def _scale(self) -> torch.Tensor:
-        return torch.tensor(1.0 / self.position_scale, dtype=torch.float32)
+    def _scale(self) -> float:
+        # 1 / position_scale rounded to float32: a weak scalar to torch and to NumPy alike.
+        return float(np.float32(1.0 / self.position_scale))
 
-    def __call__(
-        self, position: torch.Tensor, heading: torch.Tensor, goal: torch.Tensor | None = None
-    ) -> torch.Tensor:
+    def __call__(self, position: Array, heading: Array, goal: Array | None = None) -> Array:
         """One frame ``[..., frame_size]`` from positions ``[..., 2]`` (m), headings
         ``[..., 2]`` (cos, sin) and goals ``[..., 3]`` (radius, cx, cy; ``None``: the
-        origin, not conditioned)."""
-        position = position.to(torch.float32)
+        origin, not conditioned): torch tensors, or NumPy arrays (the paths that step
+        without TorchRL), which give the same float32 numbers (only ``-``, ``*``,
+        ``/`` and joins)."""
+        position = _float32(position)
         if goal is None:
             if self.goal_conditioned:
                 raise ValueError("a goal-conditioned observation needs the goal")
             scaled = position * self._scale
         else:
-            goal = goal.to(torch.float32)
+            goal = _float32(goal)
             relative = position - goal[..., 1:3]
             radius = goal[..., 0:1]
             scaled = relative / radius if self.goal_conditioned else relative * self._scale
         parts = [scaled]
         if "heading" in self.keys:
-            parts.append(heading.to(torch.float32))
+            parts.append(_float32(heading))
         if self.goal_conditioned:
             parts.append(radius * self._scale)
-        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=-1)
+        if len(parts) == 1:
+            return parts[0]
+        if isinstance(scaled, torch.Tensor):
+            return torch.cat(parts, dim=-1)
+        return np.concatenate(parts, axis=-1)
+
+
+def _float32(values: Array) -> Array:
+    """``values`` as float32, a tensor or a NumPy array as given."""
+    if isinstance(values, torch.Tensor):
+        return values.to(torch.float32)
+    return np.asarray(values, dtype=np.float32)
 
 
 class FrameHistory:

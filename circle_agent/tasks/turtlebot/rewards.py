@@ -35,8 +35,18 @@ Array = TypeVar("Array", np.ndarray, torch.Tensor)
 
 
 def distance_from_origin(position: Array) -> Array:
-    """Distance ``r`` of each planar position ``[..., 2]`` from the origin."""
-    return (position**2).sum(-1) ** 0.5
+    """Distance ``r`` of each planar position ``[..., 2]`` from the origin.
+
+    The square root is torch's for NumPy input too: torch 2.13's float32 ``sqrt``
+    differs from the correctly rounded one (NumPy's) in the last bit on about 0.7%
+    of inputs (BENCHMARKS.md), so this keeps both array kinds on the same numbers.
+    """
+    squared = (position**2).sum(-1)
+    if isinstance(squared, torch.Tensor):
+        return squared.sqrt()
+    squared = np.asarray(squared)  # a fresh array: its root is taken in place
+    torch.from_numpy(squared.reshape(-1)).sqrt_()
+    return squared
 
 
 def radius_error(position: Array, radius: float | Array) -> Array:
@@ -116,9 +126,9 @@ class TangentialReward(InverseErrorReward):
         position, radius = about_goal(position, goal, self.radius)
         velocity = velocity[..., :2]
         cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
-        norms = distance_from_origin(position) * distance_from_origin(velocity)
-        alignment = cross / norms.clip(min=1e-9)
-        return self._of_error(radius_error(position, radius)) * alignment
+        distance = distance_from_origin(position)
+        alignment = cross / (distance * distance_from_origin(velocity)).clip(min=1e-9)
+        return self._of_error(abs(distance - radius)) * alignment
 
 
 @dataclass(frozen=True)
@@ -141,13 +151,16 @@ def state_reward(reward: CircleReward, position, velocity, goal=None) -> np.ndar
 
     Every TurtleBot step path pays this: the batched env, the dm_control task
     behind ``DMControlWrapper``, the greedy rollout and the Gymnasium face, so
-    one robot learns from the same numbers in all of them. Returns float32.
+    one robot learns from the same numbers in all of them. It runs in NumPy
+    float32, bit for bit the numbers of the same reward on torch tensors (as HER's
+    relabelling pays it; tested), at a third of the cost on a few robots. Returns
+    float32.
     """
-    position = torch.from_numpy(np.asarray(position)).to(torch.float32)
-    velocity = torch.from_numpy(np.asarray(velocity)).to(torch.float32)
+    position = np.asarray(position, dtype=np.float32)
+    velocity = np.asarray(velocity, dtype=np.float32)
     if goal is not None:
-        goal = torch.from_numpy(np.asarray(goal)).to(torch.float32)
-    return reward(position, velocity, goal).numpy()
+        goal = np.asarray(goal, dtype=np.float32)
+    return np.asarray(reward(position, velocity, goal), dtype=np.float32)
 
 
 # ---------------------------------------------------------------- the reward group

@@ -76,8 +76,8 @@ class Robots:
     def reward_of(
         self, positions: np.ndarray, velocities: np.ndarray, goals: np.ndarray
     ) -> np.ndarray:
-        """The same reward of recorded states ``[T, 2]``, ``[T, 3]`` (float64) about
-        goals ``[T, 3]`` (or one ``[3]``), ``[T]``."""
+        """The same reward of given states ``[T, 2]``, ``[T, 3]`` (float64: recorded, or
+        the observation just read) about goals ``[T, 3]`` (or one ``[3]``), ``[T]``."""
         return state_reward(self.task.reward, positions, velocities, goals)
 
     @property
