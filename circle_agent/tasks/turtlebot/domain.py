@@ -198,7 +198,7 @@ class MultiRobotCircleTask(base.Task):
         headings = physics.robot_headings()
         obs = collections.OrderedDict()
         obs["position"] = physics.robot_positions().copy()
-        obs["heading"] = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+        obs["heading"] = np.column_stack((np.cos(headings), np.sin(headings)))
         obs["velocity"] = physics.robot_velocities().copy()
         obs[GOAL_KEY] = self.goals.copy()
         return obs
@@ -212,7 +212,7 @@ class MultiRobotCircleTask(base.Task):
 
     def outside(self, physics: Physics) -> np.ndarray:
         """Which robots are outside the workspace, ``[N]`` bool."""
-        return np.any(np.abs(physics.robot_positions()) > self.arena_half_width, axis=-1)
+        return (np.abs(physics.robot_positions()) > self.arena_half_width).any(axis=-1)
 
     def get_termination(self, physics: Physics) -> float | None:
         """0.0 (terminal) once every robot is outside the workspace."""
