@@ -414,7 +414,7 @@ def test_the_held_out_table_of_a_goal_study(tmp_path):
 
     rows = [_goal_row("her", seed, [True, seed < 2, True, False], 0.1) for seed in range(3)]
     study = spec.Study("s", tmp_path / "s.yaml", (spec.Arm("her", (), 3),), "her")
-    table = held_out_table(summarise(study, tmp_path, rows, {}, reps=200)["arms"]).splitlines()
+    table = held_out_table(summarise(study, tmp_path, rows, {}, reps=200)).splitlines()
     assert table[0].startswith("| arm | seeds | circles `R1.5_c0_0` | circles `R2.5_c2_-2` |")
     cells = [cell.strip() for cell in table[2].split("|")[1:-1]]
     assert cells[:2] == ["`her`", "3"]

@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 
 from circle_agent.reporting.dashboard import find_jobs
-from circle_agent.reporting.study_page import study_rows, study_section
+from circle_agent.reporting.study_page import study_section
+from circle_agent.reporting.study_tables import held_out_rows, summary_rows
 
 SUMMARY = {
     "study": "ablation",
@@ -41,12 +42,16 @@ def _study_dir(tmp_path, summary_text: str):
 
 
 def test_study_rows_give_iqm_intervals_success_and_improvement():
-    rows = {row["arm"]: row for row in study_rows(SUMMARY)}
-    assert rows["default"]["circled"] == "10/10 1 [0.72, 1]"
-    assert rows["default"]["IQM frames to circling"] == "7.19e+04 [6.01e+04, 8.44e+04]"
-    assert rows["obs_xy"]["IQM final radius error (m)"] == "1.65 [0.95, 2.32]"
-    assert rows["obs_xy"]["P(fewer frames than default)"] == "0 [0, 0]"
+    rows = {row["arm"]: row for row in summary_rows(SUMMARY, oracle=0.5)}
+    assert rows["default"]["circled"] == "10/10 [0.72, 1.00]"
+    assert rows["default"]["frames to circling"] == "71,851 [60,117, 84,352]"
+    assert rows["obs_xy"]["final radius error (m)"] == "1.650 [0.950, 2.320]"
+    assert rows["obs_xy"]["x oracle"] == "3"  # 1.65 m over the oracle's 0.5 m
+    assert rows["default"]["final radius error (m)"] == "-"  # not in its summary
+    assert rows["obs_xy"]["P(fewer frames than default)"] == "0.00 [0.00, 0.00]"
     assert rows["default"]["P(fewer frames than default)"] == "-"
+    # The overrides every arm has are left out of each arm's own.
+    assert rows["default"]["overrides"] == "-" and rows["obs_xy"]["overrides"] == "env.obs=xy"
 
 
 def test_study_section_copies_figures_and_names_a_damaged_summary(tmp_path):
@@ -67,8 +72,6 @@ def test_find_jobs_leaves_the_study_summary_out(tmp_path):
 
 
 def test_held_out_goals_get_their_own_table(tmp_path):
-    from circle_agent.reporting.study_page import held_out_rows
-
     assert held_out_rows(SUMMARY) == []  # no arm was evaluated on held-out goals
     summary = json.loads(json.dumps(SUMMARY))
     summary["arms"]["default"]["held_out"] = {
@@ -80,9 +83,9 @@ def test_held_out_goals_get_their_own_table(tmp_path):
         "radius_error": {"iqm": 0.1, "ci95": [0.08, 0.12], "n": 10},
     }
     (row,) = held_out_rows(summary)
-    assert row["circles R1.5_c0_0"] == "8/10 0.8 [0.49, 0.94]"
-    assert row["circles 1+ of 2"] == "10/10 1 [0.72, 1]"
-    assert row["IQM held-out radius error (m)"] == "0.1 [0.08, 0.12]"
+    assert row["circles R1.5_c0_0"] == "8/10 [0.49, 0.94]"
+    assert row["circles 1+ of 2"] == "10/10 [0.72, 1.00]"
+    assert row["held-out radius error (m)"] == "0.100 [0.080, 0.120]"
     out = tmp_path / "out"
     out.mkdir()
     page = study_section(_study_dir(tmp_path, json.dumps(summary)), out)
