@@ -94,6 +94,7 @@ def test_of_distance_and_radius_error():
     distances = torch.tensor([0.0, 2.0, 3.0, 4.0])
     torch.testing.assert_close(reward.of_distance(distances), torch.tensor([1 / 3, 1.0, 10.0, 1.0]))
     assert float(radius_error(np.array([0.0, -4.0]), 3.0)) == pytest.approx(1.0)
+    assert float(radius_error(np.array([0, -4]), 3.0)) == pytest.approx(1.0)  # integers too
 
 
 def test_tangential_pays_for_driving_along_the_circle_only():

@@ -45,6 +45,8 @@ def distance_from_origin(position: Array) -> Array:
     if isinstance(squared, torch.Tensor):
         return squared.sqrt()
     squared = np.asarray(squared)  # a fresh array: its root is taken in place
+    if squared.dtype.kind != "f":
+        squared = squared.astype(np.float64)
     torch.from_numpy(squared.reshape(-1)).sqrt_()
     return squared
 
