@@ -6,6 +6,7 @@ import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -22,7 +23,7 @@ from circle_agent.study.jobs import (
     inspect_job,
     override_difference,
 )
-from circle_agent.study.runner import sweep_command
+from circle_agent.study.runner import Forwarded, sweep_command
 from circle_agent.study.spec import StudyError, load_study, parse_command_line
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -421,3 +422,16 @@ def test_the_held_out_table_of_a_goal_study(tmp_path):
     assert [cell.split()[0] for cell in cells[2:6]] == ["3/3", "2/3", "3/3", "0/3"]
     assert cells[6].startswith("2/3 ")  # 3 of 4 goals: seeds 0 and 1
     assert cells[7].startswith("0.100 [0.100, 0.100]")
+
+
+def test_a_signal_to_the_study_goes_to_its_sweep_and_the_handlers_come_back():
+    before = signal.getsignal(signal.SIGTERM)
+    sweep = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        with Forwarded(sweep) as forwarded:
+            os.kill(os.getpid(), signal.SIGTERM)  # caught: this process goes on
+            assert sweep.wait(timeout=30) == -signal.SIGTERM
+        assert forwarded.signal == signal.SIGTERM
+        assert signal.getsignal(signal.SIGTERM) is before
+    finally:
+        sweep.kill()

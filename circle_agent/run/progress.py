@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import signal
 from dataclasses import dataclass, field
 from typing import Any
 
 import torch
 
+from circle_agent.common.signals import CaughtStopSignals
 from circle_agent.run.evaluation import EvaluationHistory
 from circle_agent.tasks.evaluation import Evaluation
 
@@ -60,21 +60,6 @@ def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str
     return metrics
 
 
-class StopRequest:
+class StopRequest(CaughtStopSignals):
     """SIGINT/SIGTERM handlers that ask the loop to stop after the current batch."""
 
-    def __init__(self) -> None:
-        self.signal: int | None = None
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> StopRequest:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        self.signal = signum
-
-    def __exit__(self, *exc: object) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)

@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from circle_agent.common.signals import CaughtStopSignals
 from circle_agent.study.jobs import DAMAGED, MISMATCH, MISSING, Job, inspect_job, set_aside
 from circle_agent.study.spec import Arm, Options, Study, StudyError, job_overrides
 
@@ -91,26 +92,17 @@ def sweep_command(plan: ArmPlan, seeds: list[int], arm_dir: Path, options: Optio
     ]
 
 
-class Forwarded:
+class Forwarded(CaughtStopSignals):
     """While a sweep runs: SIGINT and SIGTERM go to it, and are remembered."""
 
     def __init__(self, process: subprocess.Popen) -> None:
-        self.process, self.signal = process, None
-        self._previous: dict[int, object] = {}
+        super().__init__()
+        self.process = process
 
-    def __enter__(self) -> Forwarded:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            self._previous[signum] = signal.signal(signum, self._forward)
-        return self
-
-    def _forward(self, signum: int, frame: object) -> None:
-        self.signal = signum
+    def _handle(self, signum: int, frame: object) -> None:
+        super()._handle(signum, frame)
         if self.process.poll() is None:
             self.process.send_signal(signum)
-
-    def __exit__(self, *exc: object) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
 
 
 def launch(plan: ArmPlan, seeds: list[int], options: Options) -> tuple[int, int | None]:
