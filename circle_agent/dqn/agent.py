@@ -47,6 +47,8 @@ class LossConfig:
     double_dqn: bool = True
     loss_function: LossFunction = LossFunction.l2
     gamma: float = 0.97
+    n_steps: int = 1
+    """n-step returns: the target sums ``n`` rewards and bootstraps with ``gamma ** n``."""
     target_update: TargetUpdate = TargetUpdate.soft
     tau: float = 0.02
     hard_update_interval: int = 1000
@@ -56,6 +58,7 @@ class LossConfig:
 
 def _check_loss(loss: DictConfig) -> None:
     require(0 <= loss.gamma < 1, "loss.gamma", "in [0, 1)", loss.gamma)
+    require(loss.n_steps >= 1, "loss.n_steps", ">= 1", loss.n_steps)
     require(0 < loss.tau <= 1, "loss.tau", "in (0, 1]", loss.tau)
     require(
         loss.hard_update_interval >= 1,
@@ -90,6 +93,8 @@ def _check_optim(optim: DictConfig) -> None:
 def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
     """torchrl ``DQNLoss`` (optionally double DQN) with a TD(0) value estimator.
 
+    With ``loss.n_steps`` > 1 the stored transitions are n-step ones (``n_step.py``):
+    the estimator discounts each bootstrap by ``gamma ** steps_to_next_obs``.
     ``loss.fast`` (default) gives ``TensorDQNLoss``, the same loss computed on
     plain tensors.
     """

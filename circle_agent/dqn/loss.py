@@ -35,8 +35,8 @@ class TensorDQNLoss(DQNLoss):
 
     Supported: a ``QValueActor`` over a categorical action whose network is
     a sequence of ``Linear`` layers and parameter-free layers (torchrl's
-    ``MLP``), the TD(0) estimator without reward standardisation, DQN or
-    double DQN.
+    ``MLP``), the TD(0) estimator without reward standardisation (with
+    ``steps_to_next_obs`` for n-step transitions), DQN or double DQN.
     """
 
     def __init__(self, value_network: QValueActor, **kwargs):
@@ -87,9 +87,11 @@ class TensorDQNLoss(DQNLoss):
             terminated = tensordict.get(
                 ("next", keys.terminated), default=tensordict.get(("next", keys.done))
             )
-            target_value = td0_return_estimate(
-                estimator.gamma, next_value, reward, terminated
-            ).squeeze(-1)
+            gamma = estimator.gamma
+            steps = tensordict.get(estimator.tensor_keys.steps_to_next_obs, None)
+            if steps is not None:  # n-step transitions, as TD0Estimator reads them
+                gamma = gamma ** steps.view_as(reward)
+            target_value = td0_return_estimate(gamma, next_value, reward, terminated).squeeze(-1)
             priority = (pred_val_index - target_value).pow(2).unsqueeze(-1)
         tensordict.set(keys.priority, priority, inplace=True)
         loss = distance_loss(pred_val_index, target_value, self.loss_function)

@@ -23,6 +23,8 @@ if TYPE_CHECKING:
     from torchrl.data import TensorDictReplayBuffer
     from torchrl.data.replay_buffers.samplers import Sampler
 
+    from circle_agent.dqn.n_step import NStepTransitions
+
 TRANSITION_KEYS = (
     "observation",
     "action",
@@ -75,14 +77,18 @@ def transitions(data: TensorDictBase) -> TensorDictBase:
     return data.reshape(-1).select(*TRANSITION_KEYS)
 
 
-def store(buffer: Any, data: TensorDictBase) -> None:
+def store(buffer: Any, data: TensorDictBase, n_step: NStepTransitions | None = None) -> None:
     """Put a collector batch ``[..., num_envs, T]`` into ``buffer``: the hindsight buffer
     takes it as ``[rows, T]`` (it keeps each robot's steps in order), the others its
-    transitions."""
+    transitions, or with ``n_step`` its n-step transitions (``n_step.py``)."""
     if getattr(buffer, "takes_collector_batches", False):
         buffer.extend(data.reshape(-1, data.shape[-1]))
-    else:
+    elif n_step is None:
         buffer.extend(transitions(data))
+    else:
+        rows = n_step(data.reshape(-1, data.shape[-1]).select(*TRANSITION_KEYS))
+        if rows is not None:
+            buffer.extend(rows.reshape(-1))
 
 
 # ---------------------------------------------------------------- the replay_buffer group

@@ -36,7 +36,12 @@ from circle_agent.dqn.exploration import follow_collected_epsilon, make_explorat
 from circle_agent.dqn.network import q_value_net
 from circle_agent.dqn.replay_buffer import replay_batches, store, update_priorities
 from circle_agent.reporting.run_figures import RunFigures
-from circle_agent.run.build import build_agent, build_exploration, build_replay_buffer
+from circle_agent.run.build import (
+    build_agent,
+    build_exploration,
+    build_n_step,
+    build_replay_buffer,
+)
 from circle_agent.run.checkpoint import (
     BEST,
     CHECKPOINT_DIR,
@@ -97,6 +102,7 @@ class Trainer:
         self.exploration = build_exploration(cfg, task)
         self.policy = make_exploration_policy(self.agent.q_network, self.exploration)
         self.buffer = build_replay_buffer(cfg, task)
+        self.n_step = build_n_step(cfg)
         self.progress = Progress()
         self._progress_state: dict[str, Any] = {}
         self.checkpoint = training_checkpoint(
@@ -258,7 +264,7 @@ class Trainer:
             self.stats.add("train/q_value", q_values)
         follow_collected_epsilon(self.exploration, data)
         self.figures.record(data, progress.frames, float(self.exploration.eps))
-        store(self.buffer, data)
+        store(self.buffer, data, self.n_step)
         self.exploration.step(frames)
         if progress.frames >= cfg.collector.init_random_frames:
             for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):

@@ -12,3 +12,5 @@ arms:
   eval_2500: [eval.interval=2500]                        # evaluations twice as often
   prioritized: [replay_buffer=prioritized]               # proportional prioritized replay
   tau_0.05: [loss.tau=0.05]                              # faster soft target updates
+  n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)
+  n_step_5: [loss.n_steps=5]

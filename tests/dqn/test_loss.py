@@ -94,3 +94,19 @@ def test_training_steps_follow_dqn_loss(target):
     first = fast.loss.value_network_params["module", "0", "module", "0", "weight"]
     target_first = fast.loss.target_value_network_params["module", "0", "module", "0", "weight"]
     assert not torch.equal(first, target_first)  # the target lags behind
+
+
+def test_n_step_bootstraps_are_discounted_as_in_dqn_loss():
+    """``steps_to_next_obs`` (n-step transitions) discounts the bootstrap by gamma ** k
+    on both paths, and changes the loss."""
+    reference, fast = agent_pair(["loss.n_steps=3"])
+    shift_targets(reference, fast)
+    losses = []
+    for agent in (reference, fast):
+        batch = random_batch(256, 4, 21, seed=7)
+        one_step = agent.loss(batch.clone())["loss"].detach()
+        batch["steps_to_next_obs"] = torch.randint(1, 4, (256,), generator=torch.Generator())
+        losses.append((agent.loss(batch)["loss"].detach(), batch["td_error"]))
+        assert not torch.allclose(losses[-1][0], one_step)
+    torch.testing.assert_close(losses[1][0], losses[0][0])
+    torch.testing.assert_close(losses[1][1], losses[0][1])

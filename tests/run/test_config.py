@@ -115,6 +115,7 @@ BAD_VALUES = [
     ("optim.lr=-0.001", "optim.lr"),
     ("loss.gamma=1.0", "loss.gamma"),
     ("loss.gamma=-0.1", "loss.gamma"),
+    ("loss.n_steps=0", "loss.n_steps"),
     ("eval.interval=0", "eval.interval"),
     ("eval.window_start=5000", "eval.window_start"),
     ("exploration.eps_end=1.5", "exploration.eps_end"),
