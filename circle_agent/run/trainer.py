@@ -122,6 +122,32 @@ class Trainer:
                 f"{self.run_dir}: {self.progress.frames} frames already, nothing left of "
                 f"the {cfg.collector.total_frames}-frame budget"
             )
+        # Forked before the logger imports wandb: the worker holds a copy of less.
+        self.collector = make_collector(
+            cfg.collector,
+            task.make_env,
+            self.policy,
+            cfg.seed,
+            total_frames=self.budget - self.progress.frames,
+            start_frames=self.progress.frames,
+        )
+        try:
+            self._build_the_rest(run_name, resume)
+        except BaseException:
+            self.collector.shutdown()  # its worker would wait for batches nobody takes
+            raise
+        self._start = started - self.progress.wall_time_s
+        self.startup_s = time.perf_counter() - started
+        """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
+        self.first_batch_s: float | None = None
+        """Seconds from the process's start (imports included) to its first batch; only
+        for the process's first run (a sweep's later jobs started with the sweep)."""
+        self._first_of_process = not Trainer._started
+        Trainer._started = True
+
+    def _build_the_rest(self, run_name: str, resume: bool) -> None:
+        """What a run builds after its collector: figures, evaluator, logger."""
+        cfg, task = self.cfg, self.task
         self.figures = RunFigures(
             task, cfg.figures, self.run_dir, self.progress.frames if resume else None
         )
@@ -137,22 +163,6 @@ class Trainer:
             config=to_container(cfg),
         )
         self.progress.logger_run_id = run_id(self.logger)
-        self.collector = make_collector(
-            cfg.collector,
-            task.make_env,
-            self.policy,
-            cfg.seed,
-            total_frames=self.budget - self.progress.frames,
-            start_frames=self.progress.frames,
-        )
-        self._start = started - self.progress.wall_time_s
-        self.startup_s = time.perf_counter() - started
-        """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
-        self.first_batch_s: float | None = None
-        """Seconds from the process's start (imports included) to its first batch; only
-        for the process's first run (a sweep's later jobs started with the sweep)."""
-        self._first_of_process = not Trainer._started
-        Trainer._started = True
 
     # ------------------------------------------------------------ checkpoints
 

@@ -189,6 +189,21 @@ def test_non_finite_loss_stops_with_the_last_good_state(tmp_path, monkeypatch):
     assert all(torch.isfinite(p).all() for p in q_network.parameters())
 
 
+def test_a_run_that_fails_after_its_collector_started_stops_the_worker(tmp_path, monkeypatch):
+    import multiprocessing
+
+    import circle_agent.run.trainer as trainer_module
+
+    def broken_logger(*args, **kwargs):
+        raise OSError("no space left for the logs")
+
+    monkeypatch.setattr(trainer_module, "make_logger", broken_logger)
+    before = set(multiprocessing.active_children())
+    with pytest.raises(OSError, match="no space left"):
+        Trainer(short_cfg("collector=async"), tmp_path, "broken")
+    assert set(multiprocessing.active_children()) <= before
+
+
 def test_a_failing_job_does_not_stop_the_sweep(tmp_path):
     sweep_dir = tmp_path / "sweep"
     result = run_module(
