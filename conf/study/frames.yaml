@@ -8,9 +8,9 @@ reference: default
 overrides: [train.stop_when=circling]
 arms:
   default: []
+  n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)
   anneal_25k: [exploration.annealing_frames=25000]       # epsilon 1 -> 0.05 in 25k frames, not 50k
+  n_step_5: [loss.n_steps=5]
   eval_2500: [eval.interval=2500]                        # evaluations twice as often
   prioritized: [replay_buffer=prioritized]               # proportional prioritized replay
   tau_0.05: [loss.tau=0.05]                              # faster soft target updates
-  n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)
-  n_step_5: [loss.n_steps=5]
