@@ -61,7 +61,7 @@ from circle_agent.run.loggers import (
     make_logger,
     run_id,
 )
-from circle_agent.run.memory import peak_rss_total_mb
+from circle_agent.run.memory import peak_rss_total_mb, resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import Progress, StopRequest, TrainingStats, eval_metrics
 from circle_agent.run.storage import write_text
@@ -140,6 +140,8 @@ class Trainer:
         self.startup_s = time.perf_counter() - started
         """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
         self.first_batch_s: float | None = None
+        self.resident_mb: float | None = None
+        """Memory of this process and the ones it started at the run's end, shared pages once."""
         """Seconds from the process's start (imports included) to its first batch; only
         for the process's first run (a sweep's later jobs started with the sweep)."""
         self._first_of_process = not Trainer._started
@@ -239,6 +241,8 @@ class Trainer:
             self._draw(self.figures.final(self.agent.q_network, self.last_eval))
             if self.figures.video is not None:
                 log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
+            # The replay buffer at its fullest, the worker still running.
+            self.resident_mb = resident_tree_mb()
         finally:
             progress_bar.close()
             self.collector.shutdown()
@@ -391,6 +395,7 @@ class Trainer:
         # Linux reports kilobytes: the process's peak resident memory so far.
         summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         summary["peak_rss_total_mb"] = peak_rss_total_mb()  # with the collector worker
+        summary["resident_total_mb"] = self.resident_mb  # the same, shared pages once
         return summary
 
 

@@ -34,6 +34,9 @@ def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
     assert summary["frames"] >= 640 and summary["evaluations"] >= 2
     # collector=async: the joined worker (torch, dm_control: well over 100 MB) is counted.
     assert summary["peak_rss_total_mb"] >= summary["peak_rss_mb"] + 100
+    # The same processes with their shared pages once: less than the sum of their peaks,
+    # more than torch alone.
+    assert 150 < summary["resident_total_mb"] < summary["peak_rss_total_mb"]
     # From the process's start: Python's imports (torch at least) before the run's own clock.
     assert summary["process_to_first_batch_s"] > summary["startup_s"] > 0
     assert (trained_run / ".hydra" / "config.yaml").is_file()
