@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -52,6 +55,26 @@ class TrainingStats:
         return means
 
 
+class PhaseTimes:
+    """Wall seconds a run spends in each part of its loop, summed over the run
+    (``summary.json``'s ``time_split_s``)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def add(self, phase: str, seconds: float) -> None:
+        self.seconds[phase] = self.seconds.get(phase, 0.0) + seconds
+
+    @contextmanager
+    def __call__(self, phase: str) -> Iterator[None]:
+        """Count the time inside the ``with`` block to ``phase``."""
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.add(phase, time.perf_counter() - started)
+
+
 def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str, float]:
     """Scalars of an evaluation, with the success rate as ``eval/<success>_rate``
     (``eval/circling_rate`` for the TurtleBot)."""
@@ -62,4 +85,3 @@ def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str
 
 class StopRequest(CaughtStopSignals):
     """SIGINT/SIGTERM handlers that ask the loop to stop after the current batch."""
-

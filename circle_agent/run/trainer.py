@@ -63,7 +63,13 @@ from circle_agent.run.loggers import (
 )
 from circle_agent.run.memory import peak_rss_total_mb, resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
-from circle_agent.run.progress import Progress, StopRequest, TrainingStats, eval_metrics
+from circle_agent.run.progress import (
+    PhaseTimes,
+    Progress,
+    StopRequest,
+    TrainingStats,
+    eval_metrics,
+)
 from circle_agent.run.storage import write_text
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.registry import make_task
@@ -154,6 +160,7 @@ class Trainer:
             task, cfg.figures, self.run_dir, self.progress.frames if resume else None
         )
         self.stats = TrainingStats()
+        self.times = PhaseTimes()
         self.last_eval: Evaluation | None = None
         self.held_out: dict[str, dict[str, Any]] = {}
         self.evaluator = task.make_evaluator()
@@ -204,9 +211,12 @@ class Trainer:
             dynamic_ncols=True,
         )
         stopped_by: int | None = None
+        times, loop_started = self.times, time.perf_counter()
         try:
             with StopRequest() as stop:
+                waited = time.perf_counter()
                 for data in self.collector:
+                    times.add("collection_wait", time.perf_counter() - waited)
                     if self._first_of_process and self.first_batch_s is None:
                         self.first_batch_s = process_age_s()
                     self._learn_from(data)
@@ -218,17 +228,20 @@ class Trainer:
                         metrics.update(eval_metrics(self.last_eval, self.history))
                     if self.progress.frames >= next_log or metrics or final:
                         next_log = self.progress.frames + LOG_INTERVAL_FRAMES
-                        self._log(metrics)
+                        with times("logging"):
+                            self._log(metrics)
                     if self.progress.frames >= next_checkpoint and not final:
                         next_checkpoint = _next_multiple(
                             self.progress.frames, cfg.checkpoint.interval
                         )
-                        self.save_step_checkpoint()
-                    self._draw(
-                        self.figures.policy_maps_due(
-                            self.agent.q_network, self._episodes_per_robot()
+                        with times("checkpoints"):
+                            self.save_step_checkpoint()
+                    with times("figures"):
+                        self._draw(
+                            self.figures.policy_maps_due(
+                                self.agent.q_network, self._episodes_per_robot()
+                            )
                         )
-                    )
                     self._show(progress_bar, data.numel())
                     if stop.signal is not None:
                         stopped_by = stop.signal
@@ -236,11 +249,13 @@ class Trainer:
                     stop_on_success = cfg.train.stop_when.name != "never"
                     if stop_on_success and self.last_eval and self.last_eval.success:
                         break
-            self.save_step_checkpoint()
-            self.held_out = self._evaluate_held_out()
-            self._draw(self.figures.final(self.agent.q_network, self.last_eval))
-            if self.figures.video is not None:
-                log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
+                    waited = time.perf_counter()
+            with times("end"):  # the last checkpoint, held-out goals, the final figures
+                self.save_step_checkpoint()
+                self.held_out = self._evaluate_held_out()
+                self._draw(self.figures.final(self.agent.q_network, self.last_eval))
+                if self.figures.video is not None:
+                    log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
             # The replay buffer at its fullest, the worker still running.
             self.resident_mb = resident_tree_mb()
         finally:
@@ -251,6 +266,7 @@ class Trainer:
             torch.set_num_threads(cfg.train.num_threads)
             self.evaluator.close()
             close_logger(self.logger)
+        times.add("other", time.perf_counter() - loop_started - sum(times.seconds.values()))
         summary = self._summary()
         write_text(self.run_dir / SUMMARY_JSON, json.dumps(summary, indent=2) + "\n")
         if stopped_by is not None:
@@ -277,15 +293,17 @@ class Trainer:
             self._check_finite(q_values, "a Q-value")
             self.stats.add("train/q_value", q_values)
         follow_collected_epsilon(self.exploration, data)
-        self.figures.record(data, progress.frames, float(self.exploration.eps))
-        store(self.buffer, data, self.n_step)
+        with self.times("storing"):
+            self.figures.record(data, progress.frames, float(self.exploration.eps))
+            store(self.buffer, data, self.n_step)
         self.exploration.step(frames)
         if progress.frames >= cfg.collector.init_random_frames:
-            for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
-                loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
-                self.stats.add("train/q_loss", loss)
-                update_priorities(self.buffer, batch)
-                progress.updates += 1
+            with self.times("updates"):
+                for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
+                    loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
+                    self.stats.add("train/q_loss", loss)
+                    update_priorities(self.buffer, batch)
+                    progress.updates += 1
         sync_weights(self.collector)
 
     def _check_finite(self, values: torch.Tensor, what: str) -> None:
@@ -302,7 +320,8 @@ class Trainer:
 
     def _evaluate(self) -> Evaluation:
         q_network = self.agent.q_network
-        evaluation = self.evaluator(q_network, q_value_net(q_network))
+        with self.times("evaluation_rollouts"):
+            evaluation = self.evaluator(q_network, q_value_net(q_network))
         progress = self.progress
         progress.evaluations += 1
         if evaluation.success and progress.first_success_frames is None:
@@ -313,8 +332,10 @@ class Trainer:
         self._sync_progress()
         title = f"{progress.frames} frames: {evaluation.metrics.label()}"
         picture = self._checkpoint_picture(LATEST)
-        latest = self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
-        self.task.evaluation_figure(evaluation, picture, q_network, title)
+        with self.times("checkpoints"):
+            latest = self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
+        with self.times("figures"):
+            self.task.evaluation_figure(evaluation, picture, q_network, title)
         if is_best:
             self.checkpoints.keep_as(latest, BEST)
             shutil.copyfile(picture, self._checkpoint_picture(BEST))
@@ -390,6 +411,8 @@ class Trainer:
             summary["held_out"] = self.held_out
             summary[f"held_out_{word}"] = sum(bool(m.get(word)) for m in self.held_out.values())
         summary["startup_s"] = self.startup_s
+        # This process's loop (a resumed run's earlier processes are not in it).
+        summary["time_split_s"] = {"startup": self.startup_s, **self.times.seconds}
         summary["process_to_first_batch_s"] = self.first_batch_s
         summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
         # Linux reports kilobytes: the process's peak resident memory so far.

@@ -37,6 +37,11 @@ def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
     # The same processes with their shared pages once: less than the sum of their peaks,
     # more than torch alone.
     assert 150 < summary["resident_total_mb"] < summary["peak_rss_total_mb"]
+    # Where the seconds went: every part of the loop was timed, and they add up to the run.
+    split = summary["time_split_s"]
+    assert min(split[part] for part in ("updates", "evaluation_rollouts", "figures")) > 0
+    assert split["other"] >= 0
+    assert summary["wall_time_s"] <= sum(split.values()) <= summary["wall_time_s"] + 5
     # From the process's start: Python's imports (torch at least) before the run's own clock.
     assert summary["process_to_first_batch_s"] > summary["startup_s"] > 0
     assert (trained_run / ".hydra" / "config.yaml").is_file()
