@@ -1,8 +1,9 @@
-# Fewer frames to the first circling evaluation (issue 17's main lever): the default config
-# and one candidate change at a time (python -m circle_agent.study frames). Each arm is
-# compared with the default by IQM frames to circling and the probability of improvement;
-# a default changes only on a 10-seed comparison. Runs stop at their first circling
-# evaluation.
+# Fewer frames, and fewer seconds, to the first circling evaluation (issue 17): the default
+# config and one candidate change at a time (python -m circle_agent.study frames). Each arm
+# is compared with the default by IQM frames to circling and the probability of
+# improvement; a default changes only on a 10-seed comparison. Runs stop at their first
+# circling evaluation. The update step costs about the same for 256 or 1,024 samples (its
+# time is per-operation overhead), so the batch arms take fewer, larger updates per frame.
 seeds: 10
 reference: default
 overrides: [train.stop_when=circling]
@@ -11,6 +12,9 @@ arms:
   n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)
   anneal_25k: [exploration.annealing_frames=25000]       # epsilon 1 -> 0.05 in 25k frames, not 50k
   n_step_5: [loss.n_steps=5]
-  eval_2500: [eval.interval=2500]                        # evaluations twice as often
+  batch_512_updates_16: [replay_buffer.batch_size=512, optim.updates_per_batch=16]
+  batch_1024_updates_8: [replay_buffer.batch_size=1024, optim.updates_per_batch=8]
+  n_step_3_anneal_25k: [loss.n_steps=3, exploration.annealing_frames=25000]
   prioritized: [replay_buffer=prioritized]               # proportional prioritized replay
+  eval_2500: [eval.interval=2500]                        # evaluations twice as often
   tau_0.05: [loss.tau=0.05]                              # faster soft target updates
