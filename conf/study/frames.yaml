@@ -2,8 +2,9 @@
 # config and one candidate change at a time (python -m circle_agent.study frames). Each arm
 # is compared with the default by IQM frames to circling and the probability of
 # improvement; a default changes only on a 10-seed comparison. Runs stop at their first
-# circling evaluation. The update step costs about the same for 256 or 1,024 samples (its
-# time is per-operation overhead), so the batch arms take fewer, larger updates per frame.
+# circling evaluation. An update's time is mostly per-operation overhead: one of 512 samples
+# took 1.2x one of 256 here, one of 1,024 1.8x; so the batch arms, fewer and larger updates
+# per frame, spend 0.6x and 0.45x the default's update time per frame.
 seeds: 10
 reference: default
 overrides: [train.stop_when=circling]
