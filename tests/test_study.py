@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -9,6 +10,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -424,14 +426,37 @@ def test_the_held_out_table_of_a_goal_study(tmp_path):
     assert cells[7].startswith("0.100 [0.100, 0.100]")
 
 
-def test_a_signal_to_the_study_goes_to_its_sweep_and_the_handlers_come_back():
+def _gone(pid: int, timeout: float = 30) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_a_signal_to_the_study_reaches_its_sweep_s_jobs_and_the_handlers_come_back():
+    """Like a launcher's worker, the sweep's child would outlive the sweep if only the
+    sweep's process were signalled."""
     before = signal.getsignal(signal.SIGTERM)
-    sweep = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    start_job = "import subprocess, time; print(subprocess.Popen(['sleep', '60']).pid, flush=True)"
+    sweep = subprocess.Popen(
+        [sys.executable, "-c", f"{start_job}; time.sleep(60)"],
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # as launch() starts it
+    )
+    job = int(sweep.stdout.readline())
     try:
         with Forwarded(sweep) as forwarded:
             os.kill(os.getpid(), signal.SIGTERM)  # caught: this process goes on
             assert sweep.wait(timeout=30) == -signal.SIGTERM
+        assert _gone(job), "the sweep's job outlived it"
         assert forwarded.signal == signal.SIGTERM
         assert signal.getsignal(signal.SIGTERM) is before
     finally:
         sweep.kill()
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(job, signal.SIGKILL)

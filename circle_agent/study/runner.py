@@ -19,6 +19,7 @@ current batch; the same command later redoes them.
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
 import signal
@@ -93,7 +94,13 @@ def sweep_command(plan: ArmPlan, seeds: list[int], arm_dir: Path, options: Optio
 
 
 class Forwarded(CaughtStopSignals):
-    """While a sweep runs: SIGINT and SIGTERM go to it, and are remembered."""
+    """While a sweep runs: SIGINT and SIGTERM go to it and every process it started, and
+    are remembered.
+
+    The sweep leads its own process group (``launch``). A launcher's workers (joblib's
+    loky processes) run the training jobs; signalled through the sweep's process alone,
+    they would outlive it and go on training into the study dir.
+    """
 
     def __init__(self, process: subprocess.Popen) -> None:
         super().__init__()
@@ -102,7 +109,7 @@ class Forwarded(CaughtStopSignals):
     def _handle(self, signum: int, frame: object) -> None:
         super()._handle(signum, frame)
         if self.process.poll() is None:
-            self.process.send_signal(signum)
+            os.killpg(self.process.pid, signum)
 
 
 def launch(plan: ArmPlan, seeds: list[int], options: Options) -> tuple[int, int | None]:
@@ -113,7 +120,9 @@ def launch(plan: ArmPlan, seeds: list[int], options: Options) -> tuple[int, int 
     with (arm_dir / "study.log").open("a") as log:
         log.write(f"\n# {time.strftime('%Y-%m-%d %H:%M:%S')} {shlex.join(command)}\n")
         log.flush()
-        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
+        process = subprocess.Popen(
+            command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
         with Forwarded(process) as forwarded:
             code = process.wait()
     return code, forwarded.signal
