@@ -128,7 +128,8 @@ class Trainer:
                 f"{self.run_dir}: {self.progress.frames} frames already, nothing left of "
                 f"the {cfg.collector.total_frames}-frame budget"
             )
-        # Forked before the logger imports wandb: the worker holds a copy of less.
+        # Started first: a worker process (collector=async) builds its env while this
+        # process builds the rest (the logger's import of wandb takes seconds).
         self.collector = make_collector(
             cfg.collector,
             task.make_env,
@@ -146,10 +147,10 @@ class Trainer:
         self.startup_s = time.perf_counter() - started
         """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
         self.first_batch_s: float | None = None
-        self.resident_mb: float | None = None
-        """Memory of this process and the ones it started at the run's end, shared pages once."""
         """Seconds from the process's start (imports included) to its first batch; only
         for the process's first run (a sweep's later jobs started with the sweep)."""
+        self.resident_mb: float | None = None
+        """Memory of this process and the ones it started at the run's end, shared pages once."""
         self._first_of_process = not Trainer._started
         Trainer._started = True
 
