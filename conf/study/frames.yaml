@@ -4,7 +4,8 @@
 # improvement; a default changes only on a 10-seed comparison. Runs stop at their first
 # circling evaluation. An update's time is mostly per-operation overhead: one of 512 samples
 # took 1.2x one of 256 here, one of 1,024 1.8x; so the batch arms, fewer and larger updates
-# per frame, spend 0.6x and 0.45x the default's update time per frame.
+# per frame, spend 0.6x and 0.45x the default's update time per frame. Arms that are
+# clearly worse after 5 seeds stop there.
 seeds: 10
 reference: default
 overrides: [train.stop_when=circling]
@@ -13,9 +14,11 @@ arms:
   n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)
   anneal_25k: [exploration.annealing_frames=25000]       # epsilon 1 -> 0.05 in 25k frames, not 50k
   n_step_5: [loss.n_steps=5]
-  batch_512_updates_16: [replay_buffer.batch_size=512, optim.updates_per_batch=16]
-  batch_1024_updates_8: [replay_buffer.batch_size=1024, optim.updates_per_batch=8]
-  n_step_3_anneal_25k: [loss.n_steps=3, exploration.annealing_frames=25000]
+  batch_512_updates_16: {overrides: [replay_buffer.batch_size=512, optim.updates_per_batch=16], seeds: 5}
+  n_step_8: [loss.n_steps=8]
+  n_step_5_anneal_25k: [loss.n_steps=5, exploration.annealing_frames=25000]
   prioritized: [replay_buffer=prioritized]               # proportional prioritized replay
   eval_2500: [eval.interval=2500]                        # evaluations twice as often
   tau_0.05: [loss.tau=0.05]                              # faster soft target updates
+  batch_1024_updates_8: {overrides: [replay_buffer.batch_size=1024, optim.updates_per_batch=8], seeds: 5}
+  n_step_3_anneal_25k: [loss.n_steps=3, exploration.annealing_frames=25000]
