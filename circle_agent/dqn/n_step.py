@@ -4,7 +4,9 @@ A thin holder of torchrl's ``MultiStepTransform``, used outside a replay
 buffer because the project's buffers store flat transitions while the
 transform needs each robot's steps in time order (``[rows, T]``). It keeps the
 last ``n`` steps of every row from one batch to the next, so returns span the
-batches' boundaries; a batch's last ``n`` steps come out with the next batch.
+batches' boundaries; a batch's last ``n`` steps come out with the next batch. The
+window is not checkpointed: a resumed run's collector starts new episodes, and the
+window with them.
 
 Why not the transform as it comes: it leaves every done key of a transition
 as it was at ``t`` and moves only the other ``next`` entries to ``t + k``, so
