@@ -32,7 +32,6 @@ class NStepTransitions:
     def __init__(self, n_steps: int, gamma: float):
         from torchrl.envs.transforms import MultiStepTransform
 
-        self.n_steps = n_steps
         self._transform = MultiStepTransform(n_steps, gamma, done_keys=["done"])
 
     def __call__(self, data: TensorDictBase) -> TensorDictBase | None:

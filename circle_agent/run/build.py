@@ -7,6 +7,10 @@ initial weights draw from torch's generator, seeded just before).
 
 from __future__ import annotations
 
+import random
+
+import numpy as np
+import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictModuleBase
 
@@ -17,6 +21,13 @@ from circle_agent.dqn.n_step import NStepTransitions
 from circle_agent.dqn.network import make_q_network
 from circle_agent.dqn.replay_buffer import make_replay_buffer
 from circle_agent.tasks.base import Task
+
+
+def seed_everything(seed: int) -> None:
+    """Python's, NumPy's and torch's generators, before a run builds anything."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
 
 
 def build_agent(cfg: DictConfig, task: Task) -> Agent:

@@ -143,6 +143,10 @@ class RunCheckpoints:
 
         return self._publish(name, link_or_copy)
 
+    def picture(self, name: str) -> Path:
+        """The trajectory picture kept beside the checkpoint ``name``."""
+        return self.directory / f"{Path(name).stem}_trajectory.png"
+
     def _publish(self, name: str, write: Callable[[Path], object]) -> Path:
         return publish(self.directory / name, write)
 

@@ -106,6 +106,13 @@ def append_scalars(path: Path, step: int, metrics: dict[str, float]) -> None:
         writer.writerows([step, name, f"{float(value):.8g}"] for name, value in metrics.items())
 
 
+def log_scalars(logger: Logger | None, run_dir: Path, step: int, metrics: dict[str, float]) -> None:
+    """``metrics`` at ``step`` to the logger (if any) and to the run dir's ``scalars.csv``."""
+    if logger is not None:
+        logger.log_metrics(metrics, step=step)
+    append_scalars(run_dir / SCALARS_CSV, step, metrics)
+
+
 def read_scalars(
     path: Path, bad_rows: list[int] | None = None
 ) -> dict[str, list[tuple[int, float]]]:

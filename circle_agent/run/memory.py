@@ -32,9 +32,14 @@ def _maxrss_mb(who: int) -> float:
     return resource.getrusage(who).ru_maxrss / 1024
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory so far, in MB."""
+    return _maxrss_mb(resource.RUSAGE_SELF)
+
+
 def peak_rss_total_mb() -> float:
     """This process's peak plus that of its largest joined child process, in MB."""
-    return _maxrss_mb(resource.RUSAGE_SELF) + _maxrss_mb(resource.RUSAGE_CHILDREN)
+    return peak_rss_mb() + _maxrss_mb(resource.RUSAGE_CHILDREN)
 
 
 def _children(pid: int) -> list[int]:

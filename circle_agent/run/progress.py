@@ -32,6 +32,14 @@ class Progress:
     logger_run_id: str | None = None
     history: dict[str, Any] = field(default_factory=dict)
 
+    def count_evaluation(self, success: bool, wall_time_s: float, num_envs: int) -> None:
+        """One more evaluation; the first success is noted at this point of the run."""
+        self.evaluations += 1
+        if success and self.first_success_frames is None:
+            self.first_success_frames = self.frames
+            self.first_success_wall_time_s = wall_time_s
+            self.first_success_episodes = self.episodes / max(num_envs, 1)
+
 
 class TrainingStats:
     """Running means of the training scalars between two log lines."""
@@ -53,6 +61,33 @@ class TrainingStats:
         self._sums.clear()
         self._counts.clear()
         return means
+
+
+class ProgressBar:
+    """The run's bar on the terminal (tqdm): frames of the budget, with frames per second,
+    epsilon, the last episode return and the last evaluation."""
+
+    def __init__(self, budget: int, frames: int, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(
+            total=budget, initial=frames, disable=not enabled, unit="frame", dynamic_ncols=True
+        )
+
+    def show(
+        self, new_frames: int, fps: float, eps: float, last_return: float, evaluation: str
+    ) -> None:
+        self._bar.update(new_frames)
+        self._bar.set_postfix(
+            fps=f"{fps:.0f}",
+            eps=f"{eps:.2f}",
+            ret=f"{last_return:.1f}",
+            eval=evaluation,
+            refresh=False,
+        )
+
+    def close(self) -> None:
+        self._bar.close()
 
 
 class PhaseTimes:

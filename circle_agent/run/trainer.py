@@ -15,8 +15,6 @@ A checkpoint or summary that cannot be written raises
 from __future__ import annotations
 
 import json
-import random
-import resource
 import shutil
 import signal
 import sys
@@ -25,11 +23,9 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
-from tqdm import tqdm
 
 from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
@@ -41,6 +37,7 @@ from circle_agent.run.build import (
     build_exploration,
     build_n_step,
     build_replay_buffer,
+    seed_everything,
 )
 from circle_agent.run.checkpoint import (
     BEST,
@@ -53,28 +50,27 @@ from circle_agent.run.config import to_container
 from circle_agent.run.evaluation import EvaluationHistory
 from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import (
-    SCALARS_CSV,
-    append_scalars,
     close_logger,
     log_images,
+    log_scalars,
     log_video,
     make_logger,
     run_id,
 )
-from circle_agent.run.memory import peak_rss_total_mb, resident_tree_mb
+from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import (
     PhaseTimes,
     Progress,
+    ProgressBar,
     StopRequest,
     TrainingStats,
     eval_metrics,
 )
 from circle_agent.run.storage import write_text
+from circle_agent.run.summary import SUMMARY_JSON, run_summary
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.registry import make_task
-
-SUMMARY_JSON = "summary.json"
 
 LOG_INTERVAL_FRAMES = 1_000
 """Training scalars are averaged and logged about this often."""
@@ -82,12 +78,6 @@ LOG_INTERVAL_FRAMES = 1_000
 
 class NonFiniteError(RuntimeError):
     """The loss, a gradient or a Q-value became NaN or infinite."""
-
-
-def seed_everything(seed: int) -> None:
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
 
 
 class Trainer:
@@ -204,13 +194,7 @@ class Trainer:
         next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
         next_checkpoint = _next_multiple(self.progress.frames, cfg.checkpoint.interval)
         next_log = self.progress.frames + LOG_INTERVAL_FRAMES
-        progress_bar = tqdm(
-            total=self.budget,
-            initial=self.progress.frames,
-            disable=not cfg.train.progress_bar,
-            unit="frame",
-            dynamic_ncols=True,
-        )
+        progress_bar = ProgressBar(self.budget, self.progress.frames, cfg.train.progress_bar)
         stopped_by: int | None = None
         times, loop_started = self.times, time.perf_counter()
         try:
@@ -268,7 +252,17 @@ class Trainer:
             self.evaluator.close()
             close_logger(self.logger)
         times.add("other", time.perf_counter() - loop_started - sum(times.seconds.values()))
-        summary = self._summary()
+        summary = run_summary(
+            self.progress,
+            self.history,
+            self.last_eval,
+            self.held_out,
+            startup_s=self.startup_s,
+            times=times,
+            first_batch_s=self.first_batch_s,
+            resumed_from=self.resumed_from,
+            resident_mb=self.resident_mb,
+        )
         write_text(self.run_dir / SUMMARY_JSON, json.dumps(summary, indent=2) + "\n")
         if stopped_by is not None:
             name = signal.Signals(stopped_by).name
@@ -324,22 +318,19 @@ class Trainer:
         with self.times("evaluation_rollouts"):
             evaluation = self.evaluator(q_network, q_value_net(q_network))
         progress = self.progress
-        progress.evaluations += 1
-        if evaluation.success and progress.first_success_frames is None:
-            progress.first_success_frames = progress.frames
-            progress.first_success_wall_time_s = time.perf_counter() - self._start
-            progress.first_success_episodes = progress.episodes / max(self.task.num_envs, 1)
+        wall_time_s = time.perf_counter() - self._start
+        progress.count_evaluation(evaluation.success, wall_time_s, self.task.num_envs)
         is_best = self.history.add(evaluation)
         self._sync_progress()
         title = f"{progress.frames} frames: {evaluation.metrics.label()}"
-        picture = self._checkpoint_picture(LATEST)
+        picture = self.checkpoints.picture(LATEST)
         with self.times("checkpoints"):
             latest = self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
         with self.times("figures"):
             self.task.evaluation_figure(evaluation, picture, q_network, title)
         if is_best:
             self.checkpoints.keep_as(latest, BEST)
-            shutil.copyfile(picture, self._checkpoint_picture(BEST))
+            shutil.copyfile(picture, self.checkpoints.picture(BEST))
         return evaluation
 
     def _evaluate_held_out(self) -> dict[str, dict[str, Any]]:
@@ -355,10 +346,6 @@ class Trainer:
         self._draw(self.figures.held_out(evaluations))
         return {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
 
-    def _checkpoint_picture(self, name: str) -> Path:
-        """The trajectory picture kept beside a named checkpoint."""
-        return self.run_dir / CHECKPOINT_DIR / f"{Path(name).stem}_trajectory.png"
-
     def _log(self, metrics: dict[str, float]) -> None:
         progress = self.progress
         elapsed = time.perf_counter() - self._start
@@ -371,9 +358,7 @@ class Trainer:
         # After a resume, frames up to the last logged step are collected again:
         # their scalars are not logged twice.
         if progress.frames > progress.last_logged_frames:
-            if self.logger is not None:
-                self.logger.log_metrics(metrics, step=progress.frames)
-            append_scalars(self.run_dir / SCALARS_CSV, progress.frames, metrics)
+            log_scalars(self.logger, self.run_dir, progress.frames, metrics)
             progress.last_logged_frames = progress.frames
             self.checkpoints.record_logged(progress.frames)
 
@@ -384,43 +369,15 @@ class Trainer:
         if images:
             log_images(self.logger, images, step=self.progress.frames)
 
-    def _show(self, progress_bar: tqdm, frames: int) -> None:
+    def _show(self, progress_bar: ProgressBar, frames: int) -> None:
         elapsed = time.perf_counter() - self._start
-        progress_bar.update(frames)
-        progress_bar.set_postfix(
-            fps=f"{self.progress.frames / max(elapsed, 1e-9):.0f}",
-            eps=f"{float(self.exploration.eps):.2f}",
-            ret=f"{self.stats.last.get('train/episode_return', float('nan')):.1f}",
-            eval="-" if self.last_eval is None else self.last_eval.metrics.label(),
-            refresh=False,
+        progress_bar.show(
+            frames,
+            fps=self.progress.frames / max(elapsed, 1e-9),
+            eps=float(self.exploration.eps),
+            last_return=self.stats.last.get("train/episode_return", float("nan")),
+            evaluation="-" if self.last_eval is None else self.last_eval.metrics.label(),
         )
-
-    def _summary(self) -> dict[str, Any]:
-        # Task words in the summary: "first_circling_frames" for the TurtleBot.
-        last = self.last_eval
-        word = last.metrics.SUCCESS if last else "success"
-        skip = {"history", "last_logged_frames", "logger_run_id"}
-        summary = {
-            key.replace("success", word): value
-            for key, value in asdict(self.progress).items()
-            if key not in skip
-        }
-        summary[f"{word}_rate"] = self.history.success_rate
-        summary["final_eval"] = last.as_dict() if last else None
-        summary["final_score"] = last.metrics.score if last else None
-        if self.held_out:
-            summary["held_out"] = self.held_out
-            summary[f"held_out_{word}"] = sum(bool(m.get(word)) for m in self.held_out.values())
-        summary["startup_s"] = self.startup_s
-        # This process's loop (a resumed run's earlier processes are not in it).
-        summary["time_split_s"] = {"startup": self.startup_s, **self.times.seconds}
-        summary["process_to_first_batch_s"] = self.first_batch_s
-        summary["resumed_from"] = None if self.resumed_from is None else str(self.resumed_from)
-        # Linux reports kilobytes: the process's peak resident memory so far.
-        summary["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        summary["peak_rss_total_mb"] = peak_rss_total_mb()  # with the collector worker
-        summary["resident_total_mb"] = self.resident_mb  # the same, shared pages once
-        return summary
 
 
 def _next_multiple(frames: int, interval: int) -> int:

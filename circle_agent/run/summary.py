@@ -1,0 +1,58 @@
+"""``summary.json``: what a finished (or stopped) training run reports.
+
+Frames, updates, episodes and the first success from the run's progress (in
+the task's words: ``first_circling_frames`` for the TurtleBot), the final and
+held-out evaluations, and this process's start-up, time split and memory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.run.memory import peak_rss_mb, peak_rss_total_mb
+from circle_agent.run.progress import PhaseTimes, Progress
+from circle_agent.tasks.evaluation import Evaluation
+
+SUMMARY_JSON = "summary.json"
+
+_NOT_REPORTED = {"history", "last_logged_frames", "logger_run_id"}
+"""Progress fields kept for resuming only."""
+
+
+def run_summary(
+    progress: Progress,
+    history: EvaluationHistory,
+    last: Evaluation | None,
+    held_out: dict[str, dict[str, Any]],
+    *,
+    startup_s: float,
+    times: PhaseTimes,
+    first_batch_s: float | None,
+    resumed_from: Path | None,
+    resident_mb: float | None,
+) -> dict[str, Any]:
+    """The summary of a run whose last evaluation is ``last``. ``times`` and the memory
+    figures are this process's (a resumed run's earlier processes are not in them)."""
+    word = last.metrics.SUCCESS if last else "success"
+    summary = {
+        key.replace("success", word): value
+        for key, value in asdict(progress).items()
+        if key not in _NOT_REPORTED
+    }
+    summary[f"{word}_rate"] = history.success_rate
+    summary["final_eval"] = last.as_dict() if last else None
+    summary["final_score"] = last.metrics.score if last else None
+    if held_out:
+        summary["held_out"] = held_out
+        summary[f"held_out_{word}"] = sum(bool(m.get(word)) for m in held_out.values())
+    summary["startup_s"] = startup_s
+    summary["time_split_s"] = {"startup": startup_s, **times.seconds}
+    summary["process_to_first_batch_s"] = first_batch_s
+    summary["resumed_from"] = None if resumed_from is None else str(resumed_from)
+    summary["peak_rss_mb"] = peak_rss_mb()
+    summary["peak_rss_total_mb"] = peak_rss_total_mb()  # with the collector worker
+    summary["resident_total_mb"] = resident_mb  # the same processes, shared pages once
+    return summary
