@@ -22,3 +22,8 @@ arms:
   tau_0.05: [loss.tau=0.05]                              # faster soft target updates
   batch_1024_updates_8: {overrides: [replay_buffer.batch_size=1024, optim.updates_per_batch=8], seeds: 5}
   n_step_3_anneal_25k: [loss.n_steps=3, exploration.annealing_frames=25000]
+# Second round: n-step 5, the best single change, with one more change at a time.
+  n_step_5_perlin: [loss.n_steps=5, exploration=perlin, exploration.episodes=3]   # Perlin-noise omegas
+  n_step_5_inverse_cap2_floor: [loss.n_steps=5, reward=inverse_cap2_floor]        # the report's final reward
+  n_step_5_tau_0.05: [loss.n_steps=5, loss.tau=0.05]
+  n_step_5_gamma_0.95: [loss.n_steps=5, loss.gamma=0.95]
