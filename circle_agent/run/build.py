@@ -41,41 +41,30 @@ def build_exploration(cfg: DictConfig, task: Task) -> TensorDictModuleBase:
     return make_exploration(cfg.exploration, task.n_actions, task.action_values, seed=cfg.seed)
 
 
-def _require_rows_in_order(collector: DictConfig, needed_by: str) -> None:
-    """Have every batch hold the same robots in the same rows, each robot's steps in order.
-
-    A ``collector=multi`` batch stacks its workers' envs, ``[workers, num_envs, T]``,
-    which ``store`` flattens to ``[workers * num_envs, T]``. Async and Ray batches come
-    from one worker at a time; with several workers the same rows would hold several
-    workers' robots.
-    """
-    require(
-        collector.kind in ("sync", "multi") or collector.num_workers == 1,
-        "collector.num_workers",
-        f"1 with {needed_by} and collector={collector.kind}",
-        collector.num_workers,
-    )
+STACKED_WORKERS = ("multi", "ray")
+"""Collectors whose batches stack their workers' batches in worker order,
+``[workers, num_envs, T]`` (``MultiSyncCollector``; ``RayCollector`` gathered in sync),
+which ``store`` flattens to ``[workers * num_envs, T]``: every batch holds the same
+robots in the same rows."""
 
 
 def build_replay_buffer(cfg: DictConfig, task: Task):
     """The configured replay buffer for ``task``'s batches (and, for ``replay_buffer=her``,
     its goal functions; the hindsight buffer keeps each robot's steps in order)."""
     col = cfg.collector
-    if cfg.replay_buffer.kind == "her":
-        _require_rows_in_order(col, "replay_buffer=her")
-    rows = task.num_envs * (col.num_workers if col.kind == "multi" else 1)
+    rows = task.num_envs * (col.num_workers if col.kind in STACKED_WORKERS else 1)
     return make_replay_buffer(cfg.replay_buffer, rows, task.goal_functions())
 
 
 def build_n_step(cfg: DictConfig) -> NStepTransitions | None:
     """What turns collector batches into n-step transitions (``loss.n_steps`` > 1), or None.
 
-    It follows each robot's steps from batch to batch, so the batches' rows must be the
-    same robots; the hindsight buffer relabels one-step transitions and takes none.
+    It follows each robot's steps from batch to batch: every collector keeps the same
+    robots in the same rows (``STACKED_WORKERS``; ``async`` has one worker). The hindsight
+    buffer relabels one-step transitions and takes none.
     """
     n_steps = cfg.loss.n_steps
     if n_steps == 1:
         return None
     require(cfg.replay_buffer.kind != "her", "loss.n_steps", "1 with replay_buffer=her", n_steps)
-    _require_rows_in_order(cfg.collector, f"loss.n_steps={n_steps}")
     return NStepTransitions(n_steps, cfg.loss.gamma)

@@ -86,6 +86,6 @@ def test_one_step_builds_nothing_and_bad_settings_name_their_key():
     assert build_n_step(compose_config([])) is None
     with pytest.raises(ConfigError, match=r"loss\.n_steps"):
         build_n_step(compose_config(["loss.n_steps=3", "replay_buffer=her", "goal=random"]))
-    with pytest.raises(ConfigError, match=r"collector\.num_workers"):
-        build_n_step(compose_config(["loss.n_steps=3", "collector.num_workers=2"]))
-    assert build_n_step(compose_config(["loss.n_steps=3", "collector=multi"])) is not None
+    # Multi-worker batches stack their workers' batches in worker order: rows stay robots.
+    for collector in ("collector=multi", "collector=ray"):
+        assert build_n_step(compose_config(["loss.n_steps=3", collector])) is not None

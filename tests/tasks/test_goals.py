@@ -154,12 +154,12 @@ def test_her_needs_the_goal_in_the_observation():
     with pytest.raises(ConfigError, match="goal in the observation"):
         cfg = compose_config(["replay_buffer=her"])
         build_replay_buffer(cfg, task_for(cfg))
-    cfg = compose_config(["replay_buffer=her", "goal=random", "collector=multi"])
-    buffer = build_replay_buffer(cfg, task_for(cfg))
-    assert buffer.num_robots == 2 * cfg.env.num_robots
-    with pytest.raises(ConfigError, match=r"collector\.num_workers"):
-        cfg = compose_config(["replay_buffer=her", "goal=random", "collector.num_workers=2"])
-        build_replay_buffer(cfg, task_for(cfg))
+    for collector, workers in (("collector=multi", 2), ("collector=ray", 3)):
+        cfg = compose_config(
+            ["replay_buffer=her", "goal=random", collector, f"collector.num_workers={workers}"]
+        )
+        buffer = build_replay_buffer(cfg, task_for(cfg))
+        assert buffer.num_robots == workers * cfg.env.num_robots  # stacked worker batches
 
 
 @pytest.mark.parametrize("rollout", ["mujoco", pytest.param("torchrl", marks=pytest.mark.slow)])
