@@ -334,6 +334,26 @@ def test_job_dirs_made_with_other_overrides_are_refused(finished_study, tmp_path
     assert not list(study_dir.glob("*/seed0.incomplete-*"))
 
 
+def test_a_job_made_before_a_default_changed_is_refused(finished_study, tmp_path):
+    # A finished job whose recorded config is not what its overrides compose to now, as
+    # after a change of a default: reusing it would give the old default's numbers.
+    study_dir = _copy(finished_study, tmp_path)
+    config_file = study_dir / "obs_xy" / "seed0" / ".hydra" / "config.yaml"
+    config = yaml.safe_load(config_file.read_text())
+    config["loss"]["gamma"] = 0.5
+    config_file.write_text(yaml.safe_dump(config))
+    before = (study_dir / "summary.json").read_text()
+    result = run_study("ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert str(study_dir / "obs_xy" / "seed0") in result.stderr
+    assert "loss.gamma was 0.5 and is 0.97 now" in result.stderr
+    assert (study_dir / "summary.json").read_text() == before
+    # Reading finished jobs back (study.launch=false) still takes them as they are.
+    result = run_study("ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY, "study.launch=false")
+    assert result.returncode == 0, result.stderr
+
+
 def test_a_damaged_summary_is_named_without_a_traceback(finished_study, tmp_path):
     study_dir = _copy(finished_study, tmp_path)
     (study_dir / "obs_xy" / "seed0" / "summary.json").write_text('{"frames": 5')

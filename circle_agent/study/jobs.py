@@ -7,7 +7,10 @@ valid and the run reached its budget (``frames >= collector.total_frames``)
 or stopped at its first success (``train.stop_when``); a run stopped by a
 signal writes ``summary.json`` too, with fewer frames, and is *unfinished*.
 A job dir whose recorded overrides are not the ones the study asks for is a
-*mismatch*: it was made by another command and is never reused.
+*mismatch*: it was made by another command and is never reused. So is one whose
+recorded config is not what its overrides compose to now (``config_difference``):
+made before a default changed, it would pass the old default's numbers off as the
+new one's.
 """
 
 from __future__ import annotations
@@ -76,6 +79,33 @@ def override_difference(recorded: list[str], asked: list[str], where: str) -> st
             return f"{key}={old[key]} was set but is not asked"
         if old[key] != new[key]:
             return f"{key}={old[key]} was set, {key}={new[key]} is asked"
+    return None
+
+
+CONFIG_KEYS_IGNORED = {"seed", *DISPLAY_ONLY}
+"""Keys a job's config may differ in from its arm's: the study sets ``seed`` per job."""
+
+
+def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(node, dict):
+        return {prefix: node}
+    flat: dict[str, Any] = {}
+    for key, value in node.items():
+        flat.update(_flat(value, f"{prefix}{key}" if not prefix else f"{prefix}.{key}"))
+    return flat
+
+
+def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
+    """The first key whose value differs between a job's recorded config and the one
+    its overrides compose to now (``seed`` and display-only keys aside), or None."""
+    old, new = _flat(recorded), _flat(composed)
+    for key in sorted((old.keys() | new.keys()) - CONFIG_KEYS_IGNORED):
+        if key not in old:
+            return f"{key} is {new[key]!r} now and absent there"
+        if key not in new:
+            return f"{key} was {old[key]!r} and is absent now"
+        if old[key] != new[key]:
+            return f"{key} was {old[key]!r} and is {new[key]!r} now"
     return None
 
 

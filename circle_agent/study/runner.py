@@ -10,7 +10,8 @@ so the job dirs are ``<study dir>/<arm>/seed<k>/`` and any Hydra launcher
 (``hydra/launcher=joblib``, ``ray_cluster``, ``submitit_slurm``) runs them. Its
 output goes to ``<study dir>/<arm>/study.log``. Before anything starts, every
 existing job dir is checked: finished jobs are skipped, a job dir made with
-other overrides stops the study (exit 2, nothing touched), and unfinished or
+other overrides, or whose config is not what those overrides compose to now (a
+default changed since), stops the study (exit 2, nothing touched), and unfinished or
 damaged ones are renamed ``seed<k>.incomplete-<n>`` and run again. A failed
 job does not stop the study; it is named at the end and the exit code is 1.
 SIGINT/SIGTERM are passed to the running sweep, whose jobs stop after their
@@ -30,7 +31,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from circle_agent.common.signals import CaughtStopSignals
-from circle_agent.study.jobs import DAMAGED, MISMATCH, MISSING, Job, inspect_job, set_aside
+from circle_agent.study.jobs import (
+    DAMAGED,
+    MISMATCH,
+    MISSING,
+    Job,
+    config_difference,
+    inspect_job,
+    set_aside,
+)
 from circle_agent.study.spec import Arm, Options, Study, StudyError, job_overrides
 
 SAFE_PATH = re.compile(r"^[A-Za-z0-9_./-]+$")
@@ -62,12 +71,38 @@ def inspect_arms(study: Study, options: Options) -> list[ArmPlan]:
     return plans
 
 
+def composed_config(overrides: list[str]) -> dict:
+    """The job config ``python -m circle_agent.train`` composes for ``overrides`` now,
+    as Hydra writes it to ``.hydra/config.yaml`` (unresolved, enums as names)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from circle_agent.run.config import CONF_DIR
+
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        cfg = compose("config", overrides=overrides)
+    return OmegaConf.to_container(cfg, resolve=False, enum_to_str=True)
+
+
+def mark_stale_configs(plans: list[ArmPlan]) -> None:
+    """Mark as mismatches the finished job dirs whose recorded config differs from their
+    arm's now (unfinished ones are redone anyway)."""
+    for plan in plans:
+        finished = [(seed, job) for seed, job in plan.jobs.items() if job.finished]
+        if not finished:
+            continue
+        composed = composed_config(plan.asked(finished[0][0]))
+        for _, job in finished:
+            if difference := config_difference(job.config, composed):
+                job.state, job.reason = MISMATCH, f"another config: {difference}"
+
+
 def refuse_mismatches(plans: list[ArmPlan]) -> None:
     for plan in plans:
         for job in plan.jobs.values():
             if job.state == MISMATCH:
                 raise StudyError(
-                    f"{job.path} was run with other overrides ({job.reason}); not reusing it: "
+                    f"{job.path} was made by another command ({job.reason}); not reusing it: "
                     "pass another study.dir=PATH or move that dir away"
                 )
 
@@ -164,6 +199,8 @@ def run_study(study: Study, options: Options) -> tuple[list[ArmPlan], dict[str, 
     """Launch what is unfinished (unless ``study.launch=false``); returns the jobs and
     the failed seeds of each arm. Raises :class:`Interrupted` after a signal."""
     plans = inspect_arms(study, options)
+    if options.launch:
+        mark_stale_configs(plans)
     refuse_mismatches(plans)
     total = sum(len(plan.jobs) for plan in plans)
     done = sum(job.finished for plan in plans for job in plan.jobs.values())
