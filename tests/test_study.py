@@ -64,8 +64,9 @@ def test_ablation_arms_are_the_leave_one_out_changes():
     )
     assert arms["one_robot"].overrides[1:] == ("env.num_robots=1",)
     assert arms["one_robot"].seeds == 5
+    assert arms["n_step_1"].overrides[1:] == ("loss.n_steps=1",)  # the report's one-step target
     assert {arm.seeds for name, arm in arms.items() if name != "one_robot"} == {10}
-    assert len(arms) == 11
+    assert len(arms) == 12
 
 
 def test_study_overrides_come_first_in_every_arm():

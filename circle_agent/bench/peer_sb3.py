@@ -8,8 +8,9 @@ project's own greedy rollout and circling metric:
 * 32 envs (``DummyVecEnv``), 500-step episodes from random starts within 6 m
   with random headings, the heading in the observation, the tangential reward
   (all from the default config);
-* gamma 0.97, Adam lr 5e-3, batch 256, a [100, 100] ReLU network, 100k
-  transitions, 1,024 random frames first, gradient clipping at 10;
+* gamma 0.97, ``loss.n_steps``-step returns (SB3's ``NStepReplayBuffer``),
+  Adam lr 5e-3, batch 256, a [100, 100] ReLU network, 100k transitions, 1,024
+  random frames first, gradient clipping at 10;
 * one update per 8 frames: 4 gradient steps per step of the 32 envs;
 * soft target updates: SB3 updates its target once per env step, i.e. every
   4 gradient steps, so its ``tau`` is ``1 - (1 - 0.02) ** 4``, what 4
@@ -81,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         batch_size=cfg.replay_buffer.batch_size,
         tau=1 - (1 - cfg.loss.tau) ** UPDATES_PER_STEP,
         gamma=cfg.loss.gamma,
+        n_steps=cfg.loss.n_steps,
         train_freq=1,
         gradient_steps=UPDATES_PER_STEP,
         target_update_interval=1,

@@ -47,7 +47,7 @@ class LossConfig:
     double_dqn: bool = True
     loss_function: LossFunction = LossFunction.l2
     gamma: float = 0.97
-    n_steps: int = 1
+    n_steps: int = 5
     """n-step returns: the target sums ``n`` rewards and bootstraps with ``gamma ** n``."""
     target_update: TargetUpdate = TargetUpdate.soft
     tau: float = 0.02

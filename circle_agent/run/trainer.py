@@ -292,7 +292,8 @@ class Trainer:
             self.figures.record(data, progress.frames, float(self.exploration.eps))
             store(self.buffer, data, self.n_step)
         self.exploration.step(frames)
-        if progress.frames >= cfg.collector.init_random_frames:
+        # n-step windows fill before they store (a resumed run starts with an empty buffer).
+        if progress.frames >= cfg.collector.init_random_frames and len(self.buffer):
             with self.times("updates"):
                 for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
                     loss = self.agent.update(batch, on_non_finite=self._on_non_finite)

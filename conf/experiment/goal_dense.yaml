@@ -6,5 +6,7 @@ defaults:
   - override /reward: tangential
   - override /replay_buffer: uniform
 
+loss:
+  n_steps: 1      # one-step returns as in goal_her: the two differ in replay alone
 collector:
   total_frames: 200000

@@ -9,5 +9,7 @@ defaults:
   - override /reward: tangential
   - override /replay_buffer: her
 
+loss:
+  n_steps: 1      # hindsight replay relabels one-step transitions (the HER study's arms)
 collector:
   total_frames: 200000

@@ -16,6 +16,7 @@ env:
   start_radius: 0.0
 loss:
   gamma: 0.99
+  n_steps: 1      # the report's one-step DQN target
   tau: 0.005
 collector:
   frames_per_batch: 32

@@ -6,7 +6,7 @@ defaults:
 double_dqn: false
 loss_function: l2
 gamma: 0.97
-n_steps: 1               # n-step returns (torchrl MultiStepTransform on the stored transitions)
+n_steps: 5               # n-step returns (torchrl MultiStepTransform on the stored transitions); 5: README "Fewer frames to circling"
 target_update: soft      # soft: Polyak averaging with tau per update | hard: copy every hard_update_interval updates
 tau: 0.02
 hard_update_interval: 1000

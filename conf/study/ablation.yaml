@@ -17,3 +17,4 @@ arms:
   position_scale_10: [env.position_scale=10]             # positions over the radius -> the arena
   dqn: [loss=dqn]                                        # double DQN -> DQN
   lr_0.01: [optim.lr=0.01]
+  n_step_1: [loss.n_steps=1]                             # 5-step returns -> one-step

@@ -15,3 +15,4 @@ arms:
   position_scale_3: [env.position_scale=3]
   double_dqn: [loss=double_dqn]
   lr_0.005: [optim.lr=0.005]
+  n_steps_5: [loss.n_steps=5]

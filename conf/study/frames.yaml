@@ -5,10 +5,12 @@
 # circling evaluation. An update's time is mostly per-operation overhead: one of 512 samples
 # took 1.2x one of 256 here, one of 1,024 1.8x; so the batch arms, fewer and larger updates
 # per frame, spend 0.6x and 0.45x the default's update time per frame. Arms that are
-# clearly worse after 5 seeds stop there.
+# clearly worse after 5 seeds stop there. The screen ran on the one-step default of its day,
+# which loss.n_steps=1 below pins: `default` is that config (the default since has 5-step
+# returns, the n_step_5 arm, from this screen), and every arm reproduces as it ran.
 seeds: 10
 reference: default
-overrides: [train.stop_when=circling]
+overrides: [train.stop_when=circling, loss.n_steps=1]
 arms:
   default: []
   n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)
@@ -22,7 +24,8 @@ arms:
   tau_0.05: [loss.tau=0.05]                              # faster soft target updates
   batch_1024_updates_8: {overrides: [replay_buffer.batch_size=1024, optim.updates_per_batch=8], seeds: 5}
   n_step_3_anneal_25k: [loss.n_steps=3, exploration.annealing_frames=25000]
-# Second round: n-step 5, the best single change, with one more change at a time.
+# Second round: n-step 5, the best single change, with one more change at a time (compare
+# them with n_step_5: study.arms=[n_step_5,...] makes the first arm the reference).
   n_step_5_perlin: [loss.n_steps=5, exploration=perlin, exploration.episodes=3]   # Perlin-noise omegas
   n_step_5_inverse_cap2_floor: [loss.n_steps=5, reward=inverse_cap2_floor]        # the report's final reward
   n_step_5_tau_0.05: [loss.n_steps=5, loss.tau=0.05]

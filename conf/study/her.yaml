@@ -5,10 +5,11 @@
 # of the 3 m evaluation circle beside it. The fixed 3 m task with the goal in the
 # observation asks whether HER still helps, or costs, where its relabelling has little to
 # do. The arms name their groups, not the presets: dense_her is experiment=goal_her, dense
-# is experiment=goal_dense. Budget: 200k frames, the one measured (README).
+# is experiment=goal_dense. Budget: 200k frames, the one measured (README). One-step returns
+# in every arm: hindsight replay relabels one-step transitions, so n-step would confound it.
 seeds: 10
 reference: sparse_her
-overrides: [collector.total_frames=200000]
+overrides: [collector.total_frames=200000, loss.n_steps=1]
 arms:
   sparse_her: [goal=random, reward=sparse_band, replay_buffer=her]
   sparse: [goal=random, reward=sparse_band, replay_buffer=uniform]

@@ -83,7 +83,8 @@ def test_a_run_stores_n_step_transitions():
 
 
 def test_one_step_builds_nothing_and_bad_settings_name_their_key():
-    assert build_n_step(compose_config([])) is None
+    assert build_n_step(compose_config(["loss.n_steps=1"])) is None
+    assert build_n_step(compose_config([])) is not None  # the default: 5-step returns
     with pytest.raises(ConfigError, match=r"loss\.n_steps"):
         build_n_step(compose_config(["loss.n_steps=3", "replay_buffer=her", "goal=random"]))
     # Multi-worker batches stack their workers' batches in worker order: rows stay robots.

@@ -17,7 +17,8 @@ EVAL = ["eval.steps=60", "eval.window_start=20"]
 @pytest.fixture(scope="module")
 def goal_run(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("goal_run") / "job"
-    args = [*TINY_RUN, "goal=random", "reward=sparse_band", "replay_buffer=her", "logger=none"]
+    args = [*TINY_RUN, "goal=random", "reward=sparse_band", "replay_buffer=her", "loss.n_steps=1",
+            "logger=none"]
     result = run_module("circle_agent.train", [*args, f"hydra.run.dir={run_dir}"], REPO_ROOT)
     assert result.returncode == 0, result.stderr[-3000:]
     return run_dir

@@ -11,12 +11,12 @@ from tests.conftest import compose_config
 
 pytestmark = pytest.mark.slow  # a real training run to circling
 
-SEED = 4
+SEED = 0
 FRAME_BUDGET = 150_000
-"""Seed 4 of the default config first circles after 50,176 frames on this machine with
-the pinned packages (BENCHMARKS.md; seeds 0-9 need 50k-95k, and seed 4 is the quickest,
-which keeps CI short); the run stops at that evaluation. The budget leaves room for
-floating-point differences on another CPU."""
+"""Seed 0 of the default config (5-step returns) first circles after 40,192 frames on this
+machine with the pinned packages (BENCHMARKS.md; seeds 0-9 need 40k-75k, and seed 0 is one
+of the two quickest, which keeps CI short); the run stops at that evaluation. The budget
+leaves room for floating-point differences on another CPU."""
 
 
 def test_default_config_reaches_circling_within_the_budget(tmp_path):

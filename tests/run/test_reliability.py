@@ -180,11 +180,11 @@ def test_non_finite_loss_stops_with_the_last_good_state(tmp_path, monkeypatch):
         rows["next", "reward"] = torch.full_like(rows["next", "reward"], float("nan"))
         return rows
 
-    monkeypatch.setattr(replay_module, "transitions", poisoned)
+    monkeypatch.setattr(replay_module, "transitions", poisoned)  # the one-step transitions
     with pytest.raises(NonFiniteError, match=r"the loss is NaN or infinite at \d+ frames"):
-        train(short_cfg(), tmp_path)
+        train(short_cfg("loss.n_steps=1"), tmp_path)
     newest = RunCheckpoints(tmp_path).step_files()[0]
-    q_network = q_network_for(short_cfg())
+    q_network = q_network_for(short_cfg("loss.n_steps=1"))
     Checkpoint(q_network=q_network).load(newest, components=["q_network"])
     assert all(torch.isfinite(p).all() for p in q_network.parameters())
 
