@@ -118,10 +118,11 @@ def test_positions_arms_see_positions_only():
 def test_command_line_caps_seeds_selects_arms_and_passes_the_rest_on():
     study, options = parse_command_line(
         load_study("ablation"),
-        ["study.seeds=2", "study.arms=[one_robot,dqn]", "collector=sync", "hydra/launcher=joblib"],
+        ["study.seeds=2", "study.arms=[dqn,one_robot]", "collector=sync", "hydra/launcher=joblib"],
     )
-    assert [(arm.name, arm.seeds) for arm in study.arms] == [("one_robot", 2), ("dqn", 2)]
-    assert study.reference == "one_robot"  # default is not selected: the first arm
+    # The arms named, in the order named (the file has one_robot first).
+    assert [(arm.name, arm.seeds) for arm in study.arms] == [("dqn", 2), ("one_robot", 2)]
+    assert study.reference == "dqn"  # default is not selected: the first arm
     assert options.dir == Path("outputs/studies/ablation")
     assert (options.training, options.hydra) == (["collector=sync"], ["hydra/launcher=joblib"])
     job = spec.job_overrides(load_study("ablation_add").arm("robots_32"), options)

@@ -193,7 +193,7 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
             missing = [name for name in names if name not in {a.name for a in study.arms}]
             if missing:
                 raise StudyError(f"study.arms: no arm {missing[0]!r} in {study.path}")
-            options.arms = names
+            options.arms = list(dict.fromkeys(names))
         else:
             raise StudyError(f"unknown option {key} (study.dir, study.seeds, study.arms, "
                              "study.reps, study.launch)")
@@ -205,7 +205,8 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
         else:
             options.training.append(text)
     _single_values(options.training, "command line")
-    arms = [a for a in study.arms if options.arms is None or a.name in options.arms]
+    # The arms named, in the order named (they run, and are tabled, in that order).
+    arms = list(study.arms) if options.arms is None else [study.arm(n) for n in options.arms]
     if options.seeds is not None:
         arms = [Arm(a.name, a.overrides, min(a.seeds, options.seeds)) for a in arms]
     reference = study.reference
