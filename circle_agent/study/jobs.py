@@ -91,7 +91,7 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
         return {prefix: node}
     flat: dict[str, Any] = {}
     for key, value in node.items():
-        flat.update(_flat(value, f"{prefix}{key}" if not prefix else f"{prefix}.{key}"))
+        flat.update(_flat(value, f"{prefix}.{key}" if prefix else str(key)))
     return flat
 
 
