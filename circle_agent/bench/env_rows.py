@@ -48,8 +48,11 @@ def raw_mujoco_batched(cfg: DictConfig, steps: int) -> Callable[[], int]:
     model, the same substeps: the physics floor of rows 4b and 5 (frames are robot steps).
 
     The model is the one the training env builds; the robots drive with the
-    wheel speeds of one control step (omega 0.1), held.
+    wheel speeds of one control step (omega 0.1), held. One robot trains on the
+    single-robot model (``DMControlWrapper``), whose floor is row 2's.
     """
+    if cfg.env.num_robots == 1:
+        return raw_mujoco(cfg, steps)
     robots = make_task(cfg).make_env().base_env.robots
     robots.reset()
     robots.step(np.full(robots.num_robots, 0.1))
