@@ -129,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
 def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> int:
     repeats, steps = options["repeats"], options["steps"]
     robots = cfg.env.num_robots
+    fleet = f"{robots} robot" + ("" if robots == 1 else "s")
 
     rows: list[tuple[str, str, float]] = []
     results: dict[str, float] = {}
@@ -156,7 +157,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
             timed(raw_mujoco(cfg, steps)),
         ),
         "mujoco_floor_batched_sps": (
-            f"2b raw mj_step, {robots} robots",
+            f"2b raw mj_step, {fleet}",
             "frames/s",
             timed(raw_mujoco_batched(cfg, max(steps // robots, 50))),
         ),
@@ -171,7 +172,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
             timed(rollout_rate(make_task(single).make_env(), steps)),
         ),
         "make_env_fps": (
-            f"4b make_env, {robots} robots, rollout",
+            f"4b make_env, {fleet}, rollout",
             "frames/s",
             timed(rollout_rate(task.make_env(), max(steps // robots, 50))),
         ),
