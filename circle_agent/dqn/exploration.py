@@ -33,6 +33,7 @@ import torch
 from omegaconf import MISSING, DictConfig
 
 from circle_agent.common.options import ConfigError, Option, OptionGroup, require
+from circle_agent.dqn.keys import EPSILON_KEY
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
@@ -44,9 +45,6 @@ if TYPE_CHECKING:
         FrameEGreedyModule,
         PerlinWalk,
     )
-
-EPSILON_KEY = "epsilon"
-"""Where the episode-driven modules record the epsilon they applied."""
 
 _MODULES = ("episode_epsilon", "FrameEGreedyModule", "EpisodeEGreedyModule", "PerlinWalk")
 

@@ -59,7 +59,7 @@ from torchrl.data import (
 )
 
 from circle_agent.dqn.her_episodes import RobotEpisodes, goal_steps
-from circle_agent.dqn.replay_buffer import TRANSITION_KEYS
+from circle_agent.dqn.keys import TRANSITION_KEYS
 
 RELABELLED_KEY = "relabelled"
 """Set in each sampled row whose goal, reward and observations were relabelled."""

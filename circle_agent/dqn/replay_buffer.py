@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import DictConfig
 
 from circle_agent.common.options import ConfigError, Option, OptionGroup, require
+from circle_agent.dqn.keys import TRANSITION_KEYS
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
@@ -24,16 +25,6 @@ if TYPE_CHECKING:
     from torchrl.data.replay_buffers.samplers import Sampler
 
     from circle_agent.dqn.n_step import NStepTransitions
-
-TRANSITION_KEYS = (
-    "observation",
-    "action",
-    ("next", "observation"),
-    ("next", "reward"),
-    ("next", "done"),
-    ("next", "terminated"),
-)
-"""What DQN needs of a step; the rest of the collected data is not stored."""
 
 PRIORITY_KEY = "td_error"
 """Where ``DQNLoss`` writes each sample's (squared) TD error."""
@@ -171,7 +162,6 @@ def _prioritized(rb_cfg: DictConfig, num_envs: int, goals: Any) -> TensorDictRep
 
 
 def _hindsight(rb_cfg: DictConfig, num_envs: int, goals: Any) -> Any:
-    # Imported here: her.py imports TRANSITION_KEYS from this module.
     from circle_agent.dqn.her import HindsightReplayBuffer
 
     if goals is None:

@@ -24,7 +24,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from circle_agent.common.options import require
-from circle_agent.dqn.exploration import EPSILON_KEY
+from circle_agent.dqn.keys import EPSILON_KEY
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase

@@ -29,17 +29,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig
-from omegaconf.errors import OmegaConfBaseException
 
 from circle_agent.common.options import Option, OptionGroup, require
 from circle_agent.dqn.agent import Agent
-from circle_agent.dqn.network import make_q_network
 from circle_agent.run.storage import StorageError, publish, write_text
-from circle_agent.tasks.registry import make_task
 
 if TYPE_CHECKING:  # torchrl is imported when a checkpoint is made or read
     from torchrl.checkpoint import Checkpoint
-    from torchrl.modules import QValueActor
 
 log = logging.getLogger(__name__)
 
@@ -185,7 +181,7 @@ class RunCheckpoints:
             try:
                 checkpoint.load(path, components=components)
             except _read_errors() as error:
-                log.warning("skipping unreadable checkpoint %s (%s)", path, _reason(error))
+                log.warning("skipping unreadable checkpoint %s (%s)", path, error_reason(error))
                 continue
             return path
         raise CheckpointLoadError(f"{self.directory}: no readable checkpoint to resume from")
@@ -207,7 +203,7 @@ def _frames_of(path: Path) -> int:
         return -1
 
 
-def _reason(error: BaseException) -> str:
+def error_reason(error: BaseException) -> str:
     """The informative line of a load error (a shape mismatch names both shapes)."""
     lines = [line.strip() for line in str(error).splitlines() if line.strip()]
     for line in lines:
@@ -231,59 +227,13 @@ def resolve_checkpoint(path: str | Path) -> Path:
     return path
 
 
-def _load(path: Path, **components: Any) -> None:
+def load_components(path: Path, **components: Any) -> None:
+    """Load the named components of the checkpoint at ``path`` into the objects given."""
     from torchrl.checkpoint import Checkpoint
 
     try:
         Checkpoint(**components).load(path, components=list(components))
     except _read_errors() as error:
         raise CheckpointLoadError(
-            f"{path}: not a readable checkpoint ({_reason(error)})"
+            f"{path}: not a readable checkpoint ({error_reason(error)})"
         ) from error
-
-
-def read_config(path: str | Path) -> DictConfig:
-    """The resolved, typed config stored in a checkpoint."""
-    # Imported here: run/config.py imports this module for its config group.
-    from circle_agent.run.config import from_container
-
-    path = resolve_checkpoint(path)
-    config: dict[str, Any] = {}
-    _load(path, config=config)
-    try:
-        return from_container(config)
-    except (ValueError, KeyError, OmegaConfBaseException) as error:
-        raise CheckpointLoadError(f"{path}: its config does not fit ({_reason(error)})") from None
-
-
-def read_progress(path: str | Path) -> dict[str, Any]:
-    """The ``progress`` component of a checkpoint (frames, counters, evaluation history)."""
-    progress: dict[str, Any] = {}
-    _load(resolve_checkpoint(path), progress=progress)
-    return progress
-
-
-def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValueActor, DictConfig]:
-    """The greedy policy of a checkpoint (a run dir means its ``best.pt``) and its config.
-
-    ``cfg`` (default: the checkpoint's own) decides the network's shape; a
-    checkpoint that does not fit it raises :class:`CheckpointLoadError`
-    naming both shapes.
-
-    The policy is a TensorDict module that reads ``observation`` and writes
-    ``action`` for the task's env. A goal-conditioned policy (``goal=random``)
-    takes the goal in its observation: the env of a config with another
-    ``goal.radius`` and ``goal.center`` commands that circle::
-
-        cfg = OmegaConf.merge(read_config(run), {"goal": {"radius": 2, "center": [1, -1]}})
-        policy, cfg = load_policy("outputs/2026-12-12/10-00-00", cfg)
-        env = make_task(cfg).make_env(evaluation=True)
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = env.rollout(2000, policy)
-    """
-    path = resolve_checkpoint(path)
-    cfg = read_config(path) if cfg is None else cfg
-    task = make_task(cfg)
-    q_network = make_q_network(cfg.network, task.observation_size, task.n_actions)
-    _load(path, q_network=q_network)
-    return q_network.eval(), cfg

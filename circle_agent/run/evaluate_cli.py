@@ -31,12 +31,8 @@ from omegaconf.errors import OmegaConfBaseException
 
 from circle_agent.dqn.network import q_value_actor, q_value_net
 from circle_agent.reporting.video import save_video
-from circle_agent.run.checkpoint import (
-    CheckpointLoadError,
-    load_policy,
-    read_config,
-    resolve_checkpoint,
-)
+from circle_agent.run.checkpoint import CheckpointLoadError, resolve_checkpoint
+from circle_agent.run.checkpoint_reader import load_policy, read_config
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
 from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task

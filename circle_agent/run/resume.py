@@ -16,13 +16,8 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 
-from circle_agent.run.checkpoint import (
-    CHECKPOINT_DIR,
-    CheckpointLoadError,
-    RunCheckpoints,
-    read_config,
-    read_progress,
-)
+from circle_agent.run.checkpoint import CHECKPOINT_DIR, CheckpointLoadError, RunCheckpoints
+from circle_agent.run.checkpoint_reader import read_config, read_progress
 
 BUDGET_OVERRIDES = ("collector.total_frames", "train.stop_when")
 """The keys a resume may change: how long the run goes on, nothing of how it learns."""

@@ -15,7 +15,7 @@ from circle_agent.dqn.replay_buffer import (
     transitions,
     update_priorities,
 )
-from circle_agent.run.checkpoint import load_policy
+from circle_agent.run.checkpoint_reader import load_policy
 from circle_agent.run.trainer import train
 from tests.conftest import (
     REPO_ROOT,

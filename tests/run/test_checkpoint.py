@@ -7,12 +7,8 @@ import torch
 from tensordict import TensorDict
 
 from circle_agent import load_policy
-from circle_agent.run.checkpoint import (
-    BEST,
-    CHECKPOINT_DIR,
-    CheckpointLoadError,
-    read_config,
-)
+from circle_agent.run.checkpoint import BEST, CHECKPOINT_DIR, CheckpointLoadError
+from circle_agent.run.checkpoint_reader import read_config
 from tests.conftest import agent_for, checkpoint_for, compose_config, env_for, exploration_for
 
 

@@ -13,7 +13,8 @@ from omegaconf import OmegaConf
 
 from circle_agent.dqn.collector import collected_frames
 from circle_agent.dqn.exploration import make_exploration_policy
-from circle_agent.run.checkpoint import RunCheckpoints, read_config
+from circle_agent.run.checkpoint import RunCheckpoints
+from circle_agent.run.checkpoint_reader import read_config
 from circle_agent.run.lock import LOCK_FILE
 from circle_agent.run.resume import Resume, ResumeError, check_overrides, prepare_resume
 from circle_agent.run.trainer import train
