@@ -43,7 +43,7 @@ HYDRA_APPS = {
 }
 HELP_MAINS = {
     "circle_agent.evaluate": "circle_agent.run.evaluate_cli",
-    "circle_agent.report": "circle_agent.reporting.dashboard",
+    "circle_agent.report": "circle_agent.report",
     "circle_agent.bench": "circle_agent.bench.__main__",
     "circle_agent.study.markdown": "circle_agent.study.markdown",
 }

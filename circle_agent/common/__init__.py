@@ -1,1 +1,2 @@
-"""What every wing shares: config errors and the option registries of the config groups."""
+"""Leaves every wing shares: config options and errors, signal handling, the run dir's
+``scalars.csv``, drawing primitives and Perlin noise."""

@@ -13,8 +13,8 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule
 
+from circle_agent.common.perlin import PerlinNoise
 from circle_agent.dqn.keys import EPSILON_KEY
-from circle_agent.noise import PerlinNoise
 from circle_agent.tasks.transforms import EPISODE_KEY
 
 

@@ -16,6 +16,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from circle_agent.maze.config import register
 from circle_agent.maze.pictures import plot_state_values
 from circle_agent.maze.tabular import learn_q_table
 from circle_agent.run.cli import hydra_entry_point, run_by_name, task_started
@@ -23,6 +24,8 @@ from circle_agent.run.config import CONF_DIR, to_container
 from circle_agent.run.loggers import close_logger, log_images, make_logger
 from circle_agent.tasks.maze.layouts import make_layout
 from circle_agent.tasks.maze.pictures import plot_q_table
+
+register()
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="maze")

@@ -31,7 +31,7 @@ class MazeAppConfig:
 
 def register() -> None:
     """Store the root schema as ``maze_schema`` and ``schema/maze/maze``
-    (``run/config.py`` calls this with the other registrations)."""
+    (the app's ``__main__`` calls this before Hydra composes)."""
     store = ConfigStore.instance()
     store.store(name="maze_schema", node=MazeAppConfig)
     store.store(group="schema/maze", name="maze", node=MazeConfig)

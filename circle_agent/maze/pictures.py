@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from matplotlib.patheffects import withStroke
 
-from circle_agent.reporting.plots import plt, save_figure
+from circle_agent.common.plots import plt, save_figure
 from circle_agent.tasks.maze.layouts import MazeLayout
 
 

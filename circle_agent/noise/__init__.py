@@ -1,5 +1,6 @@
-"""Perlin noise (``perlin.py``) and the talk's pictures of it (``pictures.py``)."""
+"""The talk's Perlin noise pictures (``python -m circle_agent.noise``); the noise itself
+is ``common/perlin.py``, which exploration uses too."""
 
-from circle_agent.noise.perlin import PerlinNoise, fade
+from circle_agent.common.perlin import PerlinNoise, fade
 
 __all__ = ["PerlinNoise", "fade"]

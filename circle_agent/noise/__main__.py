@@ -17,10 +17,12 @@ from omegaconf import DictConfig
 
 from circle_agent.common.options import ConfigError
 from circle_agent.noise import pictures
-from circle_agent.noise.config import check_noise
+from circle_agent.noise.config import check_noise, register
 from circle_agent.run.cli import hydra_entry_point, run_by_name, task_started
 from circle_agent.run.config import CONF_DIR, to_container
 from circle_agent.run.loggers import close_logger, log_images, make_logger
+
+register()
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="noise")

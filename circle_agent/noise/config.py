@@ -47,5 +47,5 @@ def check_noise(cfg: DictConfig) -> None:
 
 def register() -> None:
     """Store the root schema as ``noise_schema`` (the logger group is the training's;
-    ``run/config.py`` calls this with the other registrations)."""
+    the app's ``__main__`` calls this before Hydra composes)."""
     ConfigStore.instance().store(name="noise_schema", node=NoiseConfig)

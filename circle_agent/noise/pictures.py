@@ -10,8 +10,8 @@ import numpy as np
 import torch
 from matplotlib.animation import FuncAnimation, PillowWriter
 
-from circle_agent.noise.perlin import PerlinNoise
-from circle_agent.reporting.plots import plt, save_figure
+from circle_agent.common.perlin import PerlinNoise
+from circle_agent.common.plots import plt, save_figure
 
 
 def plot_noise_vs_random(seed: int, path: Path, octaves: int = 1, length: float = 10.0) -> Path:

@@ -1,1 +1,1 @@
-"""Pictures and reports: drawing primitives, run figures, policy maps, video, dashboard."""
+"""Pictures and reports: run figures, policy maps, video, statistics, the dashboard."""

@@ -134,7 +134,7 @@ class RunFigures:
 
     def _policy_map(self, q_network, name: str, when: str) -> Path | None:
         """The map of the task's greedy action values; ``None`` for a task without one."""
-        from circle_agent.reporting.plots import plot_policy_map
+        from circle_agent.common.plots import plot_policy_map
         from circle_agent.reporting.policy_maps import policy_map
 
         figures = self.figures
@@ -162,7 +162,7 @@ class RunFigures:
 
     def final(self, q_network, last_eval: Evaluation | None) -> dict[str, Path]:
         """All end-of-run figures; returns ``{wandb image name: path}``."""
-        from circle_agent.reporting.plots import (
+        from circle_agent.common.plots import (
             plot_episode_returns,
             plot_epsilon_per_episode,
             plot_reward_profile,

@@ -26,8 +26,6 @@ from circle_agent.dqn.collector import COLLECTORS, CollectorConfig
 from circle_agent.dqn.exploration import EXPLORATIONS, ExplorationConfig
 from circle_agent.dqn.network import NETWORKS, NetworkConfig
 from circle_agent.dqn.replay_buffer import REPLAY_BUFFERS, ReplayBufferConfig
-from circle_agent.maze.config import register as register_maze_app
-from circle_agent.noise.config import register as register_noise_app
 from circle_agent.reporting.run_figures import FiguresConfig, check_figures
 from circle_agent.run.checkpoint import CHECKPOINTS, CheckpointConfig
 from circle_agent.run.loggers import LOGGERS, LoggerConfig
@@ -105,12 +103,11 @@ def register_group(store: ConfigStore, group: OptionGroup) -> None:
 
 
 def register_configs() -> None:
-    """Register the root schemas (training, the noise and maze talks) and every group
-    schema with Hydra (idempotent)."""
+    """Register the training's root schema and every group schema with Hydra
+    (idempotent; the talks' apps register their own roots, ``maze/config.py`` and
+    ``noise/config.py``)."""
     store = ConfigStore.instance()
     store.store(name="config_schema", node=Config)
-    register_maze_app()
-    register_noise_app()
     for group in GROUPS:
         register_group(store, group)
 

@@ -23,10 +23,10 @@ from typing import Any
 
 import yaml
 
+from circle_agent.common.scalars import SCALARS_CSV, read_scalars
 from circle_agent.study.spec import DISPLAY_ONLY, StudyError, parse_overrides
 
 SUMMARY = "summary.json"
-SCALARS = "scalars.csv"
 OVERRIDES = Path(".hydra") / "overrides.yaml"
 CONFIG = Path(".hydra") / "config.yaml"
 SUMMARY_KEYS = {
@@ -199,18 +199,10 @@ def set_aside(path: Path) -> Path:
 
 
 def read_series(path: Path, names: set[str]) -> dict[str, list[tuple[int, float]]]:
-    """``{name: [(step, value), ...]}`` of the named scalars in a job's ``scalars.csv``
-    (``step,name,value`` rows); empty when the file is missing or unreadable.
-
-    A reader of its own: the training app's (``circle_agent.loggers``) imports
-    torchrl, which a study process has no use for.
-    """
-    series: dict[str, list[tuple[int, float]]] = {name: [] for name in names}
+    """``{name: [(step, value), ...]}`` of the named scalars in a job's ``scalars.csv``;
+    a row that does not parse is skipped, a missing or unreadable file gives empty lists."""
     try:
-        with (path / SCALARS).open(newline="") as file:
-            for row in csv.DictReader(file):
-                if row.get("name") in names:
-                    series[row["name"]].append((int(row["step"]), float(row["value"])))
-    except (OSError, ValueError, TypeError, KeyError, csv.Error):
-        return {name: [] for name in names}
-    return series
+        series = read_scalars(path / SCALARS_CSV, bad_rows=[])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        series = {}
+    return {name: series.get(name, []) for name in names}

@@ -223,7 +223,7 @@ def test_replay_buffer_goes_into_the_checkpoint_when_asked(tmp_path):
 @pytest.mark.parametrize("collector", ["sync", "async"])
 def test_logged_epsilon_follows_the_episodes_whichever_process_collects(tmp_path, collector):
     """Episode-driven epsilon is computed where the robots drive; the learner logs it."""
-    from circle_agent.run.loggers import SCALARS_CSV, read_scalars
+    from circle_agent.common.scalars import SCALARS_CSV, read_scalars
 
     cfg = compose_config(
         [

@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from circle_agent.reporting.dashboard import main as report
-from circle_agent.run.loggers import SCALARS_CSV, append_scalars
+from circle_agent.common.scalars import SCALARS_CSV, append_scalars
+from circle_agent.report import main as report
 
 FINAL = {"return": 10.0, "radius_error": 0.2, "center_offset": 0.1, "laps": 1.5, "circling": True}
 
@@ -59,3 +59,16 @@ def test_only_damaged_jobs_is_one_line_and_exit_2(tmp_path, capsys):
     assert report([str(tmp_path)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "summary.json" in lines[0] and lines[0].startswith("error: ")
+
+
+def test_a_study_reads_the_rows_before_a_half_written_scalars_line(tmp_path):
+    from circle_agent.study.jobs import read_series
+
+    make_job(tmp_path, 0, 0.5)
+    with (tmp_path / SCALARS_CSV).open("a") as file:
+        file.write("960,eval/radius_er")  # a run killed mid-write
+    assert read_series(tmp_path, {"eval/radius_error", "train/episodes"}) == {
+        "eval/radius_error": [(320, 320.5), (640, 640.5)],
+        "train/episodes": [],
+    }
+    assert read_series(tmp_path / "missing", {"eval/radius_error"}) == {"eval/radius_error": []}

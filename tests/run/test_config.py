@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import pytest
@@ -148,6 +149,7 @@ def test_saved_config_round_trips_with_its_schemas():
     [("maze", ["maze=1d"]), ("maze", ["maze=2d", "maze.targets=[[0,4],[2,0]]"]), ("noise", [])],
 )
 def test_the_other_entry_points_configs_compose(config, overrides):
+    importlib.import_module(f"circle_agent.{config}.__main__")  # registers its root schema
     with initialize_config_dir(str(CONF_DIR), version_base=None):
         cfg = compose(config, overrides=overrides)
     assert cfg.logger.kind == "wandb"  # pictures go to an offline wandb run by default

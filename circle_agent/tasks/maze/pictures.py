@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from circle_agent.reporting.plots import plt, save_figure
+from circle_agent.common.plots import plt, save_figure
 from circle_agent.tasks.maze.layouts import MazeLayout
 
 

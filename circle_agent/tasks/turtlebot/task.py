@@ -173,7 +173,7 @@ class TurtleBotTask(Task):
     def evaluation_figure(
         self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
     ) -> Path:
-        from circle_agent.reporting.plots import plot_trajectory  # matplotlib: when drawn
+        from circle_agent.common.plots import plot_trajectory  # matplotlib: when drawn
 
         goals = self.goals.goal[None] if evaluation.goals is None else evaluation.goals
         # The first commanded circle, and each one switched to.
@@ -235,7 +235,7 @@ class TurtleBotTask(Task):
 
     def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path:
         """Each held-out evaluation's path beside the circle it was commanded."""
-        from circle_agent.reporting.plots import plot_commanded_circles  # matplotlib
+        from circle_agent.common.plots import plot_commanded_circles  # matplotlib
 
         paths = {
             name: (

@@ -1,4 +1,5 @@
-"""Figures written into run directories. Arrays in, PNG files out.
+"""Drawing primitives: arrays in, PNG files out (run figures, the tasks' pictures,
+the dashboard, the talks).
 
 Uses Matplotlib's non-interactive Agg backend, so nothing needs a display.
 """
