@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
 
 from tests.conftest import REPO_ROOT, TINY_RUN, run_module
+
+PROCESS_WALL_S = "process_wall_s.txt"
+"""Beside the fixture's run dir: the training process's wall time, start to exit."""
 
 
 def wandb_runs(run_dir: Path) -> list[Path]:
@@ -17,7 +21,9 @@ def wandb_runs(run_dir: Path) -> list[Path]:
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("run") / "job"
+    started = time.perf_counter()
     result = run_module("circle_agent.train", [*TINY_RUN, f"hydra.run.dir={run_dir}"], REPO_ROOT)
+    (run_dir.parent / PROCESS_WALL_S).write_text(f"{time.perf_counter() - started}\n")
     assert result.returncode == 0, result.stderr[-3000:]
     return run_dir
 
@@ -41,7 +47,10 @@ def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
     split = summary["time_split_s"]
     assert min(split[part] for part in ("updates", "evaluation_rollouts", "figures")) > 0
     assert split["other"] >= 0
-    assert summary["wall_time_s"] <= sum(split.values()) <= summary["wall_time_s"] + 5
+    # From the trainer's start to its summary: at least the run's clock (which stops at the
+    # last batch, before the end's checkpoint and figures), at most the whole process.
+    process_wall_s = float((trained_run.parent / PROCESS_WALL_S).read_text())
+    assert summary["wall_time_s"] <= sum(split.values()) <= process_wall_s
     # From the process's start: Python's imports (torch at least) before the run's own clock.
     assert summary["process_to_first_batch_s"] > summary["startup_s"] > 0
     assert (trained_run / ".hydra" / "config.yaml").is_file()
