@@ -1,9 +1,10 @@
 # Add one in: the report's setup, and each of the default config's changes added to it
 # alone (python -m circle_agent.study ablation_add). experiment=report keeps the default's
 # position_scale (3 m, the radius); the base here puts back the arena's 10 so that the
-# position_scale_3 arm is a change.
+# position_scale_3 arm is a change. Runs stop at their first circling evaluation, as in
+# the leave-one-out.
 seeds: 5
-overrides: [experiment=report, env.position_scale=10]
+overrides: [experiment=report, env.position_scale=10, train.stop_when=circling]
 arms:
   report: []
   obs_xy_heading: [env.obs=xy_heading]
