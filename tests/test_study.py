@@ -356,6 +356,70 @@ def test_a_job_made_before_a_default_changed_is_refused(finished_study, tmp_path
     assert result.returncode == 0, result.stderr
 
 
+def test_rows_of_an_earlier_results_csv_stand_in_for_their_jobs(finished_study, tmp_path):
+    # A later sitting keeps only results.csv (outputs/ are gone): its rows count, and only
+    # the seeds without a row run.
+    kept = tmp_path / "kept.csv"
+    lines = (finished_study[0] / "results.csv").read_text().splitlines(keepends=True)
+    assert lines[0].rstrip().endswith(",config_digest") and len(lines) == 3
+    kept.write_text(lines[0] + lines[1])  # the default arm's row alone
+    study_dir = tmp_path / "again"
+    result = run_study(
+        "ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY, f"study.reuse={kept}"
+    )
+    assert result.returncode == 0, result.stderr
+    assert f"0 finished earlier (skipped), 1 kept from {kept}, 1 to run" in result.stdout
+    assert "obs_xy: running seeds 0" in result.stdout and "default: running" not in result.stdout
+    assert not (study_dir / "default").exists()
+    assert _rows(study_dir)[0] == _rows(finished_study[0])[0]  # the row as it was read
+    assert _rows(study_dir)[1]["config_digest"] == _rows(finished_study[0])[1]["config_digest"]
+    summary = json.loads((study_dir / "summary.json").read_text())
+    assert summary["arms"]["default"]["n"] == 1 and "stop_when" in summary
+    assert set(summary["probability_of_improvement"]["frames_to_circling"]) == {"obs_xy"}
+
+
+def test_a_kept_row_of_another_config_is_refused(finished_study, tmp_path):
+    study_dir = tmp_path / "again"
+    result = run_study(
+        "ablation", f"study.dir={study_dir}", *TWO_ARMS, *TINY, "optim.lr=0.001",
+        f"study.reuse={finished_study[0] / 'results.csv'}",
+    )
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert "the row of default seed 0 was made with another config" in result.stderr
+    assert not study_dir.exists()
+
+
+def test_config_digest_ignores_the_seed_and_sees_any_other_key():
+    from circle_agent.study.jobs import config_digest
+
+    config = {"seed": 0, "loss": {"gamma": 0.97}, "train": {"progress_bar": True}}
+    same = {"seed": 7, "loss": {"gamma": 0.97}, "train": {"progress_bar": False}}
+    assert config_digest(config) == config_digest(same)
+    assert config_digest(config) != config_digest({**config, "loss": {"gamma": 0.99}})
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("arm,seed\ndefault,0\n", "has no column 'circled'"),
+        ("{header}\ndefault,zero{rest}\n", ":2: seed is 'zero', not a number"),
+        ("{header}\ndefault,0,maybe{rest}\n", ":2: circled is 'maybe', not True or False"),
+    ],
+)
+def test_a_bad_kept_results_csv_is_a_one_line_error(tmp_path, text, message):
+    from circle_agent.study.results import COLUMNS, read_kept_rows
+
+    path = tmp_path / "kept.csv"
+    rest = "," * (len(COLUMNS) - 3) + "abc"
+    path.write_text(text.format(header=",".join(COLUMNS), rest=rest))
+    with pytest.raises(StudyError, match=message) as error:
+        read_kept_rows(path)
+    assert "\n" not in str(error.value)
+    with pytest.raises(StudyError, match="cannot read"):
+        read_kept_rows(tmp_path / "nope.csv")
+
+
 def test_a_damaged_summary_is_named_without_a_traceback(finished_study, tmp_path):
     study_dir = _copy(finished_study, tmp_path)
     (study_dir / "obs_xy" / "seed0" / "summary.json").write_text('{"frames": 5')
@@ -399,6 +463,7 @@ def _goal_row(arm: str, seed: int, circled: list[bool], error: float) -> dict:
         "wall_s_to_circling": 1.0, "episodes_to_circling": 1.0, "final_radius_error": 0.1,
         "final_center_offset": 0.1, "circling_rate": 1.0, "budget_frames": 2000,
         "wall_s": 2.0, "episodes": 2.0, **_held_out_columns(held_out),
+        "config_digest": "0123456789abcdef",
     }
 
 

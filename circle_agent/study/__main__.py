@@ -5,7 +5,10 @@
 ``outputs/studies/<STUDY>``), ``study.seeds=N`` (at most N seeds per arm),
 ``study.arms=[a,b]`` (only these arms), ``study.reps=N`` (bootstrap
 replications, default 2000), ``study.launch=false`` (only read the finished
-jobs back). Every other override goes to every training job, e.g.
+jobs back), ``study.reuse=CSV`` (the ``results.csv`` of an earlier run, e.g.
+kept under ``docs/results/``: a seed with a row there and no finished job dir
+here is not run again and its row counts, as long as its arm composes to the
+config the row was made with). Every other override goes to every training job, e.g.
 ``collector.total_frames=2000`` for a smoke run, ``hydra/launcher=joblib`` to
 run an arm's seeds in parallel.
 
@@ -28,7 +31,8 @@ from circle_agent.study.spec import parse_command_line as parse_options
 
 
 def collect(plans: list[ArmPlan]) -> tuple[list[dict], dict[str, list[int]], dict[str, list]]:
-    """The rows of the finished jobs, the unfinished seeds and the finished jobs per arm."""
+    """The rows of the finished jobs and of the kept rows (``study.reuse``), the seeds
+    with neither, and the finished jobs per arm."""
     from circle_agent.study.results import result_row
 
     rows, missing, jobs = [], {}, {}
@@ -38,6 +42,9 @@ def collect(plans: list[ArmPlan]) -> tuple[list[dict], dict[str, list[int]], dic
             if job.finished:
                 rows.append(result_row(plan.arm.name, seed, job))
                 jobs[plan.arm.name].append(job)
+                continue
+            if seed in plan.kept:
+                rows.append(plan.kept[seed])
                 continue
             missing.setdefault(plan.arm.name, []).append(seed)
             if job.state == DAMAGED:
@@ -54,7 +61,9 @@ def report(study: Study, options: Options, plans: list[ArmPlan]) -> Path:
     options.dir.mkdir(parents=True, exist_ok=True)
     print(f"statistics of {len(rows)} finished job(s) ({options.reps} bootstrap reps) ...",
           flush=True)
-    stops = any(stops_at_success(job) for arm_jobs in jobs.values() for job in arm_jobs)
+    stops = any(stops_at_success(job) for arm_jobs in jobs.values() for job in arm_jobs) or any(
+        str(plan.composed["train"]["stop_when"]) != "never" for plan in plans if plan.kept
+    )
     summary = summarise(study, options.dir, rows, missing, options.reps, stops)
     path = write_outputs(options.dir, rows, summary)
     for figure in draw_figures(options.dir, summary, rows, jobs, options.reps):

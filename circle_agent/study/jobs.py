@@ -16,6 +16,7 @@ new one's.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,6 +108,15 @@ def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
         if old[key] != new[key]:
             return f"{key} was {old[key]!r} and is {new[key]!r} now"
     return None
+
+
+def config_digest(composed: dict[str, Any]) -> str:
+    """A short hash of a composed config, ``seed`` and display-only keys aside: equal for
+    the jobs of one arm, and different once a default or an override changes."""
+    flat = {key: value for key, value in _flat(composed).items()
+            if key not in CONFIG_KEYS_IGNORED}
+    text = json.dumps(flat, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _read_yaml(path: Path) -> Any:

@@ -18,7 +18,10 @@ Columns of ``results.csv``:
   policy circles (empty without held-out goals); ``held_out_goals``: each goal
   and whether it circles it (``R1.5_c0_0=1;R2.5_c2_-2=0;...``);
   ``held_out_radius_error``: the mean of the final policy's radius errors about
-  the held-out circles (m).
+  the held-out circles (m);
+- ``config_digest``: a hash of the config the job ran with (its
+  ``.hydra/config.yaml``, ``seed`` aside), so that a later ``study.reuse=`` of
+  this file takes a row only while its arm still composes to that config.
 
 Censoring: a seed that never circled has no time to circling; it is known only
 to be above what the run spent. It is not dropped: for the IQM, its CI and the
@@ -39,14 +42,14 @@ from typing import Any
 
 import numpy as np
 
-from circle_agent.study.jobs import Job, budget_frames, num_robots, read_series
-from circle_agent.study.spec import Study
+from circle_agent.study.jobs import Job, budget_frames, config_digest, num_robots, read_series
+from circle_agent.study.spec import Study, StudyError
 
 COLUMNS = [
     "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
     "episodes_to_circling", "final_radius_error", "final_center_offset", "circling_rate",
     "budget_frames", "wall_s", "episodes", "held_out_circling", "held_out_goals",
-    "held_out_radius_error",
+    "held_out_radius_error", "config_digest",
 ]
 CENSORED = {
     "frames_to_circling": "budget_frames",
@@ -109,6 +112,7 @@ def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:
         "wall_s": float(summary["wall_time_s"]),
         "episodes": summary["episodes"] / num_robots(job),
         **_held_out_columns(summary.get("held_out")),
+        "config_digest": config_digest(job.config),
     }
 
 
@@ -172,6 +176,50 @@ def results_csv(rows: list[dict[str, Any]]) -> str:
     for row in rows:
         writer.writerow({key: "" if row[key] is None else row[key] for key in COLUMNS})
     return out.getvalue()
+
+
+INTEGERS = {"seed", "frames_to_circling", "budget_frames", "held_out_circling"}
+TEXT = {"arm", "held_out_goals", "config_digest"}
+
+
+def _cell(column: str, text: str, where: str) -> Any:
+    if text == "":
+        return None
+    if column in TEXT:
+        return text
+    if column == "circled":
+        if text not in ("True", "False"):
+            raise ValueError(f"{where}: circled is {text!r}, not True or False")
+        return text == "True"
+    try:
+        return int(text) if column in INTEGERS else float(text)
+    except ValueError:
+        raise ValueError(f"{where}: {column} is {text!r}, not a number") from None
+
+
+def read_kept_rows(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    """The rows of a ``results.csv`` written by an earlier run of a study (``study.reuse``),
+    by ``(arm, seed)``, typed as :func:`result_row` makes them."""
+    try:
+        with path.open(newline="") as file:
+            reader = csv.DictReader(file)
+            missing = [column for column in COLUMNS if column not in (reader.fieldnames or [])]
+            if missing:
+                raise StudyError(f"study.reuse: {path} has no column {missing[0]!r}")
+            rows = {}
+            for line, raw in enumerate(reader, start=2):
+                where = f"{path}:{line}"
+                row = {column: _cell(column, raw[column] or "", where) for column in COLUMNS}
+                if row["arm"] is None or row["seed"] is None or not row["config_digest"]:
+                    raise StudyError(f"study.reuse: {where}: arm, seed or config_digest empty")
+                rows[row["arm"], row["seed"]] = row
+    except OSError as error:
+        raise StudyError(f"study.reuse: cannot read {path} ({error.strerror})") from None
+    except (ValueError, csv.Error, UnicodeDecodeError) as error:
+        if isinstance(error, StudyError):
+            raise
+        raise StudyError(f"study.reuse: {error}") from None
+    return rows
 
 
 def censored(rows: list[dict[str, Any]], metric: str) -> np.ndarray:

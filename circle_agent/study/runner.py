@@ -37,9 +37,11 @@ from circle_agent.study.jobs import (
     MISSING,
     Job,
     config_difference,
+    config_digest,
     inspect_job,
     set_aside,
 )
+from circle_agent.study.results import read_kept_rows
 from circle_agent.study.spec import Arm, Options, Study, StudyError, job_overrides
 
 SAFE_PATH = re.compile(r"^[A-Za-z0-9_./-]+$")
@@ -47,16 +49,34 @@ SAFE_PATH = re.compile(r"^[A-Za-z0-9_./-]+$")
 
 @dataclass
 class ArmPlan:
+    """An arm's jobs on disk, and the rows of ``study.reuse`` that stand in for some."""
+
     arm: Arm
     overrides: list[str]
     jobs: dict[int, Job] = field(default_factory=dict)
+    kept: dict[int, dict] = field(default_factory=dict)
+    _composed: dict | None = None
 
     def asked(self, seed: int) -> list[str]:
         return [f"seed={seed}", *self.overrides]
 
     @property
+    def composed(self) -> dict:
+        """The config the arm's jobs compose to now (that of seed 0; seeds differ in
+        ``seed`` alone), composed once."""
+        if self._composed is None:
+            self._composed = composed_config(self.asked(0))
+        return self._composed
+
+    @property
+    def digest(self) -> str:
+        return config_digest(self.composed)
+
+    @property
     def unfinished(self) -> list[int]:
-        return [seed for seed, job in self.jobs.items() if not job.finished]
+        return [
+            seed for seed, job in self.jobs.items() if not job.finished and seed not in self.kept
+        ]
 
 
 def inspect_arms(study: Study, options: Options) -> list[ArmPlan]:
@@ -91,9 +111,8 @@ def mark_stale_configs(plans: list[ArmPlan]) -> None:
         finished = [(seed, job) for seed, job in plan.jobs.items() if job.finished]
         if not finished:
             continue
-        composed = composed_config(plan.asked(finished[0][0]))
         for _, job in finished:
-            if difference := config_difference(job.config, composed):
+            if difference := config_difference(job.config, plan.composed):
                 job.state, job.reason = MISMATCH, f"another config: {difference}"
 
 
@@ -105,6 +124,22 @@ def refuse_mismatches(plans: list[ArmPlan]) -> None:
                     f"{job.path} was made by another command ({job.reason}); not reusing it: "
                     "pass another study.dir=PATH or move that dir away"
                 )
+
+
+def keep_rows(plans: list[ArmPlan], rows: dict[tuple[str, int], dict], source: Path) -> None:
+    """Let the rows of an earlier ``results.csv`` stand in for the jobs that have no
+    finished dir here, if their arm composes to the config they were made with."""
+    for plan in plans:
+        seeds = [seed for seed, job in plan.jobs.items()
+                 if not job.finished and (plan.arm.name, seed) in rows]
+        for seed in seeds:
+            row = rows[plan.arm.name, seed]
+            if row["config_digest"] != plan.digest:
+                raise StudyError(
+                    f"{source}: the row of {plan.arm.name} seed {seed} was made with another "
+                    f"config (digest {row['config_digest']}, now {plan.digest}); not reusing it"
+                )
+            plan.kept[seed] = row
 
 
 def _hydra_value(path: Path) -> str:
@@ -202,10 +237,15 @@ def run_study(study: Study, options: Options) -> tuple[list[ArmPlan], dict[str, 
     if options.launch:
         mark_stale_configs(plans)
     refuse_mismatches(plans)
+    if options.reuse is not None:
+        keep_rows(plans, read_kept_rows(options.reuse), options.reuse)
     total = sum(len(plan.jobs) for plan in plans)
+    kept = sum(len(plan.kept) for plan in plans)
     done = sum(job.finished for plan in plans for job in plan.jobs.values())
     print(f"study {study.name}: {len(plans)} arm(s), {total} job(s) in {options.dir}; "
-          f"{done} finished earlier (skipped), {total - done} to run"
+          f"{done} finished earlier (skipped), "
+          + (f"{kept} kept from {options.reuse}, " if options.reuse is not None else "")
+          + f"{total - done - kept} to run"
           + ("" if options.launch else " (not launched: study.launch=false)"), flush=True)
     failed: dict[str, list[int]] = {}
     if not options.launch:

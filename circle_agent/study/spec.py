@@ -12,7 +12,7 @@ The file::
 
 Arm names are folder names (letters, digits, ``_ . -``). The command line
 ``STUDY [study.dir=PATH] [study.seeds=N] [study.arms=[a,b]] [study.reps=N]
-[study.launch=false] [OVERRIDE ...]``: every other override goes to every
+[study.launch=false] [study.reuse=CSV] [OVERRIDE ...]``: every other override goes to every
 training job, after the study's and the arm's (the last value of a key wins);
 ``hydra.*`` and ``hydra/...`` overrides (a launcher) are passed on too.
 Overrides are parsed with Hydra's own override parser.
@@ -77,6 +77,7 @@ class Options:
     arms: list[str] | None = None
     reps: int = REPS
     launch: bool = True
+    reuse: Path | None = None
     training: list[str] = field(default_factory=list)
     hydra: list[str] = field(default_factory=list)
 
@@ -186,6 +187,8 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
             if not isinstance(value, bool):
                 raise StudyError(f"study.launch must be true or false (got {value!r})")
             options.launch = value
+        elif key == "study.reuse":
+            options.reuse = Path(str(value))
         elif key == "study.arms":
             names = [str(name) for name in (value if isinstance(value, list) else [value])]
             if not names:
@@ -196,7 +199,7 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
             options.arms = list(dict.fromkeys(names))
         else:
             raise StudyError(f"unknown option {key} (study.dir, study.seeds, study.arms, "
-                             "study.reps, study.launch)")
+                             "study.reps, study.launch, study.reuse)")
     for text, override in passed_on:
         if override.is_hydra_override():
             if override.key_or_group in OWNED_KEYS:
