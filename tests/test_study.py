@@ -391,12 +391,21 @@ def test_a_kept_row_of_another_config_is_refused(finished_study, tmp_path):
 
 
 def test_config_digest_ignores_the_seed_and_sees_any_other_key():
-    from circle_agent.study.jobs import config_digest
+    from circle_agent.study.jobs import config_difference, config_digest
 
     config = {"seed": 0, "loss": {"gamma": 0.97}, "train": {"progress_bar": True}}
     same = {"seed": 7, "loss": {"gamma": 0.97}, "train": {"progress_bar": False}}
     assert config_digest(config) == config_digest(same)
     assert config_digest(config) != config_digest({**config, "loss": {"gamma": 0.99}})
+    # A key added later with a null default (an option that is off) changes nothing ...
+    later = {**config, "optim": {"lr_end": None}}
+    assert config_digest(later) == config_digest(config)
+    assert config_difference(config, later) is None
+    # ... until it is set.
+    assert config_digest({**config, "optim": {"lr_end": 0.001}}) != config_digest(config)
+    assert config_difference(config, {**config, "optim": {"lr_end": 0.001}}) == (
+        "optim.lr_end is 0.001 now and absent there"
+    )
 
 
 @pytest.mark.parametrize(

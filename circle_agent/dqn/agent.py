@@ -78,6 +78,30 @@ class OptimConfig:
     updates_per_batch: int = 32
     compile: bool = False
     """``torch.compile`` the loss (forward and backward); pays off in long runs."""
+    lr_end: float | None = None
+    """Decay ``lr`` linearly to this over ``lr_decay_frames`` (null: a constant ``lr``)."""
+    lr_decay_frames: int | None = None
+    """Frames of the decay (null: the run's whole budget, ``collector.total_frames``)."""
+
+
+def scheduled_lr(optim: DictConfig, frames: int, budget: int) -> float:
+    """The learning rate after ``frames`` collected frames: ``optim.lr`` decayed linearly
+    to ``optim.lr_end`` over ``optim.lr_decay_frames`` (or the ``budget``), then held.
+
+    A function of the frames alone, so a resumed run goes on along the same schedule
+    with nothing more to checkpoint. (torch's ``LinearLR`` steps a factor per call and
+    keeps that count as state; the frames are what a run already restores.)
+    """
+    if optim.lr_end is None:
+        return float(optim.lr)
+    span = optim.lr_decay_frames or budget
+    done = min(max(frames, 0) / span, 1.0)
+    return float(optim.lr + (optim.lr_end - optim.lr) * done)
+
+
+def set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
+    for group in optimizer.param_groups:
+        group["lr"] = lr
 
 
 def _check_optim(optim: DictConfig) -> None:
@@ -88,6 +112,12 @@ def _check_optim(optim: DictConfig) -> None:
     require(
         optim.updates_per_batch >= 1, "optim.updates_per_batch", ">= 1", optim.updates_per_batch
     )
+    if optim.lr_end is not None:
+        require(optim.lr_end > 0 and math.isfinite(optim.lr_end), "optim.lr_end", "> 0 or null",
+                optim.lr_end)
+    if optim.lr_decay_frames is not None:
+        require(optim.lr_decay_frames >= 1, "optim.lr_decay_frames", ">= 1 or null",
+                optim.lr_decay_frames)
 
 
 def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:

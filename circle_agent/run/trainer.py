@@ -27,6 +27,7 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
+from circle_agent.dqn.agent import scheduled_lr, set_lr
 from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
 from circle_agent.dqn.network import q_value_net
@@ -294,6 +295,10 @@ class Trainer:
         self.exploration.step(frames)
         # n-step windows fill before they store (a resumed run starts with an empty buffer).
         if progress.frames >= cfg.collector.init_random_frames and len(self.buffer):
+            if cfg.optim.lr_end is not None:
+                lr = scheduled_lr(cfg.optim, progress.frames, self.budget)
+                set_lr(self.agent.optimizer, lr)
+                self.stats.add("train/lr", torch.tensor([lr]))
             with self.times("updates"):
                 for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
                     loss = self.agent.update(batch, on_non_finite=self._on_non_finite)

@@ -96,10 +96,16 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
     return flat
 
 
+def _set_keys(config: Any) -> dict[str, Any]:
+    """The flat keys of a config that have a value: a null key is left out, so a key
+    added later with a null default (an option that is off) changes nothing before it."""
+    return {key: value for key, value in _flat(config).items() if value is not None}
+
+
 def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
     """The first key whose value differs between a job's recorded config and the one
-    its overrides compose to now (``seed`` and display-only keys aside), or None."""
-    old, new = _flat(recorded), _flat(composed)
+    its overrides compose to now (``seed``, display-only and null keys aside), or None."""
+    old, new = _set_keys(recorded), _set_keys(composed)
     for key in sorted((old.keys() | new.keys()) - CONFIG_KEYS_IGNORED):
         if key not in old:
             return f"{key} is {new[key]!r} now and absent there"
@@ -111,9 +117,10 @@ def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
 
 
 def config_digest(composed: dict[str, Any]) -> str:
-    """A short hash of a composed config, ``seed`` and display-only keys aside: equal for
-    the jobs of one arm, and different once a default or an override changes."""
-    flat = {key: value for key, value in _flat(composed).items()
+    """A short hash of a config, ``seed``, display-only and null keys aside (as in
+    :func:`config_difference`): equal for the jobs of one arm, and different once a
+    default or an override changes."""
+    flat = {key: value for key, value in _set_keys(composed).items()
             if key not in CONFIG_KEYS_IGNORED}
     text = json.dumps(flat, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -9,3 +9,5 @@ weight_decay: 0.0
 max_grad_norm: 10.0
 updates_per_batch: 32
 compile: false          # true: torch.compile the loss (compiles once per process, then ~2x faster updates)
+lr_end: null            # e.g. 0.0005: lr decays linearly to it (logged as train/lr) ...
+lr_decay_frames: null   # ... over this many frames (null: collector.total_frames), then stays

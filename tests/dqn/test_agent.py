@@ -152,3 +152,36 @@ def test_compiled_updates_follow_the_eager_ones():
         torch.testing.assert_close(compiled.loss.value_network_params[key], value)
     for key, value in eager.loss.target_value_network_params.items(True, True):
         torch.testing.assert_close(compiled.loss.target_value_network_params[key], value)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        (["optim.lr_decay_frames=1000"], {0: 0.01, 500: 0.0055, 1000: 0.001, 5000: 0.001}),
+        ([], {0: 0.01, 1000: 0.0055, 2000: 0.001}),  # over the budget of 2000 frames
+    ],
+)
+def test_the_learning_rate_decays_linearly_in_frames_then_holds(overrides, expected):
+    from circle_agent.dqn.agent import scheduled_lr
+
+    optim = compose_config(["optim.lr=0.01", "optim.lr_end=0.001", *overrides]).optim
+    for frames, lr in expected.items():
+        assert scheduled_lr(optim, frames, budget=2000) == pytest.approx(lr), frames
+    constant = compose_config(["optim.lr=0.01"]).optim  # lr_end null: no schedule
+    assert scheduled_lr(constant, 1500, budget=2000) == 0.01
+
+
+def test_a_run_ends_its_learning_rate_schedule_at_lr_end(tmp_path):
+    from circle_agent.common.scalars import SCALARS_CSV, read_scalars
+    from circle_agent.run.checkpoint import CHECKPOINT_DIR, LATEST, load_components
+    from circle_agent.run.trainer import train
+    from tests.conftest import TINY_RUN
+
+    cfg = compose_config([*TINY_RUN, "logger=none", "optim.lr=0.01", "optim.lr_end=0.002"])
+    train(cfg, tmp_path / "run")
+    agent = agent_for(cfg)
+    load_components(tmp_path / "run" / CHECKPOINT_DIR / LATEST, optimizer=agent.optimizer)
+    assert agent.optimizer.param_groups[0]["lr"] == pytest.approx(0.002)  # at the budget
+    logged = [value for _, value in read_scalars(tmp_path / "run" / SCALARS_CSV)["train/lr"]]
+    assert len(logged) >= 2 and all(0.002 <= lr < 0.01 for lr in logged)
+    assert logged == sorted(logged, reverse=True)

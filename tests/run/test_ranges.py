@@ -27,6 +27,8 @@ BAD_VALUES = [
     ("exploration.eps_end=1.5", "exploration.eps_end"),
     ("optim.lr=nan", "optim.lr"),
     ("optim.max_grad_norm=inf", "optim.max_grad_norm"),
+    ("optim.lr_end=0", "optim.lr_end"),
+    ("optim.lr_decay_frames=0", "optim.lr_decay_frames"),
     ("replay_buffer.batch_size=0", "replay_buffer.batch_size"),
     ("collector.frames_per_batch=0", "collector.frames_per_batch"),
     ("eval.steps=0", "eval.steps"),
@@ -62,6 +64,7 @@ def test_the_good_values_next_to_them_pass():
 
     validate(
         compose_config(
-            ["seed=4294967295", "env.control_timestep=0.02", "eval.steps=1", "eval.window_start=0"]
+            ["seed=4294967295", "env.control_timestep=0.02", "eval.steps=1", "eval.window_start=0",
+             "optim.lr_end=1e-4", "optim.lr_decay_frames=1"]
         )
     )
