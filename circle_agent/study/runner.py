@@ -55,7 +55,7 @@ class ArmPlan:
     overrides: list[str]
     jobs: dict[int, Job] = field(default_factory=dict)
     kept: dict[int, dict] = field(default_factory=dict)
-    _composed: dict | None = None
+    _composed: dict | None = field(default=None, init=False, repr=False)
 
     def asked(self, seed: int) -> list[str]:
         return [f"seed={seed}", *self.overrides]
@@ -137,7 +137,8 @@ def keep_rows(plans: list[ArmPlan], rows: dict[tuple[str, int], dict], source: P
             if row["config_digest"] != plan.digest:
                 raise StudyError(
                     f"{source}: the row of {plan.arm.name} seed {seed} was made with another "
-                    f"config (digest {row['config_digest']}, now {plan.digest}); not reusing it"
+                    f"config (digest {row['config_digest']}, now {plan.digest}: a default or an "
+                    "override changed since); not reusing it"
                 )
             plan.kept[seed] = row
 
