@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from circle_agent.study import spec
+from circle_agent.study import runner, spec
 from circle_agent.study.jobs import (
     DAMAGED,
     FINISHED,
@@ -556,3 +556,17 @@ def test_a_signal_to_the_study_reaches_its_sweep_s_jobs_and_the_handlers_come_ba
         sweep.kill()
         with contextlib.suppress(ProcessLookupError):
             os.kill(job, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("path", sorted((REPO_ROOT / "docs" / "results").glob("*.csv")))
+def test_the_kept_results_are_of_the_configs_their_arms_compose_to_now(path, tmp_path):
+    # README's tables come from these rows; after a change of a default they are stale and
+    # must be rerun (study.reuse would refuse them).
+    from circle_agent.study.results import read_kept_rows
+    from circle_agent.study.runner import keep_rows
+
+    study, options = parse_command_line(load_study(path.stem), [f"study.dir={tmp_path}"])
+    rows = read_kept_rows(path)
+    plans = runner.inspect_arms(study, options)
+    keep_rows(plans, rows, path)
+    assert sum(len(plan.kept) for plan in plans) == len(rows) > 0
