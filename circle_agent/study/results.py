@@ -20,8 +20,9 @@ Columns of ``results.csv``:
   ``held_out_radius_error``: the mean of the final policy's radius errors about
   the held-out circles (m);
 - ``config_digest``: a hash of the config the job ran with (its
-  ``.hydra/config.yaml``, ``seed`` aside), so that a later ``study.reuse=`` of
-  this file takes a row only while its arm still composes to that config.
+  ``.hydra/config.yaml``; seed, display-only and null keys aside), so that a
+  later ``study.reuse=`` of this file takes a row only while its arm still
+  composes to that config.
 
 Censoring: a seed that never circled has no time to circling; it is known only
 to be above what the run spent. It is not dropped: for the IQM, its CI and the
