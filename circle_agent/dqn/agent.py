@@ -9,6 +9,7 @@ is built, so that the config loads without it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -99,10 +100,6 @@ def scheduled_lr(optim: DictConfig, frames: int, budget: int) -> float:
     return float(optim.lr + (optim.lr_end - optim.lr) * done)
 
 
-def set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
-    for group in optimizer.param_groups:
-        group["lr"] = lr
-
 
 def _check_optim(optim: DictConfig) -> None:
     require(optim.lr > 0 and math.isfinite(optim.lr), "optim.lr", "> 0", optim.lr)
@@ -187,6 +184,18 @@ class Agent:
     max_grad_norm: float | None = None
     loss_fn: Callable[[TensorDictBase], torch.Tensor] | None = None
     """The scalar loss of a batch; default: ``loss(batch)["loss"]``, eager."""
+    lr_schedule: Callable[[int], float] | None = None
+    """The learning rate after a number of collected frames (:func:`scheduled_lr`)."""
+
+    def follow_lr_schedule(self, frames: int) -> float | None:
+        """Set the optimiser's learning rate for ``frames`` collected frames and return
+        it; ``None`` (nothing set) without a schedule."""
+        if self.lr_schedule is None:
+            return None
+        lr = self.lr_schedule(frames)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        return lr
 
     def update(
         self, batch: TensorDictBase, on_non_finite: Callable[[str], None] | None = None
@@ -226,9 +235,15 @@ def compiled_loss(loss: DQNLoss) -> Callable[[TensorDictBase], torch.Tensor]:
     return torch.compile(scalar_loss, dynamic=False)
 
 
-def make_agent(loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueActor) -> Agent:
-    """The agent that trains ``q_network``: loss, target updater and optimiser."""
+def make_agent(
+    loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueActor, budget: int
+) -> Agent:
+    """The agent that trains ``q_network`` over ``budget`` frames: loss, target updater,
+    optimiser and its learning-rate schedule (``optim.lr_end``)."""
     loss = make_loss(loss_cfg, q_network)
+    schedule = None
+    if optim_cfg.lr_end is not None:
+        schedule = functools.partial(scheduled_lr, optim_cfg, budget=budget)
     return Agent(
         q_network=q_network,
         loss=loss,
@@ -236,6 +251,7 @@ def make_agent(loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueAct
         optimizer=make_optimizer(optim_cfg, loss),
         max_grad_norm=optim_cfg.max_grad_norm,
         loss_fn=compiled_loss(loss) if optim_cfg.compile else None,
+        lr_schedule=schedule,
     )
 
 

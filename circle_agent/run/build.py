@@ -16,6 +16,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from circle_agent.common.options import require
 from circle_agent.dqn.agent import Agent, make_agent
+from circle_agent.dqn.collector import collected_frames
 from circle_agent.dqn.exploration import make_exploration
 from circle_agent.dqn.n_step import NStepTransitions
 from circle_agent.dqn.network import make_q_network
@@ -31,9 +32,9 @@ def seed_everything(seed: int) -> None:
 
 
 def build_agent(cfg: DictConfig, task: Task) -> Agent:
-    """A fresh Q network for ``task`` and the agent that trains it."""
+    """A fresh Q network for ``task`` and the agent that trains it over the run's budget."""
     q_network = make_q_network(cfg.network, task.observation_size, task.n_actions)
-    return make_agent(cfg.loss, cfg.optim, q_network)
+    return make_agent(cfg.loss, cfg.optim, q_network, collected_frames(cfg.collector))
 
 
 def build_exploration(cfg: DictConfig, task: Task) -> TensorDictModuleBase:

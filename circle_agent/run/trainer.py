@@ -27,7 +27,6 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
-from circle_agent.dqn.agent import scheduled_lr, set_lr
 from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
 from circle_agent.dqn.network import q_value_net
@@ -295,9 +294,7 @@ class Trainer:
         self.exploration.step(frames)
         # n-step windows fill before they store (a resumed run starts with an empty buffer).
         if progress.frames >= cfg.collector.init_random_frames and len(self.buffer):
-            if cfg.optim.lr_end is not None:
-                lr = scheduled_lr(cfg.optim, progress.frames, self.budget)
-                set_lr(self.agent.optimizer, lr)
+            if (lr := self.agent.follow_lr_schedule(progress.frames)) is not None:
                 self.stats.add("train/lr", torch.tensor([lr]))
             with self.times("updates"):
                 for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
