@@ -190,12 +190,12 @@ def _cell(column: str, text: str, where: str) -> Any:
         return text
     if column == "circled":
         if text not in ("True", "False"):
-            raise ValueError(f"{where}: circled is {text!r}, not True or False")
+            raise StudyError(f"study.reuse: {where}: circled is {text!r}, not True or False")
         return text == "True"
     try:
         return int(text) if column in INTEGERS else float(text)
     except ValueError:
-        raise ValueError(f"{where}: {column} is {text!r}, not a number") from None
+        raise StudyError(f"study.reuse: {where}: {column} is {text!r}, not a number") from None
 
 
 def read_kept_rows(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
@@ -216,10 +216,8 @@ def read_kept_rows(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
                 rows[row["arm"], row["seed"]] = row
     except OSError as error:
         raise StudyError(f"study.reuse: cannot read {path} ({error.strerror})") from None
-    except (ValueError, csv.Error, UnicodeDecodeError) as error:
-        if isinstance(error, StudyError):
-            raise
-        raise StudyError(f"study.reuse: {error}") from None
+    except (csv.Error, UnicodeDecodeError) as error:
+        raise StudyError(f"study.reuse: {path}: {error}") from None
     return rows
 
 
