@@ -14,7 +14,9 @@ Rows:
      of rows 4b and 5, ``mujoco_floor_batched_sps``);
   3. TorchRL ``DMControlWrapper`` alone, ``rollout``;
   4. the task's full training env (``make_task(cfg).make_env()``, ``env.num_robots``
-     robots), ``rollout``;
+     robots), ``rollout``; 4c the same env's base without its transforms
+     (``MultiRobotEnv``), so that 2b, 4c and 4b split the env's cost into the
+     physics, TorchRL's env step and the transforms;
   5. the training ``Collector`` with a random policy, then with the
      epsilon-greedy DQN policy;
   6. the real training loop (``train``) without evaluations, frames/s, with
@@ -53,6 +55,7 @@ from omegaconf.errors import OmegaConfBaseException
 from torchrl.envs import DMControlWrapper
 
 from circle_agent.bench.env_rows import (
+    bare_env_rate,
     collector_rate,
     raw_dm_control,
     raw_mujoco,
@@ -175,6 +178,11 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
             f"4b make_env, {fleet}, rollout",
             "frames/s",
             timed(rollout_rate(task.make_env(), max(steps // robots, 50))),
+        ),
+        "bare_env_fps": (
+            f"4c the same env, no transforms, {fleet}",
+            "frames/s",
+            timed(bare_env_rate(cfg, max(steps // robots, 50))),
         ),
         "collector_random_fps": (
             "5a Collector, random policy",

@@ -76,6 +76,14 @@ def rollout_rate(env, steps: int) -> Callable[[], int]:
     return run
 
 
+def bare_env_rate(cfg: DictConfig, steps: int) -> Callable[[], int]:
+    """Frames per second of the training env without its transforms (``MultiRobotEnv`` on
+    ``env.num_robots`` robots; ``DMControlWrapper`` for one), float omegas drawn from its
+    action spec: with rows 2b and 4b it splits the env's cost into the physics, TorchRL's
+    env step and the transforms."""
+    return rollout_rate(make_task(cfg).make_env().base_env, steps)
+
+
 def collector_rate(cfg: DictConfig, policy, batches: int) -> Callable[[], tuple[int, float]]:
     """Frames and seconds of iterating a fresh collector of a ``collector=sync``
     config, built as training builds it (construction not timed); ``policy``
