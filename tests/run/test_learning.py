@@ -13,10 +13,11 @@ pytestmark = pytest.mark.slow  # a real training run to circling
 
 SEED = 0
 FRAME_BUDGET = 150_000
-"""Seed 0 of the default config (5-step returns) first circles after 40,192 frames on this
-machine with the pinned packages (BENCHMARKS.md; seeds 0-9 need 40k-75k, and seed 0 is one
-of the two quickest, which keeps CI short); the run stops at that evaluation. The budget
-leaves room for floating-point differences on another CPU."""
+"""Seed 0 of the default config (5-step returns) first circles after 40,192 frames on the
+Intel Xeon of BENCHMARKS.md and after 45,056 on an AMD EPYC (2026-12-17, the same code):
+frames are deterministic on one CPU, not across CPUs. Seeds 0-9 need 40k-75k, and seed 0
+is among the quickest, which keeps CI short; the run stops at that evaluation. The budget
+leaves room for the floating-point differences of another CPU."""
 
 
 def test_default_config_reaches_circling_within_the_budget(tmp_path):
