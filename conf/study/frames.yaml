@@ -31,7 +31,7 @@ arms:
   n_step_5_tau_0.05: [loss.n_steps=5, loss.tau=0.05]
   n_step_5_gamma_0.95: [loss.n_steps=5, loss.gamma=0.95]
 # Third round: the candidates of issue 17 left (compare with n_step_5; README: updates_64
-# over 10 seeds, cells_256 and lr_decay 5-seed screens so far).
+# and cells_256 over 10 seeds, lr_decay a 5-seed screen).
   n_step_5_lr_decay: [loss.n_steps=5, optim.lr=0.01, optim.lr_end=0.001, optim.lr_decay_frames=50000]
   n_step_5_cells_256: [loss.n_steps=5, "network.num_cells=[256,256]"]   # a wider Q network
   n_step_5_updates_64: [loss.n_steps=5, optim.updates_per_batch=64]     # twice the updates per frame
