@@ -563,10 +563,9 @@ def test_the_kept_results_are_of_the_configs_their_arms_compose_to_now(path, tmp
     # README's tables come from these rows; after a change of a default they are stale and
     # must be rerun (study.reuse would refuse them).
     from circle_agent.study.results import read_kept_rows
-    from circle_agent.study.runner import keep_rows
 
     study, options = parse_command_line(load_study(path.stem), [f"study.dir={tmp_path}"])
     rows = read_kept_rows(path)
     plans = runner.inspect_arms(study, options)
-    keep_rows(plans, rows, path)
+    runner.keep_rows(plans, rows, path)
     assert sum(len(plan.kept) for plan in plans) == len(rows) > 0

@@ -100,7 +100,6 @@ def scheduled_lr(optim: DictConfig, frames: int, budget: int) -> float:
     return float(optim.lr + (optim.lr_end - optim.lr) * done)
 
 
-
 def _check_optim(optim: DictConfig) -> None:
     require(optim.lr > 0 and math.isfinite(optim.lr), "optim.lr", "> 0", optim.lr)
     require(optim.weight_decay >= 0, "optim.weight_decay", ">= 0", optim.weight_decay)
