@@ -127,6 +127,10 @@ def test_command_line_caps_seeds_selects_arms_and_passes_the_rest_on():
     assert (options.training, options.hydra) == (["collector=sync"], ["hydra/launcher=joblib"])
     job = spec.job_overrides(load_study("ablation_add").arm("robots_32"), options)
     assert job[-2:] == ["env.num_robots=32", "collector=sync"]  # the command line wins
+    assert options.reuse == []
+    _, one = parse_command_line(load_study("ablation"), ["study.reuse=kept.csv"])
+    _, two = parse_command_line(load_study("ablation"), ["study.reuse=[own.csv,other.csv]"])
+    assert (one.reuse, two.reuse) == ([Path("kept.csv")], [Path("own.csv"), Path("other.csv")])
 
 
 @pytest.mark.parametrize(
@@ -134,6 +138,7 @@ def test_command_line_caps_seeds_selects_arms_and_passes_the_rest_on():
     [
         (["study.arms=[default,nope]"], "no arm 'nope'"),
         (["study.seeds=0"], "study.seeds must be a positive integer"),
+        (["study.reuse=[]"], "study.reuse: name at least one results.csv"),
         (["study.colour=red"], "unknown option study.colour"),
         (["seed=3"], "seed is set by the study"),
         (["env.obs=xy,xy_heading"], "is a sweep"),
@@ -408,6 +413,35 @@ def test_config_digest_ignores_the_seed_and_sees_any_other_key():
     )
 
 
+def test_config_digest_sees_the_value_of_an_interpolation_not_how_it_is_written():
+    from circle_agent.study.jobs import config_difference, config_digest
+
+    written = {"env": {"radius": 3.0, "position_scale": "${.radius}"}}
+    plain = {"env": {"radius": 3.0, "position_scale": 3}}
+    assert config_digest(written) == config_digest(plain)
+    assert config_difference(written, plain) is None
+    other = {"env": {"radius": 2.0, "position_scale": "${.radius}"}}
+    assert config_digest(other) != config_digest(plain)
+    assert config_difference(other, plain) == "env.position_scale was 2.0 and is 3 now"
+
+
+def test_a_kept_row_stands_in_for_an_identical_job_of_another_arm(finished_study, tmp_path):
+    # The leave-one-out's rows lent to a study whose arm has another name: it matches by
+    # config digest and seed, and the row counts under this study's arm name.
+    from circle_agent.study.results import read_kept_rows
+
+    study, options = parse_command_line(load_study("ablation"), [
+        f"study.dir={tmp_path}", "study.arms=[default]", "study.seeds=1", *TINY,
+    ])
+    source = finished_study[0] / "results.csv"
+    rows = [{**row, "arm": "renamed"} for row in read_kept_rows(source)]
+    plans = runner.inspect_arms(study, options)
+    runner.keep_rows(plans, [(tmp_path / "own.csv", []), (source, rows)])
+    (plan,) = plans
+    assert set(plan.kept) == {0} and plan.kept[0]["arm"] == "default"
+    assert plan.kept[0]["config_digest"] == plan.digest
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
@@ -567,5 +601,6 @@ def test_the_kept_results_are_of_the_configs_their_arms_compose_to_now(path, tmp
     study, options = parse_command_line(load_study(path.stem), [f"study.dir={tmp_path}"])
     rows = read_kept_rows(path)
     plans = runner.inspect_arms(study, options)
-    runner.keep_rows(plans, rows, path)
-    assert sum(len(plan.kept) for plan in plans) == len(rows) > 0
+    runner.keep_rows(plans, [(path, rows)])
+    kept = {(plan.arm.name, seed) for plan in plans for seed in plan.kept}
+    assert rows and all((row["arm"], row["seed"]) in kept for row in rows)

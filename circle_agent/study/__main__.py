@@ -5,12 +5,12 @@
 ``outputs/studies/<STUDY>``), ``study.seeds=N`` (at most N seeds per arm),
 ``study.arms=[a,b]`` (only these arms), ``study.reps=N`` (bootstrap
 replications, default 2000), ``study.launch=false`` (only read the finished
-jobs back), ``study.reuse=CSV`` (the ``results.csv`` of an earlier run, e.g.
-kept under ``docs/results/``: a seed with a row there and no finished job dir
-here is not run again and its row counts, as long as its arm composes to the
-config the row was made with). Every other override goes to every training job, e.g.
-``collector.total_frames=2000`` for a smoke run, ``hydra/launcher=joblib`` to
-run an arm's seeds in parallel.
+jobs back), ``study.reuse=CSV`` or ``[CSV,...]`` (the ``results.csv`` of
+earlier runs, e.g. kept under ``docs/results/``: a seed with a row there made with
+the config its arm composes to now, for this arm or an identical job of another
+study, and no finished job dir here is not run again and its row counts). Every
+other override goes to every training job, e.g. ``collector.total_frames=2000``
+for a smoke run, ``hydra/launcher=joblib`` to run an arm's seeds in parallel.
 
 The study dir gets ``results.csv``, ``summary.json`` and ``figures/``; the
 last line printed is the path of ``summary.json``. Run the same command again

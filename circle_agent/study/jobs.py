@@ -96,10 +96,32 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
     return flat
 
 
+def _resolved(config: Any) -> Any:
+    """A config with its interpolations resolved (``position_scale: ${.radius}`` becomes
+    the radius), so that two ways of writing one value compare equal; unchanged when an
+    interpolation does not resolve outside the run (a Hydra-only resolver)."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    if not isinstance(config, dict):
+        return config
+    try:
+        return OmegaConf.to_container(OmegaConf.create(config), resolve=True)
+    except OmegaConfBaseException:
+        return config
+
+
 def _set_keys(config: Any) -> dict[str, Any]:
-    """The flat keys of a config that have a value: a null key is left out, so a key
-    added later with a null default (an option that is off) changes nothing before it."""
-    return {key: value for key, value in _flat(config).items() if value is not None}
+    """The flat keys of a resolved config that have a value: a null key is left out, so a
+    key added later with a null default (an option that is off) changes nothing before it."""
+    return {key: value for key, value in _flat(_resolved(config)).items() if value is not None}
+
+
+def _canonical(value: Any) -> Any:
+    """A number as a float (``3`` and ``3.0`` are one value to the run), else the value."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
 
 
 def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
@@ -117,10 +139,10 @@ def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
 
 
 def config_digest(composed: dict[str, Any]) -> str:
-    """A short hash of a config, ``seed``, display-only and null keys aside (as in
-    :func:`config_difference`): equal for the jobs of one arm, and different once a
-    default or an override changes."""
-    flat = {key: value for key, value in _set_keys(composed).items()
+    """A short hash of a resolved config, ``seed``, display-only and null keys aside (as
+    in :func:`config_difference`), numbers as floats: equal for the jobs of one arm and
+    for identical jobs of two arms, and different once a default or an override changes."""
+    flat = {key: _canonical(value) for key, value in _set_keys(composed).items()
             if key not in CONFIG_KEYS_IGNORED}
     text = json.dumps(flat, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

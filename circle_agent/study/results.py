@@ -21,8 +21,8 @@ Columns of ``results.csv``:
   the held-out circles (m);
 - ``config_digest``: a hash of the config the job ran with (its
   ``.hydra/config.yaml``; seed, display-only and null keys aside), so that a
-  later ``study.reuse=`` of this file takes a row only while its arm still
-  composes to that config.
+  later ``study.reuse=`` of this file takes a row only for a job that composes
+  to that config (of its own arm, or an identical job of another arm or study).
 
 Censoring: a seed that never circled has no time to circling; it is known only
 to be above what the run spent. It is not dropped: for the IQM, its CI and the
@@ -198,22 +198,22 @@ def _cell(column: str, text: str, where: str) -> Any:
         raise StudyError(f"study.reuse: {where}: {column} is {text!r}, not a number") from None
 
 
-def read_kept_rows(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
+def read_kept_rows(path: Path) -> list[dict[str, Any]]:
     """The rows of a ``results.csv`` written by an earlier run of a study (``study.reuse``),
-    by ``(arm, seed)``, typed as :func:`result_row` makes them."""
+    typed as :func:`result_row` makes them."""
     try:
         with path.open(newline="") as file:
             reader = csv.DictReader(file)
             missing = [column for column in COLUMNS if column not in (reader.fieldnames or [])]
             if missing:
                 raise StudyError(f"study.reuse: {path} has no column {missing[0]!r}")
-            rows = {}
+            rows = []
             for line, raw in enumerate(reader, start=2):
                 where = f"{path}:{line}"
                 row = {column: _cell(column, raw[column] or "", where) for column in COLUMNS}
                 if row["arm"] is None or row["seed"] is None or not row["config_digest"]:
                     raise StudyError(f"study.reuse: {where}: arm, seed or config_digest empty")
-                rows[row["arm"], row["seed"]] = row
+                rows.append(row)
     except OSError as error:
         raise StudyError(f"study.reuse: cannot read {path} ({error.strerror})") from None
     except (csv.Error, UnicodeDecodeError) as error:

@@ -126,21 +126,30 @@ def refuse_mismatches(plans: list[ArmPlan]) -> None:
                 )
 
 
-def keep_rows(plans: list[ArmPlan], rows: dict[tuple[str, int], dict], source: Path) -> None:
-    """Let the rows of an earlier ``results.csv`` stand in for the jobs that have no
-    finished dir here, if their arm composes to the config they were made with."""
+def keep_rows(plans: list[ArmPlan], files: list[tuple[Path, list[dict]]]) -> None:
+    """Let rows of earlier ``results.csv`` files stand in for the jobs that have no
+    finished dir here: a row of the job's seed made with the config its arm composes to
+    now (its ``config_digest``), whichever arm or study it was made for, the first file's
+    first. The first file is the study's own: a row there of the arm's name and seed made
+    with another config is refused, as a default or an override changed since."""
+    by_digest: dict[tuple[str, int], dict] = {}
+    for _, rows in reversed(files):
+        by_digest.update({(row["config_digest"], row["seed"]): row for row in rows})
+    source, own_rows = files[0]
+    own = {(row["arm"], row["seed"]): row for row in own_rows}
     for plan in plans:
-        seeds = [seed for seed, job in plan.jobs.items()
-                 if not job.finished and (plan.arm.name, seed) in rows]
-        for seed in seeds:
-            row = rows[plan.arm.name, seed]
-            if row["config_digest"] != plan.digest:
+        for seed, job in plan.jobs.items():
+            if job.finished:
+                continue
+            row = by_digest.get((plan.digest, seed))
+            if row is not None:
+                plan.kept[seed] = {**row, "arm": plan.arm.name}
+            elif (stale := own.get((plan.arm.name, seed))) is not None:
                 raise StudyError(
                     f"{source}: the row of {plan.arm.name} seed {seed} was made with another "
-                    f"config (digest {row['config_digest']}, now {plan.digest}: a default or an "
-                    "override changed since); not reusing it"
+                    f"config (digest {stale['config_digest']}, now {plan.digest}: a default or "
+                    "an override changed since); not reusing it"
                 )
-            plan.kept[seed] = row
 
 
 def _hydra_value(path: Path) -> str:
@@ -238,14 +247,15 @@ def run_study(study: Study, options: Options) -> tuple[list[ArmPlan], dict[str, 
     if options.launch:
         mark_stale_configs(plans)
     refuse_mismatches(plans)
-    if options.reuse is not None:
-        keep_rows(plans, read_kept_rows(options.reuse), options.reuse)
+    if options.reuse:
+        keep_rows(plans, [(path, read_kept_rows(path)) for path in options.reuse])
     total = sum(len(plan.jobs) for plan in plans)
     kept = sum(len(plan.kept) for plan in plans)
     done = sum(job.finished for plan in plans for job in plan.jobs.values())
     print(f"study {study.name}: {len(plans)} arm(s), {total} job(s) in {options.dir}; "
           f"{done} finished earlier (skipped), "
-          + (f"{kept} kept from {options.reuse}, " if options.reuse is not None else "")
+          + (f"{kept} kept from {', '.join(map(str, options.reuse))}, "
+             if options.reuse else "")
           + f"{total - done - kept} to run"
           + ("" if options.launch else " (not launched: study.launch=false)"), flush=True)
     failed: dict[str, list[int]] = {}

@@ -12,8 +12,8 @@ The file::
 
 Arm names are folder names (letters, digits, ``_ . -``). The command line
 ``STUDY [study.dir=PATH] [study.seeds=N] [study.arms=[a,b]] [study.reps=N]
-[study.launch=false] [study.reuse=CSV] [OVERRIDE ...]``: every other override goes to every
-training job, after the study's and the arm's (the last value of a key wins);
+[study.launch=false] [study.reuse=CSV|[CSV,...]] [OVERRIDE ...]``: every other
+override goes to every training job, after the study's and the arm's (the last value of a key wins);
 ``hydra.*`` and ``hydra/...`` overrides (a launcher) are passed on too.
 Overrides are parsed with Hydra's own override parser.
 """
@@ -77,7 +77,7 @@ class Options:
     arms: list[str] | None = None
     reps: int = REPS
     launch: bool = True
-    reuse: Path | None = None
+    reuse: list[Path] = field(default_factory=list)
     training: list[str] = field(default_factory=list)
     hydra: list[str] = field(default_factory=list)
 
@@ -188,7 +188,10 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
                 raise StudyError(f"study.launch must be true or false (got {value!r})")
             options.launch = value
         elif key == "study.reuse":
-            options.reuse = Path(str(value))
+            paths = value if isinstance(value, list) else [value]
+            if not paths:
+                raise StudyError("study.reuse: name at least one results.csv")
+            options.reuse = [Path(str(path)) for path in paths]
         elif key == "study.arms":
             names = [str(name) for name in (value if isinstance(value, list) else [value])]
             if not names:
