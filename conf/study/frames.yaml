@@ -35,3 +35,7 @@ arms:
   n_step_5_lr_decay: [loss.n_steps=5, optim.lr=0.01, optim.lr_end=0.001, optim.lr_decay_frames=50000]
   n_step_5_cells_256: [loss.n_steps=5, "network.num_cells=[256,256]"]   # a wider Q network
   n_step_5_updates_64: [loss.n_steps=5, optim.updates_per_batch=64]     # twice the updates per frame
+# Fourth round (compare with n_step_5): the best frames change with the report's final
+# reward, and half the updates per frame (the updates are most of a run's seconds).
+  n_step_5_updates_64_cap2_floor: [loss.n_steps=5, optim.updates_per_batch=64, reward=inverse_cap2_floor]
+  n_step_5_updates_16: [loss.n_steps=5, optim.updates_per_batch=16]     # half the updates per frame
