@@ -39,3 +39,6 @@ arms:
 # reward, and half the updates per frame (the updates are most of a run's seconds).
   n_step_5_updates_64_cap2_floor: [loss.n_steps=5, optim.updates_per_batch=64, reward=inverse_cap2_floor]
   n_step_5_updates_16: [loss.n_steps=5, optim.updates_per_batch=16]     # half the updates per frame
+# Fifth round: four times the updates per frame, for the frames-against-updates curve
+# (16, 32, 64, 128 updates per 256-frame batch).
+  n_step_5_updates_128: [loss.n_steps=5, optim.updates_per_batch=128]
