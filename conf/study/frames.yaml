@@ -42,3 +42,6 @@ arms:
 # Fifth round: four times the updates per frame, for the frames-against-updates curve
 # (16, 32, 64, 128 updates per 256-frame batch).
   n_step_5_updates_128: [loss.n_steps=5, optim.updates_per_batch=128]
+# Sixth round: the two frames levers of rounds 4-5 together (128 updates per batch and the
+# report's final reward), against the 35k-frame target.
+  n_step_5_updates_128_cap2_floor: [loss.n_steps=5, optim.updates_per_batch=128, reward=inverse_cap2_floor]
