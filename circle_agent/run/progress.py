@@ -32,13 +32,16 @@ class Progress:
     logger_run_id: str | None = None
     history: dict[str, Any] = field(default_factory=dict)
 
-    def count_evaluation(self, success: bool, wall_time_s: float, num_envs: int) -> None:
-        """One more evaluation; the first success is noted at this point of the run."""
+    def count_evaluation(
+        self, success: bool, wall_time_s: float, num_envs: int, frames: int, episodes: int
+    ) -> None:
+        """One more evaluation, of the policy at ``frames`` and ``episodes``; the first
+        success is noted there (a forked evaluation is counted frames later)."""
         self.evaluations += 1
         if success and self.first_success_frames is None:
-            self.first_success_frames = self.frames
+            self.first_success_frames = frames
             self.first_success_wall_time_s = wall_time_s
-            self.first_success_episodes = self.episodes / max(num_envs, 1)
+            self.first_success_episodes = episodes / max(num_envs, 1)
 
 
 class TrainingStats:

@@ -6,7 +6,8 @@ each evaluation), ``figures/``, ``scalars.csv`` and ``summary.json``.
 
 The loop: collect a batch with the epsilon-greedy policy, store its
 transitions, take ``optim.updates_per_batch`` gradient steps on replayed
-batches, evaluate greedily every ``eval.interval`` frames, log, checkpoint.
+batches, evaluate greedily every ``eval.interval`` frames (by default in a forked copy of
+the run while training goes on: ``run/forked_evaluation.py``), log, checkpoint.
 SIGINT and SIGTERM end the loop after the current batch with a checkpoint.
 A checkpoint or summary that cannot be written raises
 :class:`~circle_agent.run.storage.StorageError`; the files saved before stay whole.
@@ -48,6 +49,7 @@ from circle_agent.run.checkpoint import (
 )
 from circle_agent.run.config import to_container
 from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.run.forked_evaluation import ForkedEvaluation, overlap_frames
 from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import (
     close_logger,
@@ -155,6 +157,10 @@ class Trainer:
         self.last_eval: Evaluation | None = None
         self.held_out: dict[str, dict[str, Any]] = {}
         self.evaluator = task.make_evaluator()
+        self.overlap = overlap_frames(cfg)
+        """Frames of training beside a forked evaluation, or ``None`` (between batches)."""
+        self.pending: ForkedEvaluation | None = None
+        self._held_logs: list[tuple[int, dict[str, float]]] = []
         self.logger = make_logger(
             cfg.logger,
             self.run_dir,
@@ -184,6 +190,7 @@ class Trainer:
         self._progress_state.update(asdict(self.progress))
 
     def save_step_checkpoint(self) -> Path:
+        self._take_in_pending()
         self._sync_progress()
         return self.checkpoints.save_step(self.checkpoint, self.progress.frames)
 
@@ -206,19 +213,25 @@ class Trainer:
                         self.first_batch_s = process_age_s()
                     self._learn_from(data)
                     final = self.progress.frames >= self.budget
+                    if self.pending and (final or self.progress.frames >= self.pending.due):
+                        self._take_in_pending()
                     metrics: dict[str, float] = {}
-                    if self.progress.frames >= next_eval or final:
-                        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
-                        self.last_eval = self._evaluate()
-                        metrics.update(eval_metrics(self.last_eval, self.history))
-                    if self.progress.frames >= next_log or metrics or final:
-                        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
-                        with times("logging"):
-                            self._log(metrics)
-                    if self.progress.frames >= next_checkpoint and not final:
+                    evaluated = self.progress.frames >= next_eval or final
+                    checkpoint_due = self.progress.frames >= next_checkpoint and not final
+                    if checkpoint_due:
                         next_checkpoint = _next_multiple(
                             self.progress.frames, cfg.checkpoint.interval
                         )
+                    if evaluated:
+                        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
+                        metrics = self._evaluation(final, checkpoint_due)
+                        # A forked evaluation writes the checkpoint due at its frame.
+                        checkpoint_due = checkpoint_due and self.pending is None
+                    if self.progress.frames >= next_log or evaluated:
+                        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
+                        with times("logging"):
+                            self._log(metrics)
+                    if checkpoint_due:
                         with times("checkpoints"):
                             self.save_step_checkpoint()
                     with times("figures"):
@@ -244,6 +257,8 @@ class Trainer:
             # The replay buffer at its fullest, the worker still running.
             self.resident_mb = resident_tree_mb()
         finally:
+            if self.pending is not None:  # the run is failing: let the child finish
+                self.pending.wait()
             progress_bar.close()
             self.collector.shutdown()
             # torchrl's multi-process collectors add their workers' threads back
@@ -316,14 +331,15 @@ class Trainer:
             f"the last good state is in {path}"
         )
 
-    def _evaluate(self) -> Evaluation:
+    def _evaluate(self) -> tuple[Evaluation, float]:
+        """A greedy rollout, counted, with ``latest.pt``, ``best.pt`` and its picture;
+        the evaluation and the run's wall clock when it ended."""
         q_network = self.agent.q_network
         with self.times("evaluation_rollouts"):
             evaluation = self.evaluator(q_network, q_value_net(q_network))
         progress = self.progress
         wall_time_s = time.perf_counter() - self._start
-        progress.count_evaluation(evaluation.success, wall_time_s, self.task.num_envs)
-        is_best = self.history.add(evaluation)
+        is_best = self._count(evaluation, wall_time_s, progress.frames, progress.episodes)
         self._sync_progress()
         title = f"{progress.frames} frames: {evaluation.metrics.label()}"
         picture = self.checkpoints.picture(LATEST)
@@ -334,7 +350,57 @@ class Trainer:
         if is_best:
             self.checkpoints.keep_as(latest, BEST)
             shutil.copyfile(picture, self.checkpoints.picture(BEST))
-        return evaluation
+        return evaluation, wall_time_s
+
+    def _evaluation(self, final: bool, checkpoint_due: bool) -> dict[str, float]:
+        """Evaluate between batches (its scalars), or fork the evaluation (and the
+        checkpoint due now) and take its scalars in ``eval.overlap_frames`` later."""
+        if self.overlap is None or final:
+            self._evaluate()
+            return eval_metrics(self.last_eval, self.history)
+        self.pending = self._fork_evaluation(checkpoint_due)
+        return {}
+
+    def _count(
+        self, evaluation: Evaluation, wall_time_s: float, frames: int, episodes: int
+    ) -> bool:
+        """The evaluation in the progress and the history; ``True`` if the best so far."""
+        self.progress.count_evaluation(
+            evaluation.success, wall_time_s, self.task.num_envs, frames, episodes
+        )
+        self.last_eval = evaluation
+        return self.history.add(evaluation)
+
+    def _fork_evaluation(self, checkpoint_due: bool) -> ForkedEvaluation:
+        """:meth:`_evaluate` (and a periodic checkpoint due now) in a forked child."""
+
+        def in_the_child() -> tuple[Evaluation, float]:
+            done = self._evaluate()
+            if checkpoint_due:  # as after this frame's log line, between batches
+                progress = self.progress
+                progress.last_logged_frames = max(progress.last_logged_frames, progress.frames)
+                self.save_step_checkpoint()
+            return done
+
+        self._take_in_pending()  # one evaluation out at a time
+        progress = self.progress
+        return ForkedEvaluation(
+            in_the_child, progress.frames, progress.episodes, progress.frames + self.overlap
+        )
+
+    def _take_in_pending(self) -> None:
+        """Wait for the forked evaluation, count it, log the lines held since it began."""
+        pending, self.pending = self.pending, None
+        if pending is None:
+            return
+        with self.times("evaluation_wait"):
+            evaluation, wall_time_s = pending.result()
+        self._count(evaluation, wall_time_s, pending.frames, pending.episodes)
+        held, self._held_logs = self._held_logs or [(pending.frames, {})], []
+        frames, metrics = held[0]  # the line of the evaluation's frame, its scalars first
+        held[0] = (frames, {**eval_metrics(evaluation, self.history), **metrics})
+        for frames, metrics in held:
+            self._write_log(frames, metrics)
 
     def _evaluate_held_out(self) -> dict[str, dict[str, Any]]:
         """The final policy on each goal held out of training (``goal.held_out``), and
@@ -358,12 +424,18 @@ class Trainer:
         metrics["train/episodes"] = progress.episodes
         metrics["time/fps"] = progress.frames / max(elapsed, 1e-9)
         metrics["time/elapsed_s"] = elapsed
+        if self.pending is not None:  # its line (the first held) gets the evaluation
+            self._held_logs.append((progress.frames, metrics))
+        else:
+            self._write_log(progress.frames, metrics)
+
+    def _write_log(self, frames: int, metrics: dict[str, float]) -> None:
         # After a resume, frames up to the last logged step are collected again:
         # their scalars are not logged twice.
-        if progress.frames > progress.last_logged_frames:
-            log_scalars(self.logger, self.run_dir, progress.frames, metrics)
-            progress.last_logged_frames = progress.frames
-            self.checkpoints.record_logged(progress.frames)
+        if frames > self.progress.last_logged_frames:
+            log_scalars(self.logger, self.run_dir, frames, metrics)
+            self.progress.last_logged_frames = frames
+            self.checkpoints.record_logged(frames)
 
     def _episodes_per_robot(self) -> int:
         return self.progress.episodes // max(self.task.num_envs, 1)

@@ -25,7 +25,7 @@ from typing import Any
 import yaml
 
 from circle_agent.common.scalars import SCALARS_CSV, read_scalars
-from circle_agent.study.spec import DISPLAY_ONLY, StudyError, parse_overrides
+from circle_agent.study.spec import NEUTRAL_KEYS, StudyError, parse_overrides
 
 SUMMARY = "summary.json"
 OVERRIDES = Path(".hydra") / "overrides.yaml"
@@ -65,7 +65,7 @@ def _as_dict(overrides: list[str], where: str) -> dict[str, Any]:
     values = {}
     for override in parse_overrides(overrides, where):
         key = override.get_key_element()
-        if override.key_or_group not in DISPLAY_ONLY:
+        if override.key_or_group not in NEUTRAL_KEYS:
             values[key] = override.value()
     return values
 
@@ -83,7 +83,7 @@ def override_difference(recorded: list[str], asked: list[str], where: str) -> st
     return None
 
 
-CONFIG_KEYS_IGNORED = {"seed", *DISPLAY_ONLY}
+CONFIG_KEYS_IGNORED = {"seed", *NEUTRAL_KEYS}
 """Keys a job's config may differ in from its arm's: the study sets ``seed`` per job."""
 
 
@@ -126,7 +126,7 @@ def _canonical(value: Any) -> Any:
 
 def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
     """The first key whose value differs between a job's recorded config and the one
-    its overrides compose to now (``seed``, display-only and null keys aside), or None."""
+    its overrides compose to now (``seed``, neutral and null keys aside), or None."""
     old, new = _set_keys(recorded), _set_keys(composed)
     for key in sorted((old.keys() | new.keys()) - CONFIG_KEYS_IGNORED):
         if key not in old:
@@ -139,7 +139,7 @@ def config_difference(recorded: Any, composed: dict[str, Any]) -> str | None:
 
 
 def config_digest(composed: dict[str, Any]) -> str:
-    """A short hash of a resolved config, ``seed``, display-only and null keys aside (as
+    """A short hash of a resolved config, ``seed``, neutral and null keys aside (as
     in :func:`config_difference`), numbers as floats: equal for the jobs of one arm and
     for identical jobs of two arms, and different once a default or an override changes."""
     flat = {key: _canonical(value) for key, value in _set_keys(composed).items()

@@ -20,7 +20,7 @@ Columns of ``results.csv``:
   ``held_out_radius_error``: the mean of the final policy's radius errors about
   the held-out circles (m);
 - ``config_digest``: a hash of the config the job ran with (its
-  ``.hydra/config.yaml``; seed, display-only and null keys aside), so that a
+  ``.hydra/config.yaml``; seed, neutral and null keys aside), so that a
   later ``study.reuse=`` of this file takes a row only for a job that composes
   to that config (of its own arm, or an identical job of another arm or study).
 

@@ -40,8 +40,9 @@ RESERVED_ARM_NAMES = {"figures"}
 """Folders of the study dir that are not arms."""
 OWNED_KEYS = {"seed", "resume", "hydra.sweep.dir", "hydra.sweep.subdir"}
 """Set by the study for each job; not accepted as overrides."""
-DISPLAY_ONLY = {"train.progress_bar"}
-"""Training keys that change nothing a result depends on."""
+NEUTRAL_KEYS = {"train.progress_bar", "eval.overlap_frames"}
+"""Training keys that change nothing a study reads: the progress bar, and when a forked
+evaluation's result is taken in (its numbers are those of one between batches)."""
 STUDY_KEYS = {"seeds", "overrides", "reference", "arms", "description"}
 
 

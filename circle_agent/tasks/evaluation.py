@@ -117,6 +117,9 @@ class EvalConfig:
     video_width: int = 480
     video_height: int = 480
     goal_switch: GoalSwitch | None = None
+    overlap_frames: int | None = 2_560
+    """Evaluate in a forked copy of the run while training goes on, and take the result
+    in this many frames later (``run/forked_evaluation.py``); null: between batches."""
 
 
 def _check_eval(ev: DictConfig) -> None:
@@ -136,6 +139,8 @@ def _check_eval(ev: DictConfig) -> None:
     )
     require(ev.circling_min_laps >= 0, "eval.circling_min_laps", ">= 0", ev.circling_min_laps)
     require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)
+    if ev.overlap_frames is not None:
+        require(ev.overlap_frames >= 1, "eval.overlap_frames", ">= 1 or null", ev.overlap_frames)
     for key in ("video_width", "video_height"):
         size = ev[key]
         require(

@@ -35,6 +35,7 @@ BAD_VALUES = [
     ("eval.circling_min_laps=-1", "eval.circling_min_laps"),
     ("eval.circling_max_radius_error=inf", "eval.circling_max_radius_error"),
     ("eval.video_every=0", "eval.video_every"),
+    ("eval.overlap_frames=0", "eval.overlap_frames"),
     ("eval.video_width=0", "eval.video_width"),
     ("eval.video_height=4000", "eval.video_height"),  # beyond MuJoCo's offscreen buffer
     ("figures.extent=inf", "figures.extent"),

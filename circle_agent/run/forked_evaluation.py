@@ -1,0 +1,124 @@
+"""Greedy evaluations that run in a forked copy of the training process.
+
+An evaluation (a 2,000-step greedy rollout, its checkpoints and its picture) took
+about a fifth of a run's wall clock in the training process, while the second core
+mostly waited for the collector's next batch. With ``eval.overlap_frames=N`` (2,560 by
+default) the trainer forks at the evaluation point. The child is the run frozen at that
+frame and does what the trainer would have done there: the rollout, the evaluation's
+count in the history, ``latest.pt``, ``best.pt``, the picture and a periodic checkpoint
+due at that frame. It sends the evaluation back and exits. Training goes on in the
+parent, which takes the result in at its first batch ``N`` frames later (waiting for it
+if the child is not done) and logs it at the frame it was made at. So a run writes the
+numbers and checkpoints of evaluations between batches, and a run that stops at its
+first success (``train.stop_when``) stops ``N`` frames after it. torchrl's trainers
+evaluate between batches in the training process, as ``eval.overlap_frames=null`` does.
+
+Where ``os.fork`` is missing, or with ``collector=ray`` (Ray's client does not survive a
+fork), evaluations stay in the training process.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pickle
+import signal
+import sys
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+from omegaconf import DictConfig
+
+
+def overlap_frames(cfg: DictConfig) -> int | None:
+    """Frames of training beside each evaluation (``eval.overlap_frames``), or ``None``
+    where evaluations run between batches (the setting, no ``fork``, or Ray)."""
+    frames = cfg.eval.get("overlap_frames")
+    if frames is None or not hasattr(os, "fork") or cfg.collector.get("kind") == "ray":
+        return None
+    return int(frames)
+
+
+class ForkedEvaluation:
+    """``evaluate()`` run in a forked child; :meth:`result` waits for its return value.
+
+    ``frames`` and ``episodes`` are the run's counters at the fork, ``due`` the frames
+    at which the trainer takes the result in. An exception in the child is raised
+    again by :meth:`result` (as a ``RuntimeError`` naming it, if it does not pickle).
+    """
+
+    def __init__(self, evaluate: Callable[[], Any], frames: int, episodes: int, due: int) -> None:
+        self.frames, self.episodes, self.due = frames, episodes, due
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: the run as it is at ``frames``
+            os.close(read)
+            _run_child(evaluate, write)
+        os.close(write)
+        self._pid, self._read = pid, read
+        self._done = False
+
+    def result(self) -> Any:
+        """The child's return value, once it has exited."""
+        if self._done:
+            raise RuntimeError("the result of this evaluation was taken already")
+        self._done = True
+        with os.fdopen(self._read, "rb") as pipe:
+            data = pipe.read()
+        _, status = os.waitpid(self._pid, 0)
+        if not data:
+            raise RuntimeError(
+                f"the evaluation at {self.frames} frames (process {self._pid}) ended "
+                f"without a result (wait status {status})"
+            )
+        failed, value = pickle.loads(data)
+        if failed:
+            raise value
+        return value
+
+    def wait(self) -> None:
+        """Let the child finish and reap it, its result unread (the run is failing)."""
+        if not self._done:
+            self._done = True
+            os.close(self._read)
+            os.waitpid(self._pid, 0)
+
+
+def _run_child(evaluate: Callable[[], Any], write: int) -> None:
+    """Evaluate, send ``(failed, value)`` down the pipe, exit without the parent's
+    exit handlers (its logger, its collector, buffered output belong to the parent)."""
+    code = 0
+    try:
+        _leave_the_parents_io()
+        # A Ctrl-C reaches the whole process group: the parent stops after its
+        # batch and waits for this evaluation, which finishes its files first.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        payload: tuple[bool, Any] = (False, evaluate())
+    except BaseException as error:
+        error.add_note(f"in the forked evaluation:\n{traceback.format_exc()}")
+        payload, code = (True, error), 1
+    try:
+        data = pickle.dumps(payload)
+    except Exception:
+        data = pickle.dumps((True, RuntimeError(f"the evaluation failed: {payload[1]!r}")))
+        code = 1
+    try:
+        with os.fdopen(write, "wb") as pipe:
+            pipe.write(data)
+    finally:
+        os._exit(code)
+
+
+def _leave_the_parents_io() -> None:
+    """Keep the child off what the parent's threads own: its console (which the wandb
+    logger captures), its log handlers, and wandb's telemetry on first imports (a
+    module imported first here would report to the parent's wandb run, which raises
+    ``ForkedError`` in a forked process)."""
+    sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - until os._exit
+    logging.disable(logging.CRITICAL)
+    if "wandb" in sys.modules:
+        from wandb.sdk.lib import import_hooks
+
+        import_hooks.unregister_all_post_import_hooks()
