@@ -27,6 +27,7 @@ import pickle
 import signal
 import sys
 import traceback
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -53,7 +54,11 @@ class ForkedEvaluation:
     def __init__(self, evaluate: Callable[[], Any], frames: int, episodes: int, due: int) -> None:
         self.frames, self.episodes, self.due = frames, episodes, due
         read, write = os.pipe()
-        pid = os.fork()
+        with warnings.catch_warnings():
+            # Python 3.12+ warns of forking a process with threads (the logger's, the
+            # collector's); the child touches none of what they hold (_leave_the_parents_io).
+            warnings.simplefilter("ignore", DeprecationWarning)
+            pid = os.fork()
         if pid == 0:  # the child: the run as it is at ``frames``
             os.close(read)
             _run_child(evaluate, write)
