@@ -43,6 +43,9 @@ def _wandb(logger: DictConfig, run_dir: Path, run_name: str, run_id, config) -> 
     import wandb
     from torchrl.record.loggers import WandbLogger
 
+    from circle_agent.run.workarounds import wandb_launch_inputs_read_only_when_staged
+
+    wandb_launch_inputs_read_only_when_staged()
     return WandbLogger(
         exp_name=run_name,
         offline=True,

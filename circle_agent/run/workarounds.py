@@ -1,7 +1,7 @@
-"""Work-arounds for per-call costs of the pinned libraries on the training hot path.
+"""Work-arounds for costs of the pinned libraries on the training hot path and at start-up.
 
 Applied by the entry points that train or time training (``train_cli``,
-``bench``), never on ``import circle_agent``.
+``bench``) and by the wandb logger's builder, never on ``import circle_agent``.
 """
 
 from __future__ import annotations
@@ -40,3 +40,27 @@ def pandas_probe_skipped() -> Iterator[bool]:
     finally:
         if sys.modules.get("pandas", 0) is None:
             del sys.modules["pandas"]
+
+
+def wandb_launch_inputs_read_only_when_staged() -> None:
+    """``wandb.init`` applies W&B Launch's staged job inputs only where some were staged.
+
+    wandb 0.2x's ``Run`` imports ``wandb.sdk.launch.inputs.internal`` at every init to
+    apply the job inputs staged in that module's singleton, and the import pulls in
+    wandb's public API clients: about 1 s of a run's start-up here (``python -X
+    importtime``). Inputs are staged only through that module, so where it has not been
+    imported there is nothing to apply, and the import is skipped; where it has, wandb
+    applies them as it would. Does nothing if wandb's method is gone or already wrapped.
+    """
+    from wandb.sdk import wandb_run
+
+    apply = getattr(wandb_run.Run, "_detect_and_apply_job_inputs", None)
+    if apply is None or getattr(apply, "only_when_staged", False):
+        return
+
+    def apply_when_staged(run: wandb_run.Run) -> None:
+        if "wandb.sdk.launch.inputs.internal" in sys.modules:
+            apply(run)
+
+    apply_when_staged.only_when_staged = True  # type: ignore[attr-defined]
+    wandb_run.Run._detect_and_apply_job_inputs = apply_when_staged

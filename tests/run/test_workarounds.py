@@ -57,3 +57,41 @@ def test_import_circle_agent_changes_nothing():
         [sys.executable, "-c", script], cwd=REPO_ROOT, capture_output=True, text=True
     )
     assert result.returncode == 0, result.stderr
+
+
+def run_script(script: str) -> None:
+    result = subprocess.run(
+        [sys.executable, "-c", script], cwd=REPO_ROOT, capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+
+
+def test_wandb_applies_launch_inputs_only_where_some_could_be_staged():
+    run_script(
+        "from wandb.sdk import wandb_run\n"
+        "applied = []\n"
+        "wandb_run.Run._detect_and_apply_job_inputs = lambda run: applied.append(run)\n"
+        "from circle_agent.run.workarounds import wandb_launch_inputs_read_only_when_staged\n"
+        "wandb_launch_inputs_read_only_when_staged()\n"
+        "wandb_launch_inputs_read_only_when_staged()  # once is enough\n"
+        "wandb_run.Run._detect_and_apply_job_inputs('a run')\n"
+        "assert applied == [], applied\n"
+        "import wandb.sdk.launch.inputs.internal  # where inputs are staged\n"
+        "wandb_run.Run._detect_and_apply_job_inputs('another run')\n"
+        "assert applied == ['another run'], applied\n"
+    )
+
+
+def test_an_offline_wandb_run_starts_without_wandb_launch(tmp_path):
+    run_script(
+        "import sys\n"
+        "from circle_agent.run.loggers import close_logger, make_logger\n"
+        "from tests.conftest import compose_config\n"
+        "cfg = compose_config(['logger=wandb'])\n"
+        f"logger = make_logger(cfg.logger, {str(tmp_path)!r}, 'run', run_id=None, config={{}})\n"
+        "assert logger.experiment is not None\n"
+        "launch = [m for m in sys.modules if m.startswith('wandb.sdk.launch')]\n"
+        "close_logger(logger)\n"
+        "assert not launch, launch\n"
+    )
+    assert list((tmp_path / "wandb").glob("offline-run-*"))
