@@ -10,10 +10,11 @@ due at that frame. It sends the evaluation back and exits. Training goes on in t
 parent, which takes the result in at its first batch ``N`` frames later (waiting for it
 if the child is not done) and logs it at the frame it was made at. So a run writes the
 numbers and checkpoints of evaluations between batches, and a run that stops at its
-first success (``train.stop_when``) stops ``N`` frames after it. (A run killed with
-SIGKILL while a result is out loses the log lines held for it; a resume goes on from the
-checkpoints, which the child wrote.) torchrl's trainers
-evaluate between batches in the training process, as ``eval.overlap_frames=null`` does.
+first success (``train.stop_when``) stops ``N`` frames after it, or at the next
+evaluation point if that comes sooner. (A run killed with SIGKILL while a result is out
+loses the log lines held for it; a resume goes on from the checkpoints, which the child
+wrote.) torchrl's trainers evaluate between batches in the training process, as
+``eval.overlap_frames=null`` does.
 
 Where ``os.fork`` is missing, or with ``collector=ray`` (Ray's client does not survive a
 fork), evaluations stay in the training process.

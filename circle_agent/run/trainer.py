@@ -213,10 +213,12 @@ class Trainer:
                         self.first_batch_s = process_age_s()
                     self._learn_from(data)
                     final = self.progress.frames >= self.budget
-                    if self.pending and (final or self.progress.frames >= self.pending.due):
+                    eval_due = self.progress.frames >= next_eval or final
+                    if self.pending and (eval_due or self.progress.frames >= self.pending.due):
                         self._take_in_pending()
                     metrics: dict[str, float] = {}
-                    evaluated = self.progress.frames >= next_eval or final
+                    # A forked evaluation's success, taken in now, ends the run at this batch.
+                    evaluated = eval_due and not self._succeeded()
                     checkpoint_due = self.progress.frames >= next_checkpoint and not final
                     if checkpoint_due:
                         next_checkpoint = _next_multiple(
@@ -244,8 +246,7 @@ class Trainer:
                     if stop.signal is not None:
                         stopped_by = stop.signal
                         break
-                    stop_on_success = cfg.train.stop_when.name != "never"
-                    if stop_on_success and self.last_eval and self.last_eval.success:
+                    if self._succeeded():
                         break
                     waited = time.perf_counter()
             with times("end"):  # the last checkpoint, held-out goals, the final figures
@@ -360,6 +361,11 @@ class Trainer:
             return eval_metrics(self.last_eval, self.history)
         self.pending = self._fork_evaluation(checkpoint_due)
         return {}
+
+    def _succeeded(self) -> bool:
+        """Whether the run stops here: ``train.stop_when`` and a successful last evaluation."""
+        stop_on_success = self.cfg.train.stop_when.name != "never"
+        return stop_on_success and self.last_eval is not None and self.last_eval.success
 
     def _count(
         self, evaluation: Evaluation, wall_time_s: float, frames: int, episodes: int

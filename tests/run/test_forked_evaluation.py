@@ -87,6 +87,18 @@ def test_a_run_stopping_at_success_stops_overlap_frames_after_it(tmp_path):
     assert forked["final_eval"] == between["final_eval"]
 
 
+def test_a_success_taken_in_at_the_next_evaluation_ends_the_run_there(tmp_path):
+    """Evaluations more often than ``overlap_frames``: the next evaluation point takes the
+    pending success in and the run ends at it, without evaluating again."""
+    stop = ("train.stop_when=circling", "eval.interval=64", *ALWAYS_CIRCLING)
+    between = run(tmp_path, "between", None, stop)
+    forked = run(tmp_path, "forked", OVERLAP, stop)
+    assert between["first_circling_frames"] == forked["first_circling_frames"] == 64
+    assert (between["frames"], forked["frames"]) == (64, 128)  # 128 < 64 + OVERLAP
+    assert between["evaluations"] == forked["evaluations"] == 1
+    assert forked["final_eval"] == between["final_eval"]
+
+
 def test_a_failing_forked_evaluation_fails_the_run(tmp_path, monkeypatch):
     def broken(self, policy, action_values):
         raise ValueError("the rollout broke")
