@@ -15,9 +15,10 @@ SEED = 0
 FRAME_BUDGET = 150_000
 """Seed 0 of the default config (5-step returns) first circles after 40,192 frames on the
 Intel Xeon of BENCHMARKS.md and after 45,056 on an AMD EPYC (2026-12-17, the same code):
-frames are deterministic on one CPU, not across CPUs. Seeds 0-9 need 40k-75k, and seed 0
-is among the quickest, which keeps CI short; the run stops at that evaluation. The budget
-leaves room for the floating-point differences of another CPU."""
+frames are deterministic on one CPU, not across CPUs. Seeds 0-9 need 40k-75k there (30k-135k
+on the AMD EPYC), and seed 0 is among the quickest, which keeps CI short; the run stops 2,560
+frames after that evaluation (``eval.overlap_frames``), which it reports at its frame. The
+budget leaves room for the floating-point differences of another CPU."""
 
 
 def test_default_config_reaches_circling_within_the_budget(tmp_path):
@@ -33,6 +34,9 @@ def test_default_config_reaches_circling_within_the_budget(tmp_path):
     summary = train(cfg, tmp_path)
     assert summary["first_circling_frames"] is not None, json.dumps(summary["final_eval"])
     assert summary["first_circling_frames"] <= FRAME_BUDGET
+    # Stopped at the first batch ``eval.overlap_frames`` after the forked evaluation's frame.
+    overshoot = summary["frames"] - summary["first_circling_frames"]
+    assert cfg.eval.overlap_frames <= overshoot < cfg.eval.overlap_frames + 256
     final = summary["final_eval"]
     assert final["circling"] and final["radius_error"] <= 0.25 and final["laps"] >= 1
     assert (tmp_path / "checkpoints" / "best.pt").is_file()
