@@ -38,8 +38,8 @@ from omegaconf import DictConfig
 def overlap_frames(cfg: DictConfig) -> int | None:
     """Frames of training beside each evaluation (``eval.overlap_frames``), or ``None``
     where evaluations run between batches (the setting, no ``fork``, or Ray)."""
-    frames = cfg.eval.get("overlap_frames")
-    if frames is None or not hasattr(os, "fork") or cfg.collector.get("kind") == "ray":
+    frames = cfg.eval.overlap_frames
+    if frames is None or not hasattr(os, "fork") or cfg.collector.kind == "ray":
         return None
     return int(frames)
 

@@ -16,7 +16,6 @@ A checkpoint or summary that cannot be written raises
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import sys
 import time
@@ -30,7 +29,6 @@ from tensordict import TensorDictBase
 
 from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
-from circle_agent.dqn.network import q_value_net
 from circle_agent.dqn.replay_buffer import replay_batches, store, update_priorities
 from circle_agent.reporting.run_figures import RunFigures
 from circle_agent.run.build import (
@@ -41,15 +39,12 @@ from circle_agent.run.build import (
     seed_everything,
 )
 from circle_agent.run.checkpoint import (
-    BEST,
     CHECKPOINT_DIR,
-    LATEST,
     RunCheckpoints,
     training_checkpoint,
 )
 from circle_agent.run.config import to_container
 from circle_agent.run.evaluation import EvaluationHistory
-from circle_agent.run.forked_evaluation import ForkedEvaluation, overlap_frames
 from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import (
     close_logger,
@@ -67,11 +62,10 @@ from circle_agent.run.progress import (
     ProgressBar,
     StopRequest,
     TrainingStats,
-    eval_metrics,
 )
+from circle_agent.run.run_evaluations import RunEvaluations
 from circle_agent.run.storage import write_text
 from circle_agent.run.summary import SUMMARY_JSON, run_summary
-from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.registry import make_task
 
 LOG_INTERVAL_FRAMES = 1_000
@@ -82,8 +76,9 @@ class NonFiniteError(RuntimeError):
     """The loss, a gradient or a Q-value became NaN or infinite."""
 
 
-class Trainer:
-    """One training run into ``run_dir``: the components and the loop that drives them."""
+class Trainer(RunEvaluations):
+    """One training run into ``run_dir``: the components and the loop that drives them
+    (its evaluations: :class:`~circle_agent.run.run_evaluations.RunEvaluations`)."""
 
     _started: ClassVar[bool] = False
     """Whether a run has been built in this process before (a sweep's later jobs)."""
@@ -154,13 +149,7 @@ class Trainer:
         )
         self.stats = TrainingStats()
         self.times = PhaseTimes()
-        self.last_eval: Evaluation | None = None
-        self.held_out: dict[str, dict[str, Any]] = {}
-        self.evaluator = task.make_evaluator()
-        self.overlap = overlap_frames(cfg)
-        """Frames of training beside a forked evaluation, or ``None`` (between batches)."""
-        self.pending: ForkedEvaluation | None = None
-        self._held_logs: list[tuple[int, dict[str, float]]] = []
+        self._init_evaluations()
         self.logger = make_logger(
             cfg.logger,
             self.run_dir,
@@ -331,95 +320,6 @@ class Trainer:
             f"{what} is NaN or infinite at {self.progress.frames} frames; "
             f"the last good state is in {path}"
         )
-
-    def _evaluate(self) -> tuple[Evaluation, float]:
-        """A greedy rollout, counted, with ``latest.pt``, ``best.pt`` and its picture;
-        the evaluation and the run's wall clock when it ended."""
-        q_network = self.agent.q_network
-        with self.times("evaluation_rollouts"):
-            evaluation = self.evaluator(q_network, q_value_net(q_network))
-        progress = self.progress
-        wall_time_s = time.perf_counter() - self._start
-        is_best = self._count(evaluation, wall_time_s, progress.frames, progress.episodes)
-        self._sync_progress()
-        title = f"{progress.frames} frames: {evaluation.metrics.label()}"
-        picture = self.checkpoints.picture(LATEST)
-        with self.times("checkpoints"):
-            latest = self.checkpoints.save(self.checkpoint, LATEST, progress.frames)
-        with self.times("figures"):
-            self.task.evaluation_figure(evaluation, picture, q_network, title)
-        if is_best:
-            self.checkpoints.keep_as(latest, BEST)
-            shutil.copyfile(picture, self.checkpoints.picture(BEST))
-        return evaluation, wall_time_s
-
-    def _evaluation(self, final: bool, checkpoint_due: bool) -> dict[str, float]:
-        """Evaluate between batches (its scalars), or fork the evaluation (and the
-        checkpoint due now) and take its scalars in ``eval.overlap_frames`` later."""
-        if self.overlap is None or final:
-            self._evaluate()
-            return eval_metrics(self.last_eval, self.history)
-        self.pending = self._fork_evaluation(checkpoint_due)
-        return {}
-
-    def _succeeded(self) -> bool:
-        """Whether the run stops here: ``train.stop_when`` and a successful last evaluation."""
-        stop_on_success = self.cfg.train.stop_when.name != "never"
-        return stop_on_success and self.last_eval is not None and self.last_eval.success
-
-    def _count(
-        self, evaluation: Evaluation, wall_time_s: float, frames: int, episodes: int
-    ) -> bool:
-        """The evaluation in the progress and the history; ``True`` if the best so far."""
-        self.progress.count_evaluation(
-            evaluation.success, wall_time_s, self.task.num_envs, frames, episodes
-        )
-        self.last_eval = evaluation
-        return self.history.add(evaluation)
-
-    def _fork_evaluation(self, checkpoint_due: bool) -> ForkedEvaluation:
-        """:meth:`_evaluate` (and a periodic checkpoint due now) in a forked child."""
-
-        def in_the_child() -> tuple[Evaluation, float]:
-            done = self._evaluate()
-            if checkpoint_due:  # as after this frame's log line, between batches
-                progress = self.progress
-                progress.last_logged_frames = max(progress.last_logged_frames, progress.frames)
-                self.save_step_checkpoint()
-            return done
-
-        self._take_in_pending()  # one evaluation out at a time
-        progress = self.progress
-        return ForkedEvaluation(
-            in_the_child, progress.frames, progress.episodes, progress.frames + self.overlap
-        )
-
-    def _take_in_pending(self) -> None:
-        """Wait for the forked evaluation, count it, log the lines held since it began."""
-        pending, self.pending = self.pending, None
-        if pending is None:
-            return
-        with self.times("evaluation_wait"):
-            evaluation, wall_time_s = pending.result()
-        self._count(evaluation, wall_time_s, pending.frames, pending.episodes)
-        held, self._held_logs = self._held_logs or [(pending.frames, {})], []
-        frames, metrics = held[0]  # the line of the evaluation's frame, its scalars first
-        held[0] = (frames, {**eval_metrics(evaluation, self.history), **metrics})
-        for frames, metrics in held:
-            self._write_log(frames, metrics)
-
-    def _evaluate_held_out(self) -> dict[str, dict[str, Any]]:
-        """The final policy on each goal held out of training (``goal.held_out``), and
-        their picture together (``figures/held_out.png``)."""
-        q_network = self.agent.q_network
-        evaluations = {}
-        for name, evaluator in self.task.held_out_evaluators().items():
-            try:
-                evaluations[name] = evaluator(q_network, q_value_net(q_network))
-            finally:
-                evaluator.close()
-        self._draw(self.figures.held_out(evaluations))
-        return {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
 
     def _log(self, metrics: dict[str, float]) -> None:
         progress = self.progress
