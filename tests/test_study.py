@@ -133,9 +133,29 @@ def test_command_line_caps_seeds_selects_arms_and_passes_the_rest_on():
     assert (one.reuse, two.reuse) == ([Path("kept.csv")], [Path("own.csv"), Path("other.csv")])
 
 
+def test_a_seed_set_names_the_seeds_every_arm_runs(tmp_path, monkeypatch):
+    from circle_agent.study.runner import inspect_arms
+
+    study, options = parse_command_line(
+        load_study("ablation"), ["study.seeds=3", "study.seed_set=confirmation",
+                                 f"study.dir={tmp_path}"]
+    )
+    assert {tuple(arm.seed_range) for arm in study.arms} == {(100, 101, 102)}
+    plan = inspect_arms(study, options)[0]
+    assert sorted(plan.jobs) == [100, 101, 102]
+    assert plan.jobs[100].path == tmp_path / plan.arm.name / "seed100"
+    assert plan.asked(100)[0] == "seed=100"
+    monkeypatch.setattr(spec, "STUDY_CONF_DIR", tmp_path)
+    (tmp_path / "confirm.yaml").write_text("seeds: 2\nseed_set: confirmation\narms: {a: []}\n")
+    assert list(load_study("confirm").arm("a").seed_range) == [100, 101]
+    tuning, _ = parse_command_line(load_study("confirm"), ["study.seed_set=tuning"])
+    assert list(tuning.arm("a").seed_range) == [0, 1]
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
+        (["study.seed_set=holdout"], "study.seed_set must be one of tuning, confirmation"),
         (["study.arms=[default,nope]"], "no arm 'nope'"),
         (["study.seeds=0"], "study.seeds must be a positive integer"),
         (["study.reuse=[]"], "study.reuse: name at least one results.csv"),
@@ -161,6 +181,7 @@ def test_bad_command_lines_are_one_line_errors(args, message):
         ("seeds: 2\narms: {a: []}\nreference: b\n", "reference 'b' is not an arm"),
         ("seeds: 2\narm: {a: []}\n", "unknown key 'arm'"),
         ("seeds: [\n", "not valid YAML"),
+        ("seeds: 2\nseed_set: 100\narms: {a: []}\n", "seed_set must be one of"),
     ],
 )
 def test_bad_study_files_name_the_file_and_key(tmp_path, monkeypatch, text, message):

@@ -102,6 +102,38 @@ def held_out_rows(summary: dict[str, Any], code: Callable[[str], str] = _plain) 
     return rows
 
 
+def convergence_rows(
+    summary: dict[str, Any],
+    oracle: float = ORACLE_RADIUS_ERROR,
+    code: Callable[[str], str] = _plain,
+) -> list[Row]:
+    """The convergence table: one row per arm whose seeds all ran their whole budget
+    (``frames_to_precise`` in its metrics; none: ``[]``). The final columns are the last
+    evaluation's, at the budget; the best ones the run's best evaluation's."""
+    rows = []
+    for name, arm in summary["arms"].items():
+        metrics = arm.get("metrics") or {}
+        precise = metrics.get("frames_to_precise")
+        if precise is None:
+            continue
+        final = metrics.get("final_radius_error")
+        after = metrics.get("circling_rate_after_first")
+        threshold = precise["precise_max_radius_error"]
+        rows.append({
+            "arm": code(name),
+            "seeds": str(arm["n"]),
+            "final radius error (m)": interval(final, ".4f"),
+            "x oracle": _times_oracle(final, oracle),
+            "final centre offset (m)": interval(metrics.get("final_center_offset"), ".3f"),
+            "best radius error (m)": interval(metrics.get("best_radius_error"), ".4f"),
+            "circling after the first (IQM, min)": (
+                "-" if after is None else f"{interval(after, '.2f')}, {after['min']:.2f}"
+            ),
+            f"frames to a {threshold:g} m circle": _frames(precise),
+        })
+    return rows
+
+
 def columns(rows: list[Row]) -> list[str]:
     """Every column of ``rows`` in first-seen order (an arm not run yet has fewer)."""
     return list(dict.fromkeys(key for row in rows for key in row))

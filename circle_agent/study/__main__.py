@@ -3,6 +3,7 @@
 ``STUDY`` is ``conf/study/<STUDY>.yaml`` (arms x seeds, see
 ``circle_agent.study.spec``). Options: ``study.dir=PATH`` (default
 ``outputs/studies/<STUDY>``), ``study.seeds=N`` (at most N seeds per arm),
+``study.seed_set=confirmation`` (seeds 100, 101, ... instead of 0, 1, ...),
 ``study.arms=[a,b]`` (only these arms), ``study.reps=N`` (bootstrap
 replications, default 2000), ``study.launch=false`` (only read the finished
 jobs back), ``study.reuse=CSV`` or ``[CSV,...]`` (the ``results.csv`` of
@@ -40,7 +41,8 @@ def collect(plans: list[ArmPlan]) -> tuple[list[dict], dict[str, list[int]], dic
         jobs[plan.arm.name] = []
         for seed, job in plan.jobs.items():
             if job.finished:
-                rows.append(result_row(plan.arm.name, seed, job))
+                precise = plan.composed["eval"]["precise_max_radius_error"]
+                rows.append(result_row(plan.arm.name, seed, job, precise))
                 jobs[plan.arm.name].append(job)
                 continue
             if seed in plan.kept:

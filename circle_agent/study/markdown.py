@@ -23,6 +23,7 @@ from circle_agent.reporting.study_tables import (
     ORACLE_RADIUS_ERROR,
     Row,
     columns,
+    convergence_rows,
     held_out_rows,
     summary_rows,
 )
@@ -40,11 +41,15 @@ def _markdown(rows: list[Row]) -> str:
 
 
 def markdown_table(summary: dict[str, Any], oracle: float = ORACLE_RADIUS_ERROR) -> str:
-    """The Markdown tables of a study's ``summary.json``: the main one, then the
-    held-out one where arms were evaluated on held-out goals."""
-    table = _markdown(summary_rows(summary, oracle, _code))
-    held_out = held_out_table(summary)
-    return table + (f"\n\n{held_out}" if held_out else "")
+    """The Markdown tables of a study's ``summary.json``: the main one, the convergence
+    one where every seed ran its whole budget, and the held-out one where arms were
+    evaluated on held-out goals."""
+    tables = [_markdown(summary_rows(summary, oracle, _code))]
+    if convergence := convergence_rows(summary, oracle, _code):
+        tables.append(_markdown(convergence))
+    if held_out := held_out_table(summary):
+        tables.append(held_out)
+    return "\n\n".join(tables)
 
 
 def held_out_table(summary: dict[str, Any]) -> str:

@@ -12,6 +12,16 @@ Columns of ``results.csv``:
 - ``final_radius_error``, ``final_center_offset``: the last evaluation (m);
 - ``circling_rate``: share of evaluations from the first circling one on
   that circle; empty if the run never circled;
+- ``circling_rate_after_first``: share of the evaluations *after* the first circling one
+  that still circle; empty if the run never circled or that was its last evaluation;
+- ``best_radius_error``, ``best_center_offset``: the run's best evaluation (circling
+  before not circling, then the lowest radius error), read from its ``scalars.csv``;
+- ``frames_to_precise``: frames at the first evaluation that circles with a radius error
+  of at most ``precise_max_radius_error`` (``eval.precise_max_radius_error``); both empty
+  for a run that stops at its first circling evaluation (``train.stop_when``), whose
+  later precision is unknown; censored at the budget like the frames to circling;
+- ``final_over_oracle``: ``final_radius_error`` over the oracle's on the default task
+  (``reporting.study_tables.ORACLE_RADIUS_ERROR``);
 - ``budget_frames``, ``wall_s``, ``episodes``: the run's budget, its wall time
   and its episodes per robot at the end (the censoring values);
 - ``held_out_circling``: how many of the goals of ``goal.held_out`` the final
@@ -43,15 +53,29 @@ from typing import Any
 
 import numpy as np
 
-from circle_agent.study.jobs import Job, budget_frames, config_digest, num_robots, read_series
+from circle_agent.study.jobs import (
+    Job,
+    budget_frames,
+    config_digest,
+    num_robots,
+    read_series,
+    stops_at_success,
+)
 from circle_agent.study.spec import Study, StudyError
 
 COLUMNS = [
     "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
     "episodes_to_circling", "final_radius_error", "final_center_offset", "circling_rate",
-    "budget_frames", "wall_s", "episodes", "held_out_circling", "held_out_goals",
-    "held_out_radius_error", "config_digest",
+    "circling_rate_after_first", "best_radius_error", "best_center_offset", "frames_to_precise",
+    "precise_max_radius_error", "final_over_oracle", "budget_frames", "wall_s", "episodes",
+    "held_out_circling", "held_out_goals", "held_out_radius_error", "config_digest",
 ]
+CONVERGENCE_COLUMNS = [
+    "circling_rate_after_first", "best_radius_error", "best_center_offset", "frames_to_precise",
+    "precise_max_radius_error", "final_over_oracle",
+]
+"""Columns that results files written before them lack (read back as empty)."""
+EVAL_SERIES = ("eval/circling", "eval/radius_error", "eval/center_offset")
 CENSORED = {
     "frames_to_circling": "budget_frames",
     "wall_s_to_circling": "wall_s",
@@ -93,7 +117,44 @@ def _episodes_to_circling(job: Job, frames: int) -> float | None:
     return before[-1] / num_robots(job)
 
 
-def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:
+def convergence_columns(job: Job, precise_max_radius_error: float) -> dict[str, Any]:
+    """The convergence columns of a finished job, from its evaluations in ``scalars.csv``
+    (empty where the file has none); a precise circle is one of at most
+    ``precise_max_radius_error`` metres (the study's ``eval.precise_max_radius_error``)."""
+    from circle_agent.reporting.study_tables import ORACLE_RADIUS_ERROR
+
+    series = read_series(job.path, set(EVAL_SERIES))
+    by_step: dict[int, dict[str, float]] = {}
+    for name, points in series.items():
+        for step, value in points:
+            by_step.setdefault(step, {})[name] = value
+    evaluations = [
+        (step, bool(values["eval/circling"]), values["eval/radius_error"],
+         values["eval/center_offset"])
+        for step, values in sorted(by_step.items())
+        if len(values) == len(EVAL_SERIES)
+    ]
+    final = float(job.summary["final_eval"]["radius_error"])
+    columns: dict[str, Any] = dict.fromkeys(CONVERGENCE_COLUMNS)
+    columns["final_over_oracle"] = final / ORACLE_RADIUS_ERROR
+    if not evaluations:
+        return columns
+    circling = [index for index, evaluation in enumerate(evaluations) if evaluation[1]]
+    if circling and circling[0] + 1 < len(evaluations):
+        after = evaluations[circling[0] + 1:]
+        columns["circling_rate_after_first"] = sum(e[1] for e in after) / len(after)
+    _, _, error, offset = max(evaluations, key=lambda e: (e[1], -e[2]))
+    columns["best_radius_error"], columns["best_center_offset"] = error, offset
+    if not stops_at_success(job):
+        threshold = columns["precise_max_radius_error"] = float(precise_max_radius_error)
+        precise = [step for step, won, error, _ in evaluations if won and error <= threshold]
+        columns["frames_to_precise"] = precise[0] if precise else None
+    return columns
+
+
+def result_row(
+    arm: str, seed: int, job: Job, precise_max_radius_error: float = 0.02
+) -> dict[str, Any]:
     """The ``results.csv`` row of a finished job."""
     summary = job.summary
     first = summary["first_circling_frames"]
@@ -109,6 +170,7 @@ def result_row(arm: str, seed: int, job: Job) -> dict[str, Any]:
         "final_radius_error": float(final["radius_error"]),
         "final_center_offset": float(final["center_offset"]),
         "circling_rate": float(summary["circling_rate"]) if circled else None,
+        **convergence_columns(job, precise_max_radius_error),
         "budget_frames": budget_frames(job),
         "wall_s": float(summary["wall_time_s"]),
         "episodes": summary["episodes"] / num_robots(job),
@@ -175,11 +237,13 @@ def results_csv(rows: list[dict[str, Any]]) -> str:
     writer = csv.DictWriter(out, COLUMNS, lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({key: "" if row[key] is None else row[key] for key in COLUMNS})
+        writer.writerow({key: "" if row.get(key) is None else row[key] for key in COLUMNS})
     return out.getvalue()
 
 
-INTEGERS = {"seed", "frames_to_circling", "budget_frames", "held_out_circling"}
+INTEGERS = {
+    "seed", "frames_to_circling", "frames_to_precise", "budget_frames", "held_out_circling"
+}
 TEXT = {"arm", "held_out_goals", "config_digest"}
 
 
@@ -204,13 +268,14 @@ def read_kept_rows(path: Path) -> list[dict[str, Any]]:
     try:
         with path.open(newline="") as file:
             reader = csv.DictReader(file)
-            missing = [column for column in COLUMNS if column not in (reader.fieldnames or [])]
+            present = set(reader.fieldnames or [])
+            missing = [c for c in COLUMNS if c not in present and c not in CONVERGENCE_COLUMNS]
             if missing:
                 raise StudyError(f"study.reuse: {path} has no column {missing[0]!r}")
             rows = []
             for line, raw in enumerate(reader, start=2):
                 where = f"{path}:{line}"
-                row = {column: _cell(column, raw[column] or "", where) for column in COLUMNS}
+                row = {column: _cell(column, raw.get(column) or "", where) for column in COLUMNS}
                 if row["arm"] is None or row["seed"] is None or not row["config_digest"]:
                     raise StudyError(f"study.reuse: {where}: arm, seed or config_digest empty")
                 rows.append(row)
@@ -223,10 +288,11 @@ def read_kept_rows(path: Path) -> list[dict[str, Any]]:
 
 def censored(rows: list[dict[str, Any]], metric: str) -> np.ndarray:
     """Per-seed values of a time-to-circling metric, a failed seed at its censoring value
-    (as is a circled seed whose value could not be read: its ``scalars.csv`` is gone)."""
-    column = CENSORED[metric]
+    (as is a circled seed whose value could not be read: its ``scalars.csv`` is gone);
+    ``frames_to_precise`` at the budget."""
+    column = CENSORED.get(metric, "budget_frames")
     return np.array(
-        [row[column] if row[metric] is None else row[metric] for row in rows], dtype=float
+        [row[column] if row.get(metric) is None else row[metric] for row in rows], dtype=float
     )
 
 
@@ -258,6 +324,7 @@ def _arm_summary(rows: list[dict[str, Any]], reps: int) -> dict[str, Any]:
                                     "n": len(rates)}
     else:
         metrics["circling_rate"] = None
+    metrics.update(_convergence_summary(rows, reps))
     summary = {
         "n": len(rows),
         "success_rate": {**success.as_dict(), "successes": sum(row["circled"] for row in rows)},
@@ -267,6 +334,35 @@ def _arm_summary(rows: list[dict[str, Any]], reps: int) -> dict[str, Any]:
     if held_out is not None:
         summary["held_out"] = held_out
     return summary
+
+
+def _convergence_summary(rows: list[dict[str, Any]], reps: int) -> dict[str, Any]:
+    """IQM [95% CI] of the convergence columns that every seed of the arm has (none for
+    rows kept from before them); ``frames_to_precise`` censored at the budget, where
+    every seed ran its whole budget at one threshold; ``circling_rate_after_first`` over
+    the seeds that have one, with its minimum."""
+    from circle_agent.reporting import statistics
+
+    def entry(values: list[float], **extra: Any) -> dict[str, Any]:
+        estimate = statistics.iqm_estimates({"m": np.array(values, float)}, reps=reps)["m"]
+        return {"iqm": estimate.value, "ci95": [estimate.low, estimate.high],
+                "n": len(values), **extra}
+
+    metrics: dict[str, Any] = {}
+    for column in ("best_radius_error", "best_center_offset", "final_over_oracle"):
+        if all(row.get(column) is not None for row in rows):
+            metrics[column] = entry([row[column] for row in rows])
+    thresholds = {row.get("precise_max_radius_error") for row in rows}
+    if len(thresholds) == 1 and None not in thresholds:
+        metrics["frames_to_precise"] = entry(
+            list(censored(rows, "frames_to_precise")),
+            censored=sum(row.get("frames_to_precise") is None for row in rows),
+            precise_max_radius_error=thresholds.pop(),
+        )
+    rates = [rate for row in rows if (rate := row.get("circling_rate_after_first")) is not None]
+    if rates:
+        metrics["circling_rate_after_first"] = entry(rates, min=min(rates))
+    return metrics
 
 
 def _improvements(study: Study, by_arm: dict[str, list[dict]], reps: int) -> dict[str, Any]:

@@ -84,7 +84,7 @@ def inspect_arms(study: Study, options: Options) -> list[ArmPlan]:
     plans = []
     for arm in study.arms:
         plan = ArmPlan(arm, job_overrides(arm, options))
-        for seed in range(arm.seeds):
+        for seed in arm.seed_range:
             path = options.dir / arm.name / f"seed{seed}"
             plan.jobs[seed] = inspect_job(path, plan.asked(seed))
         plans.append(plan)

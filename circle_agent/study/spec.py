@@ -3,6 +3,7 @@
 The file::
 
     seeds: 10                  # seeds 0..9 for every arm ...
+    seed_set: tuning           # optional: tuning (seeds from 0) or confirmation (from 100)
     overrides: [logger=none]   # optional: training overrides of every arm
     reference: default         # optional: the arm the others are compared to (else the first)
     arms:
@@ -11,17 +12,22 @@ The file::
       one_robot: {overrides: [env.num_robots=1], seeds: 5}   # ... unless an arm has fewer
 
 Arm names are folder names (letters, digits, ``_ . -``). The command line
-``STUDY [study.dir=PATH] [study.seeds=N] [study.arms=[a,b]] [study.reps=N]
-[study.launch=false] [study.reuse=CSV|[CSV,...]] [OVERRIDE ...]``: every other
+``STUDY [study.dir=PATH] [study.seeds=N] [study.seed_set=tuning|confirmation]
+[study.arms=[a,b]] [study.reps=N] [study.launch=false] [study.reuse=CSV|[CSV,...]]
+[OVERRIDE ...]``: every other
 override goes to every training job, after the study's and the arm's (the last value of a key wins);
 ``hydra.*`` and ``hydra/...`` overrides (a launcher) are passed on too.
 Overrides are parsed with Hydra's own override parser.
+
+Seed sets: a default is chosen on the ``tuning`` seeds (0, 1, ...) and confirmed once,
+after the choice, on the ``confirmation`` seeds (100, 101, ...), which no one looks at
+while choosing. A job dir is named by its seed (``seed100``).
 """
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,10 +46,14 @@ RESERVED_ARM_NAMES = {"figures"}
 """Folders of the study dir that are not arms."""
 OWNED_KEYS = {"seed", "resume", "hydra.sweep.dir", "hydra.sweep.subdir"}
 """Set by the study for each job; not accepted as overrides."""
-NEUTRAL_KEYS = {"train.progress_bar", "eval.overlap_frames"}
-"""Training keys that change nothing a study reads: the progress bar, and when a forked
-evaluation's result is taken in (its numbers are those of one between batches)."""
-STUDY_KEYS = {"seeds", "overrides", "reference", "arms", "description"}
+NEUTRAL_KEYS = {"train.progress_bar", "eval.overlap_frames", "eval.precise_max_radius_error"}
+"""Training keys that change nothing a run does: the progress bar, when a forked
+evaluation's result is taken in (its numbers are those of one between batches), and the
+threshold of a precise circle (the study applies its own to every row it makes, and
+records it in the row)."""
+STUDY_KEYS = {"seeds", "seed_set", "overrides", "reference", "arms", "description"}
+SEED_SETS = {"tuning": 0, "confirmation": 100}
+"""The first seed of each named seed set."""
 
 
 class StudyError(ValueError):
@@ -55,6 +65,12 @@ class Arm:
     name: str
     overrides: tuple[str, ...]
     seeds: int
+    first_seed: int = 0
+    """The first of the arm's ``seeds`` consecutive seeds (its seed set's)."""
+
+    @property
+    def seed_range(self) -> range:
+        return range(self.first_seed, self.first_seed + self.seeds)
 
 
 @dataclass(frozen=True)
@@ -75,6 +91,7 @@ class Options:
 
     dir: Path
     seeds: int | None = None
+    seed_set: str | None = None
     arms: list[str] | None = None
     reps: int = REPS
     launch: bool = True
@@ -130,6 +147,12 @@ def _arm(name: Any, body: Any, seeds: int, path: Path) -> Arm:
     return Arm(name, tuple(_single_values(body, where)), seeds)
 
 
+def _first_seed(name: Any, where: str) -> int:
+    if name not in SEED_SETS:
+        raise StudyError(f"{where} must be one of {', '.join(SEED_SETS)} (got {name!r})")
+    return SEED_SETS[name]
+
+
 def available_studies() -> str:
     return ", ".join(sorted(path.stem for path in STUDY_CONF_DIR.glob("*.yaml"))) or "none"
 
@@ -153,6 +176,7 @@ def load_study(name: str) -> Study:
     if unknown:
         raise StudyError(f"{path}: unknown key {sorted(unknown)[0]!r}")
     seeds = _positive_int(data.get("seeds"), f"{path}: seeds")
+    first_seed = _first_seed(data.get("seed_set", "tuning"), f"{path}: seed_set")
     shared = data.get("overrides") or []
     if not isinstance(shared, list):
         raise StudyError(f"{path}: overrides must be a list")
@@ -163,7 +187,7 @@ def load_study(name: str) -> Study:
     arms = []
     for arm_name, body in arms_data.items():
         arm = _arm(arm_name, body, seeds, path)
-        arms.append(Arm(arm.name, (*shared, *arm.overrides), arm.seeds))
+        arms.append(Arm(arm.name, (*shared, *arm.overrides), arm.seeds, first_seed))
     reference = data.get("reference", arms[0].name)
     if reference not in arms_data:
         raise StudyError(f"{path}: reference {reference!r} is not an arm")
@@ -182,6 +206,9 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
             options.dir = Path(str(value))
         elif key == "study.seeds":
             options.seeds = _positive_int(value, "study.seeds")
+        elif key == "study.seed_set":
+            _first_seed(value, "study.seed_set")
+            options.seed_set = str(value)
         elif key == "study.reps":
             options.reps = _positive_int(value, "study.reps")
         elif key == "study.launch":
@@ -202,8 +229,8 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
                 raise StudyError(f"study.arms: no arm {missing[0]!r} in {study.path}")
             options.arms = list(dict.fromkeys(names))
         else:
-            raise StudyError(f"unknown option {key} (study.dir, study.seeds, study.arms, "
-                             "study.reps, study.launch, study.reuse)")
+            raise StudyError(f"unknown option {key} (study.dir, study.seeds, study.seed_set, "
+                             "study.arms, study.reps, study.launch, study.reuse)")
     for text, override in passed_on:
         if override.is_hydra_override():
             if override.key_or_group in OWNED_KEYS:
@@ -215,7 +242,9 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
     # The arms named, in the order named (they run, and are tabled, in that order).
     arms = list(study.arms) if options.arms is None else [study.arm(n) for n in options.arms]
     if options.seeds is not None:
-        arms = [Arm(a.name, a.overrides, min(a.seeds, options.seeds)) for a in arms]
+        arms = [replace(arm, seeds=min(arm.seeds, options.seeds)) for arm in arms]
+    if options.seed_set is not None:
+        arms = [replace(arm, first_seed=SEED_SETS[options.seed_set]) for arm in arms]
     reference = study.reference
     if reference not in {a.name for a in arms}:
         reference = arms[0].name

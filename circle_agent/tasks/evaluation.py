@@ -112,6 +112,9 @@ class EvalConfig:
     window_start: int = 500
     circling_max_radius_error: float = 0.25
     circling_min_laps: float = 1.0
+    precise_max_radius_error: float = 0.02
+    """A *precise* circle: circling, with a mean ``|r - R|`` of at most this (m); the
+    studies' ``frames_to_precise``."""
     video: bool = False
     video_every: int = 10
     video_width: int = 480
@@ -136,6 +139,12 @@ def _check_eval(ev: DictConfig) -> None:
         "eval.circling_max_radius_error",
         "> 0",
         ev.circling_max_radius_error,
+    )
+    require(
+        ev.precise_max_radius_error > 0,
+        "eval.precise_max_radius_error",
+        "> 0",
+        ev.precise_max_radius_error,
     )
     require(ev.circling_min_laps >= 0, "eval.circling_min_laps", ">= 0", ev.circling_min_laps)
     require(ev.video_every >= 1, "eval.video_every", ">= 1", ev.video_every)

@@ -9,6 +9,7 @@ rollout: mujoco                   # mujoco: step the physics directly | torchrl:
 window_start: 500                 # metrics use steps 500..end
 circling_max_radius_error: 0.25   # circling: mean |r - R| <= 0.25 m ...
 circling_min_laps: 1.0            # ... and at least one lap around the origin
+precise_max_radius_error: 0.02    # a precise circle (studies: frames_to_precise)
 overlap_frames: 2560              # evaluate in a forked copy of the run while it trains on (null: between batches)
 video: false                      # true: a GIF of the final evaluation (needs MUJOCO_GL=osmesa or egl)
 video_every: 10                   # render every 10th step
