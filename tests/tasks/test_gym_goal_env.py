@@ -43,5 +43,5 @@ def test_compute_reward_pays_what_the_env_paid(reward):
 
 
 def test_rewards_of_the_motion_are_refused():
-    with pytest.raises(ValueError, match="tangential"):
+    with pytest.raises(ValueError, match="reads the motion"):
         gym.make(ENV, reward=TangentialReward(3.0))

@@ -8,6 +8,7 @@ import torch
 
 from circle_agent.tasks.turtlebot.rewards import (
     InverseErrorReward,
+    SoftTangentialReward,
     SparseBandReward,
     TangentialReward,
     radius_error,
@@ -61,8 +62,9 @@ def test_numpy_and_torch_batches_agree():
         TangentialReward(radius=3.0, cap=10.0),
         InverseErrorReward(radius=3.0, cap=2.0, floor=0.3),
         SparseBandReward(radius=3.0, band=0.25),
+        SoftTangentialReward(radius=3.0, cap=10.0),
     ],
-    ids=["tangential", "inverse_cap2_floor", "sparse_band"],
+    ids=["tangential", "inverse_cap2_floor", "sparse_band", "tangential_soft"],
 )
 @pytest.mark.parametrize("with_goal", [False, True])
 def test_state_reward_in_numpy_is_the_torch_reward_bit_for_bit(reward, with_goal):
@@ -116,3 +118,26 @@ def test_tangential_pays_for_driving_along_the_circle_only():
 )
 def test_sparse_band(r, expected):
     assert at_distance(SparseBandReward(radius=3.0, band=0.25), r) == expected
+
+
+@pytest.mark.parametrize(
+    ("r", "expected"),
+    # 1 / (e + 0.1) driving tangentially: 10 on the ring, then falling at every distance.
+    [(3.0, 10.0), (3.01, 1 / 0.11), (2.95, 1 / 0.15), (3.1, 5.0), (2.0, 1 / 1.1), (0.5, 1 / 2.6)],
+)
+def test_soft_tangential_keeps_paying_for_precision(r, expected):
+    reward = SoftTangentialReward(radius=3.0, cap=10.0)
+    along = np.array([0.0, 0.3, 0.0])  # tangential at (r, 0)
+    assert float(reward(np.array([r, 0.0]), along)) == pytest.approx(expected)
+
+
+def test_soft_tangential_orders_states_the_capped_one_ties():
+    capped, soft = TangentialReward(radius=3.0, cap=10.0), SoftTangentialReward(radius=3.0)
+    along = np.array([[0.0, 0.3, 0.0]] * 3)
+    near = np.array([[3.0, 0.0], [3.02, 0.0], [3.08, 0.0]])
+    np.testing.assert_allclose(capped(near, along), 10.0)
+    paid = soft(near, along)
+    assert paid[0] > paid[1] > paid[2]
+    assert float(soft(np.array([3.0, 0.0]), np.array([0.3, 0.0, 0.0]))) == pytest.approx(0.0)
+    with pytest.raises(ValueError, match="SoftTangentialReward needs the velocity"):
+        soft(np.array([3.0, 0.0]))

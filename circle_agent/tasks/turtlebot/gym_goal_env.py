@@ -30,7 +30,6 @@ from circle_agent.tasks.turtlebot.gym_env import TurtleBotCircleEnv
 from circle_agent.tasks.turtlebot.rewards import (
     CircleReward,
     SparseBandReward,
-    TangentialReward,
     distance_from_origin,
 )
 
@@ -55,8 +54,10 @@ class TurtleBotGoalEnv(TurtleBotCircleEnv):
             goals = CircleGoals(domain.DEFAULT_RADIUS, random=True)
         if reward is None:
             reward = SparseBandReward(radius=goals.radius)
-        if isinstance(reward, TangentialReward):
-            raise ValueError("reward: tangential reads the motion; compute_reward cannot")
+        if reward.reads_motion:
+            raise ValueError(
+                f"reward: {type(reward).__name__} reads the motion; compute_reward cannot"
+            )
         super().__init__(goals=goals, reward=reward, **kwargs)
         self._reward = reward
         reach = 2 * self._robots.task.arena_half_width

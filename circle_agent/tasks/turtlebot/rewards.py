@@ -23,7 +23,7 @@ The ``reward`` config group (schemas, checks, builders) is :data:`REWARDS`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import ClassVar, TypeVar
 
 import numpy as np
 import torch
@@ -72,6 +72,8 @@ class CircleReward:
     """Base of all circle rewards; ``radius`` is the target circle's radius (m)."""
 
     radius: float
+    reads_motion: ClassVar[bool] = False
+    """Whether the reward needs the velocity (it cannot be recomputed from goals alone)."""
 
     def __call__(
         self, position: Array, velocity: Array | None = None, goal: Array | None = None
@@ -120,17 +122,45 @@ class TangentialReward(InverseErrorReward):
     the spot or weaving across the ring earns less than going round.
     """
 
+    reads_motion: ClassVar[bool] = True
+
     def __call__(
         self, position: Array, velocity: Array | None = None, goal: Array | None = None
     ) -> Array:
-        if velocity is None:
-            raise ValueError("TangentialReward needs the velocity")
         position, radius = about_goal(position, goal, self.radius)
-        velocity = velocity[..., :2]
-        cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
-        distance = distance_from_origin(position)
-        alignment = cross / (distance * distance_from_origin(velocity)).clip(min=1e-9)
+        distance, alignment = tangential_alignment(position, velocity, type(self).__name__)
         return self._of_error(abs(distance - radius)) * alignment
+
+
+def tangential_alignment(position: Array, velocity: Array | None, who: str) -> tuple[Array, Array]:
+    """Distance of each ``position`` from the centre, and ``|sin a|``, ``a`` the angle
+    between the position and the velocity (1 driving around the centre, 0 towards it)."""
+    if velocity is None:
+        raise ValueError(f"{who} needs the velocity")
+    velocity = velocity[..., :2]
+    cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
+    distance = distance_from_origin(position)
+    return distance, cross / (distance * distance_from_origin(velocity)).clip(min=1e-9)
+
+
+@dataclass(frozen=True)
+class SoftTangentialReward(CircleReward):
+    """``|sin a| / (e + 1 / cap)``: the tangential reward with a soft cap.
+
+    Far from the ring (``e >> 1 / cap``) it is the tangential ``1 / e``; on the ring it
+    reaches ``cap``, as the capped one does, but it keeps rising all the way in (slope
+    ``-cap**2`` at ``e = 0``), so a policy 1 cm off the ring earns less than one on it.
+    """
+
+    cap: float = 10.0
+    reads_motion: ClassVar[bool] = True
+
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
+        position, radius = about_goal(position, goal, self.radius)
+        distance, alignment = tangential_alignment(position, velocity, type(self).__name__)
+        return alignment / (abs(distance - radius) + 1.0 / self.cap)
 
 
 @dataclass(frozen=True)
@@ -185,6 +215,14 @@ class InverseRewardConfig(RewardConfig):
 
 
 @dataclass
+class SoftTangentialRewardConfig(RewardConfig):
+    """``|sin a| / (|R - r| + 1 / cap)``: tangential, paying for precision all the way in."""
+
+    kind: str = "tangential_soft"
+    cap: float = 10.0
+
+
+@dataclass
 class SparseBandRewardConfig(RewardConfig):
     """1 within ``band`` metres of the circle, else 0."""
 
@@ -192,8 +230,12 @@ class SparseBandRewardConfig(RewardConfig):
     band: float = 0.25
 
 
-def _check_inverse(reward: DictConfig) -> None:
+def _check_cap(reward: DictConfig) -> None:
     require(reward.cap > 0, "reward.cap", "> 0", reward.cap)
+
+
+def _check_inverse(reward: DictConfig) -> None:
+    _check_cap(reward)
     require(reward.floor >= 0, "reward.floor", ">= 0", reward.floor)
 
 
@@ -213,6 +255,11 @@ REWARDS = OptionGroup(
             InverseRewardConfig,
             lambda c, radius: TangentialReward(radius=radius, cap=c.cap, floor=c.floor),
             _check_inverse,
+        ),
+        "tangential_soft": Option(
+            SoftTangentialRewardConfig,
+            lambda c, radius: SoftTangentialReward(radius=radius, cap=c.cap),
+            _check_cap,
         ),
         "sparse_band": Option(
             SparseBandRewardConfig,
