@@ -32,10 +32,14 @@ from omegaconf import DictConfig
 
 from circle_agent.common.options import Option, OptionGroup, require
 from circle_agent.dqn.agent import Agent
+from circle_agent.run.hooks import Hook
+from circle_agent.run.progress import next_multiple
 from circle_agent.run.storage import StorageError, publish, write_text
 
 if TYPE_CHECKING:  # torchrl is imported when a checkpoint is made or read
     from torchrl.checkpoint import Checkpoint
+
+    from circle_agent.run.progress import RunState
 
 log = logging.getLogger(__name__)
 
@@ -185,6 +189,59 @@ class RunCheckpoints:
                 continue
             return path
         raise CheckpointLoadError(f"{self.directory}: no readable checkpoint to resume from")
+
+
+class CheckpointHook(Hook):
+    """A run's checkpoints as a hook of its loop: ``step-<frames>.pt`` every
+    ``checkpoint.interval`` frames (none at the budget's end, whose checkpoint the loop
+    writes), and ``latest.pt``/``best.pt`` with their pictures for each evaluation.
+
+    ``checkpoint`` holds the run's components; ``state.sync()`` brings its progress up to
+    date before every save.
+    """
+
+    def __init__(
+        self, folder: RunCheckpoints, checkpoint: Checkpoint, state: RunState, interval: int
+    ) -> None:
+        self.folder, self.checkpoint, self.state = folder, checkpoint, state
+        self.interval = interval
+        self.next = next_multiple(state.progress.frames, interval)
+
+    def due(self, state: RunState) -> bool:
+        """Whether a step checkpoint is due at this batch."""
+        return state.progress.frames >= self.next and not state.final
+
+    def claim(self, state: RunState) -> bool:
+        """Whether a step checkpoint is due at this batch; if so, the caller writes it
+        (a forked evaluation does, for its frame) and this hook will not."""
+        due = self.due(state)
+        if due:
+            self.next = next_multiple(state.progress.frames, self.interval)
+        return due
+
+    def after_batch(self, state: RunState) -> None:
+        if self.claim(state):
+            with state.times("checkpoints"):
+                self.save_step()
+
+    def save_step(self) -> Path:
+        """``step-<frames>.pt`` of the run as it stands."""
+        self.state.sync()
+        return self.folder.save_step(self.checkpoint, self.state.progress.frames)
+
+    def save_evaluated(self, is_best: bool, draw: Callable[[Path], object]) -> None:
+        """``latest.pt`` and its picture (``draw(path)``), both also as ``best.pt``'s if the
+        evaluation just counted is the best so far."""
+        state, folder = self.state, self.folder
+        state.sync()
+        picture = folder.picture(LATEST)
+        with state.times("checkpoints"):
+            latest = folder.save(self.checkpoint, LATEST, state.progress.frames)
+        with state.times("figures"):
+            draw(picture)
+        if is_best:
+            folder.keep_as(latest, BEST)
+            shutil.copyfile(picture, folder.picture(BEST))
 
 
 def _frames_of(path: Path) -> int:

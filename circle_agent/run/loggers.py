@@ -1,4 +1,5 @@
-"""Metric loggers: torchrl ``WandbLogger`` (always offline), ``CSVLogger`` or none.
+"""Metric loggers: torchrl ``WandbLogger`` (always offline), ``CSVLogger`` or none, and
+:class:`RunLog`, the hook that writes a run's scalars, images and video to one of them.
 
 The ``logger`` config group (schemas, builders) is :data:`LOGGERS`. torchrl's
 loggers (and wandb) are imported when one is built, so that the config loads
@@ -16,9 +17,18 @@ from omegaconf import MISSING, DictConfig
 
 from circle_agent.common.options import Option, OptionGroup
 from circle_agent.common.scalars import SCALARS_CSV, append_scalars
+from circle_agent.run.hooks import Hook
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from torchrl.record.loggers import CSVLogger, Logger, WandbLogger
+
+    from circle_agent.run.checkpoint import RunCheckpoints
+    from circle_agent.run.progress import RunState
+
+LOG_INTERVAL_FRAMES = 1_000
+"""Training scalars are averaged and logged about this often."""
 
 
 @dataclass
@@ -142,3 +152,83 @@ def close_logger(logger: Logger | None) -> None:
     """Finish the wandb run (so the next job of a multirun starts its own)."""
     if _is_wandb(logger):
         logger.experiment.finish()
+
+
+class RunLog(Hook):
+    """A run's scalars, images and video, to its logger and ``scalars.csv``.
+
+    A line of the training scalars (their means since the last line, epsilon, counters,
+    frames per second) every ``LOG_INTERVAL_FRAMES`` frames and at every evaluation,
+    with the evaluation's scalars first (:meth:`evaluated`). While a forked evaluation
+    is out (:meth:`hold`), lines are held; :meth:`release` writes them, the
+    evaluation's scalars joined to the first, which is of the evaluation's frame. After
+    a resume, frames up to the last logged step are collected again: their lines are not
+    written twice (the last logged step is noted in the checkpoints folder).
+    """
+
+    def __init__(
+        self,
+        logger: Logger | None,
+        run_dir: Path,
+        folder: RunCheckpoints,
+        state: RunState,
+        epsilon: Callable[[], float],
+    ) -> None:
+        self.logger, self.run_dir, self.folder, self.state = logger, run_dir, folder, state
+        self.epsilon = epsilon
+        self.next = state.progress.frames + LOG_INTERVAL_FRAMES
+        self._evaluated: dict[str, float] | None = None
+        self._held: list[tuple[int, dict[str, float]]] | None = None
+
+    def evaluated(self, metrics: dict[str, float]) -> None:
+        """This batch had an evaluation: its line is written now, ``metrics`` first."""
+        self._evaluated = metrics
+
+    def hold(self) -> None:
+        """Hold the lines from now on (a forked evaluation is out)."""
+        self._held = []
+
+    def release(self, metrics: dict[str, float]) -> None:
+        """Write the held lines, ``metrics`` (the evaluation's) joined to the first."""
+        held, self._held = self._held or [], None
+        if held:
+            frames, first = held[0]
+            held[0] = (frames, {**metrics, **first})
+        for frames, line in held:
+            self._write(frames, line)
+
+    def after_batch(self, state: RunState) -> None:
+        progress = state.progress
+        if progress.frames < self.next and self._evaluated is None:
+            return
+        self.next = progress.frames + LOG_INTERVAL_FRAMES
+        metrics, self._evaluated = self._evaluated or {}, None
+        with state.times("logging"):
+            elapsed = state.elapsed_s()
+            metrics.update(state.stats.pop_means())
+            metrics["train/epsilon"] = self.epsilon()
+            metrics["train/updates"] = progress.updates
+            metrics["train/episodes"] = progress.episodes
+            metrics["time/fps"] = progress.frames / max(elapsed, 1e-9)
+            metrics["time/elapsed_s"] = elapsed
+            if self._held is not None:
+                self._held.append((progress.frames, metrics))
+            else:
+                self._write(progress.frames, metrics)
+
+    def _write(self, frames: int, metrics: dict[str, float]) -> None:
+        progress = self.state.progress
+        if frames > progress.last_logged_frames:
+            log_scalars(self.logger, self.run_dir, frames, metrics)
+            progress.last_logged_frames = frames
+            self.folder.record_logged(frames)
+
+    def images(self, images: dict[str, Path]) -> None:
+        if images:
+            log_images(self.logger, images, step=self.state.progress.frames)
+
+    def video(self, name: str, path: Path) -> None:
+        log_video(self.logger, name, path, self.state.progress.frames)
+
+    def close(self) -> None:
+        close_logger(self.logger)

@@ -1,17 +1,19 @@
-"""What a training run keeps track of: its progress, running means, stop requests."""
+"""What a training run keeps track of: its progress, evaluation history, running means and
+clock (:class:`RunState`, shared by the loop and its hooks), and the hooks that show it on
+the terminal and stop the run on success."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import torch
 
 from circle_agent.common.signals import CaughtStopSignals
-from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.run.hooks import Hook
 from circle_agent.tasks.evaluation import Evaluation
 
 
@@ -44,6 +46,57 @@ class Progress:
             self.first_success_episodes = episodes / max(num_envs, 1)
 
 
+@dataclass
+class EvaluationHistory:
+    """Evaluations of one run: the best so far and how reliably it keeps succeeding.
+
+    Greedy DQN policies flicker; ``success_rate`` is the share of evaluations,
+    from the first successful one on, that succeed (for the TurtleBot: the
+    ``circling_rate``).
+    """
+
+    count: int = 0
+    first_success: int | None = None
+    """Index of the first successful evaluation."""
+    successes_since_first: int = 0
+    best_key: tuple[bool, float] | None = None
+
+    def add(self, evaluation: Evaluation) -> bool:
+        """Record an evaluation; ``True`` if it is the best so far."""
+        if evaluation.success and self.first_success is None:
+            self.first_success = self.count
+        if self.first_success is not None and evaluation.success:
+            self.successes_since_first += 1
+        self.count += 1
+        # Success beats failure; then the task's score (e.g. lower radius error) wins.
+        key = (evaluation.success, evaluation.metrics.score)
+        is_best = self.best_key is None or key > self.best_key
+        if is_best:
+            self.best_key = key
+        return is_best
+
+    @property
+    def success_rate(self) -> float:
+        if self.first_success is None:
+            return 0.0
+        return self.successes_since_first / (self.count - self.first_success)
+
+    def state_dict(self) -> dict:
+        return {
+            "count": self.count,
+            "first_success": self.first_success,
+            "successes_since_first": self.successes_since_first,
+            "best_key": None if self.best_key is None else list(self.best_key),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.count = state.get("count", 0)
+        self.first_success = state.get("first_success")
+        self.successes_since_first = state.get("successes_since_first", 0)
+        best = state.get("best_key")
+        self.best_key = None if best is None else (bool(best[0]), float(best[1]))
+
+
 class TrainingStats:
     """Running means of the training scalars between two log lines."""
 
@@ -66,31 +119,42 @@ class TrainingStats:
         return means
 
 
-class ProgressBar:
+class ProgressBar(Hook):
     """The run's bar on the terminal (tqdm): frames of the budget, with frames per second,
     epsilon, the last episode return and the last evaluation."""
 
-    def __init__(self, budget: int, frames: int, enabled: bool) -> None:
+    def __init__(self, budget: int, frames: int, enabled: bool, epsilon) -> None:
         from tqdm import tqdm
 
+        self.epsilon = epsilon
         self._bar = tqdm(
             total=budget, initial=frames, disable=not enabled, unit="frame", dynamic_ncols=True
         )
 
-    def show(
-        self, new_frames: int, fps: float, eps: float, last_return: float, evaluation: str
-    ) -> None:
-        self._bar.update(new_frames)
+    def after_batch(self, state: RunState) -> None:
+        last = state.last_eval
+        self._bar.update(state.batch_frames)
         self._bar.set_postfix(
-            fps=f"{fps:.0f}",
-            eps=f"{eps:.2f}",
-            ret=f"{last_return:.1f}",
-            eval=evaluation,
+            fps=f"{state.progress.frames / max(state.elapsed_s(), 1e-9):.0f}",
+            eps=f"{self.epsilon():.2f}",
+            ret=f"{state.stats.last.get('train/episode_return', float('nan')):.1f}",
+            eval="-" if last is None else last.metrics.label(),
             refresh=False,
         )
 
     def close(self) -> None:
         self._bar.close()
+
+
+class StopOnSuccess(Hook):
+    """``train.stop_when``: with anything but ``never``, the run ends at the batch where
+    its last evaluation succeeded."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+
+    def stop_requested(self, state: RunState) -> bool:
+        return self.enabled and state.last_eval is not None and state.last_eval.success
 
 
 class PhaseTimes:
@@ -123,3 +187,57 @@ def eval_metrics(evaluation: Evaluation, history: EvaluationHistory) -> dict[str
 
 class StopRequest(CaughtStopSignals):
     """SIGINT/SIGTERM handlers that ask the loop to stop after the current batch."""
+
+
+@dataclass
+class RunState:
+    """What the training loop shares with its hooks: where the run stands, its history of
+    evaluations, its running means, phase times and clock.
+
+    ``saved`` is the dict the checkpoint's ``progress`` component holds: :meth:`sync`
+    copies the progress (with the history) into it before every save.
+    """
+
+    progress: Progress
+    history: EvaluationHistory
+    budget: int
+    """Frames the run ends at (``collector.total_frames`` in whole batches)."""
+    num_envs: int
+    saved: dict[str, Any]
+    started: float
+    """``time.perf_counter()`` at the run's frame 0 (a resumed run's clock goes on)."""
+    stats: TrainingStats = field(default_factory=TrainingStats)
+    times: PhaseTimes = field(default_factory=PhaseTimes)
+    last_eval: Evaluation | None = None
+    held_out: dict[str, dict[str, Any]] = field(default_factory=dict)
+    batch_frames: int = 0
+    """Frames of the batch the loop is at."""
+
+    @property
+    def final(self) -> bool:
+        """Whether this batch is the budget's last."""
+        return self.progress.frames >= self.budget
+
+    def elapsed_s(self) -> float:
+        return time.perf_counter() - self.started
+
+    def sync(self) -> None:
+        """The progress, its wall clock and the history into ``saved`` (before a save)."""
+        self.progress.wall_time_s = self.elapsed_s()
+        self.progress.history = self.history.state_dict()
+        self.saved.clear()
+        self.saved.update(asdict(self.progress))
+
+    def count(self, evaluation: Evaluation, wall_time_s: float, frames: int, episodes: int) -> bool:
+        """An evaluation of the policy at ``frames`` and ``episodes``, in the progress and
+        the history; ``True`` if it is the best so far."""
+        self.progress.count_evaluation(
+            evaluation.success, wall_time_s, self.num_envs, frames, episodes
+        )
+        self.last_eval = evaluation
+        return self.history.add(evaluation)
+
+
+def next_multiple(frames: int, interval: int) -> int:
+    """The first multiple of ``interval`` above ``frames``."""
+    return (frames // interval + 1) * interval

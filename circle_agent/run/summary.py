@@ -11,9 +11,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from circle_agent.run.evaluation import EvaluationHistory
 from circle_agent.run.memory import peak_rss_mb, peak_rss_total_mb
-from circle_agent.run.progress import PhaseTimes, Progress
+from circle_agent.run.progress import EvaluationHistory, PhaseTimes, Progress
 from circle_agent.tasks.evaluation import Evaluation
 
 SUMMARY_JSON = "summary.json"

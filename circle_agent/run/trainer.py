@@ -1,15 +1,16 @@
-"""The training run: ``Trainer`` builds the components from the config and drives the loop.
+"""The training run: :class:`Trainer` builds a run's components and drives DQN's loop.
 
 A run writes into its run dir: the offline wandb run (or CSV logs),
 ``checkpoints/`` (periodic, ``latest.pt``, ``best.pt`` with the picture of
 each evaluation), ``figures/``, ``scalars.csv`` and ``summary.json``.
 
-The loop: collect a batch with the epsilon-greedy policy, store its
-transitions, take ``optim.updates_per_batch`` gradient steps on replayed
-batches, evaluate greedily every ``eval.interval`` frames (by default in a forked copy of
-the run while training goes on: ``run/forked_evaluation.py``), log, checkpoint.
-SIGINT and SIGTERM end the loop after the current batch with a checkpoint.
-A checkpoint or summary that cannot be written raises
+The loop (:meth:`Trainer.run`) is the algorithm: collect a batch with the epsilon-greedy
+policy, store its (n-step) transitions, take ``optim.updates_per_batch`` gradient steps on
+replayed batches, give the collector the new weights. Everything else hangs on the
+run's hooks (``run/hooks.py``), called at named points: the greedy evaluations, the
+scalar log, the periodic checkpoints, the figures, the terminal bar, the stop on success
+and the learning-rate schedule. SIGINT and SIGTERM end the loop after the current batch
+with a checkpoint. A checkpoint or summary that cannot be written raises
 :class:`~circle_agent.run.storage.StorageError`; the files saved before stay whole.
 """
 
@@ -19,7 +20,6 @@ import json
 import signal
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -40,45 +40,37 @@ from circle_agent.run.build import (
 )
 from circle_agent.run.checkpoint import (
     CHECKPOINT_DIR,
+    CheckpointHook,
     RunCheckpoints,
     training_checkpoint,
 )
 from circle_agent.run.config import to_container
-from circle_agent.run.evaluation import EvaluationHistory
+from circle_agent.run.evaluations import Evaluations
+from circle_agent.run.forked_evaluation import overlap_frames
+from circle_agent.run.hooks import FigureHook, Hooks, LearningRateSchedule
 from circle_agent.run.lock import RunDirLock
-from circle_agent.run.loggers import (
-    close_logger,
-    log_images,
-    log_scalars,
-    log_video,
-    make_logger,
-    run_id,
-)
+from circle_agent.run.loggers import RunLog, make_logger, run_id
 from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import (
-    PhaseTimes,
+    EvaluationHistory,
     Progress,
     ProgressBar,
+    RunState,
+    StopOnSuccess,
     StopRequest,
-    TrainingStats,
 )
-from circle_agent.run.run_evaluations import RunEvaluations
 from circle_agent.run.storage import write_text
 from circle_agent.run.summary import SUMMARY_JSON, run_summary
 from circle_agent.tasks.registry import make_task
-
-LOG_INTERVAL_FRAMES = 1_000
-"""Training scalars are averaged and logged about this often."""
 
 
 class NonFiniteError(RuntimeError):
     """The loss, a gradient or a Q-value became NaN or infinite."""
 
 
-class Trainer(RunEvaluations):
-    """One training run into ``run_dir``: the components and the loop that drives them
-    (its evaluations: :class:`~circle_agent.run.run_evaluations.RunEvaluations`)."""
+class Trainer:
+    """One training run into ``run_dir``: its components, its hooks and the loop."""
 
     _started: ClassVar[bool] = False
     """Whether a run has been built in this process before (a sweep's later jobs)."""
@@ -87,8 +79,9 @@ class Trainer(RunEvaluations):
         # Wall clock counts from here: building the env, logger and collector
         # (a worker process for collector=async) is part of a run's time.
         started = time.perf_counter()
-        self.cfg, self.run_dir = cfg, Path(run_dir)
-        torch.set_num_threads(cfg.train.num_threads)
+        self.run_dir = Path(run_dir)
+        self.num_threads = cfg.train.num_threads
+        torch.set_num_threads(self.num_threads)
         seed_everything(cfg.seed)
         self.task = task = make_task(cfg)
         self.agent = build_agent(cfg, task)
@@ -96,25 +89,30 @@ class Trainer(RunEvaluations):
         self.policy = make_exploration_policy(self.agent.q_network, self.exploration)
         self.buffer = build_replay_buffer(cfg, task)
         self.n_step = build_n_step(cfg)
-        self.progress = Progress()
-        self._progress_state: dict[str, Any] = {}
+        self.learning_starts = cfg.collector.init_random_frames
+        self.updates_per_batch = cfg.optim.updates_per_batch
+        saved: dict[str, Any] = {}
         self.checkpoint = training_checkpoint(
             self.agent,
             self.exploration,
-            self._progress_state,
+            saved,
             to_container(cfg),
             self.buffer if cfg.checkpoint.replay_buffer else None,
         )
-        self.checkpoints = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
-        self.history = EvaluationHistory()
-        self.resumed_from = self._restore() if resume else None
-        self.budget = collected_frames(cfg.collector)
-        """Frames the run ends at: ``collector.total_frames`` in whole batches."""
-        if self.progress.frames >= self.budget:
+        self.folder = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
+        progress, history = Progress(), EvaluationHistory()
+        self.resumed_from: Path | None = None
+        if resume:
+            progress, history = self._restore(saved)
+        budget = collected_frames(cfg.collector)
+        if progress.frames >= budget:
             raise ValueError(
-                f"{self.run_dir}: {self.progress.frames} frames already, nothing left of "
+                f"{self.run_dir}: {progress.frames} frames already, nothing left of "
                 f"the {cfg.collector.total_frames}-frame budget"
             )
+        self.state = RunState(
+            progress, history, budget, task.num_envs, saved, started - progress.wall_time_s
+        )
         # Started first: a worker process (collector=async) builds its env while this
         # process builds the rest (the logger's import of wandb takes seconds).
         self.collector = make_collector(
@@ -122,15 +120,14 @@ class Trainer(RunEvaluations):
             task.make_env,
             self.policy,
             cfg.seed,
-            total_frames=self.budget - self.progress.frames,
-            start_frames=self.progress.frames,
+            total_frames=budget - progress.frames,
+            start_frames=progress.frames,
         )
         try:
-            self._build_the_rest(run_name, resume)
+            self.hooks = self._hooks(cfg, run_name, resume)
         except BaseException:
             self.collector.shutdown()  # its worker would wait for batches nobody takes
             raise
-        self._start = started - self.progress.wall_time_s
         self.startup_s = time.perf_counter() - started
         """Seconds spent building the run before its first batch (part of ``wall_time_s``)."""
         self.first_batch_s: float | None = None
@@ -141,129 +138,156 @@ class Trainer(RunEvaluations):
         self._first_of_process = not Trainer._started
         Trainer._started = True
 
-    def _build_the_rest(self, run_name: str, resume: bool) -> None:
-        """What a run builds after its collector: figures, evaluator, logger."""
-        cfg, task = self.cfg, self.task
-        self.figures = RunFigures(
-            task, cfg.figures, self.run_dir, self.progress.frames if resume else None
+    def _restore(self, saved: dict[str, Any]) -> tuple[Progress, EvaluationHistory]:
+        """Load the newest readable checkpoint; the run continues from its frames."""
+        components = [name for name in self.checkpoint.components if name != "config"]
+        self.resumed_from = self.folder.load_newest(self.checkpoint, components)
+        progress = Progress(**saved)
+        progress.last_logged_frames = max(progress.last_logged_frames, self.folder.last_logged())
+        history = EvaluationHistory()
+        history.load_state_dict(progress.history)
+        return progress, history
+
+    def _hooks(self, cfg: DictConfig, run_name: str, resume: bool) -> Hooks:
+        """The run's hooks, in the order the loop calls them (built after the collector)."""
+        state, task, q_network = self.state, self.task, self.agent.q_network
+        resumed_frames = state.progress.frames if resume else None
+        figures = RunFigures(task, cfg.figures, self.run_dir, resumed_frames)
+        self.checkpoints = checkpoints = CheckpointHook(
+            self.folder, self.checkpoint, state, cfg.checkpoint.interval
         )
-        self.stats = TrainingStats()
-        self.times = PhaseTimes()
-        self._init_evaluations()
-        self.logger = make_logger(
+        stop = StopOnSuccess(cfg.train.stop_when.name != "never")
+        epsilon = self.epsilon
+        # The evaluator is built before the logger, whose run id the checkpoints keep.
+        log = RunLog(None, self.run_dir, self.folder, state, epsilon)
+        self.evaluations = Evaluations(
+            task,
+            q_network,
+            cfg.eval.interval,
+            overlap_frames(cfg),
+            state,
+            checkpoints,
+            log,
+            figures,
+            stop,
+        )
+        log.logger = make_logger(
             cfg.logger,
             self.run_dir,
             run_name,
-            run_id=self.progress.logger_run_id,
+            run_id=state.progress.logger_run_id,
             config=to_container(cfg),
         )
-        self.progress.logger_run_id = run_id(self.logger)
+        state.progress.logger_run_id = run_id(log.logger)
+        bar = ProgressBar(state.budget, state.progress.frames, cfg.train.progress_bar, epsilon)
+        figure_hook = FigureHook(figures, q_network, log, epsilon, task.num_envs)
+        schedule = LearningRateSchedule(self.agent)
+        return Hooks([self.evaluations, log, checkpoints, figure_hook, bar, stop, schedule])
 
-    # ------------------------------------------------------------ checkpoints
-
-    def _restore(self) -> Path:
-        """Load the newest readable checkpoint; the run continues from its frames."""
-        components = [name for name in self.checkpoint.components if name != "config"]
-        path = self.checkpoints.load_newest(self.checkpoint, components)
-        self.progress = Progress(**self._progress_state)
-        self.progress.last_logged_frames = max(
-            self.progress.last_logged_frames, self.checkpoints.last_logged()
-        )
-        self.history.load_state_dict(self.progress.history)
-        return path
-
-    def _sync_progress(self) -> None:
-        self.progress.wall_time_s = time.perf_counter() - self._start
-        self.progress.history = self.history.state_dict()
-        self._progress_state.clear()
-        self._progress_state.update(asdict(self.progress))
-
-    def save_step_checkpoint(self) -> Path:
-        self._take_in_pending()
-        self._sync_progress()
-        return self.checkpoints.save_step(self.checkpoint, self.progress.frames)
+    def epsilon(self) -> float:
+        return float(self.exploration.eps)
 
     # ------------------------------------------------------------ the loop
 
     def run(self) -> dict[str, Any]:
-        cfg = self.cfg
-        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
-        next_checkpoint = _next_multiple(self.progress.frames, cfg.checkpoint.interval)
-        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
-        progress_bar = ProgressBar(self.budget, self.progress.frames, cfg.train.progress_bar)
+        state, hooks, times = self.state, self.hooks, self.state.times
         stopped_by: int | None = None
-        times, loop_started = self.times, time.perf_counter()
+        loop_started = time.perf_counter()
         try:
             with StopRequest() as stop:
                 waited = time.perf_counter()
-                for data in self.collector:
+                for data in self.collector:  # collect
                     times.add("collection_wait", time.perf_counter() - waited)
-                    if self._first_of_process and self.first_batch_s is None:
-                        self.first_batch_s = process_age_s()
-                    self._learn_from(data)
-                    final = self.progress.frames >= self.budget
-                    eval_due = self.progress.frames >= next_eval or final
-                    if self.pending and (eval_due or self.progress.frames >= self.pending.due):
-                        self._take_in_pending()
-                    metrics: dict[str, float] = {}
-                    # A forked evaluation's success, taken in now, ends the run at this batch.
-                    evaluated = eval_due and not self._succeeded()
-                    checkpoint_due = self.progress.frames >= next_checkpoint and not final
-                    if checkpoint_due:
-                        next_checkpoint = _next_multiple(
-                            self.progress.frames, cfg.checkpoint.interval
-                        )
-                    if evaluated:
-                        next_eval = _next_multiple(self.progress.frames, cfg.eval.interval)
-                        metrics = self._evaluation(final, checkpoint_due)
-                        # A forked evaluation writes the checkpoint due at its frame.
-                        checkpoint_due = checkpoint_due and self.pending is None
-                    if self.progress.frames >= next_log or evaluated:
-                        next_log = self.progress.frames + LOG_INTERVAL_FRAMES
-                        with times("logging"):
-                            self._log(metrics)
-                    if checkpoint_due:
-                        with times("checkpoints"):
-                            self.save_step_checkpoint()
-                    with times("figures"):
-                        self._draw(
-                            self.figures.policy_maps_due(
-                                self.agent.q_network, self._episodes_per_robot()
-                            )
-                        )
-                    self._show(progress_bar, data.numel())
+                    self._count(data)
+                    hooks.after_collect(state, data)
+                    with times("storing"):  # store
+                        store(self.buffer, data, self.n_step)
+                    self.exploration.step(data.numel())
+                    if self._learning(state.progress.frames):  # update
+                        hooks.before_updates(state)
+                        with times("updates"):
+                            self._update()
+                    sync_weights(self.collector)  # sync the collector's policy
+                    hooks.after_batch(state)
                     if stop.signal is not None:
                         stopped_by = stop.signal
                         break
-                    if self._succeeded():
+                    if hooks.stop_requested(state):
                         break
                     waited = time.perf_counter()
-            with times("end"):  # the last checkpoint, held-out goals, the final figures
-                self.save_step_checkpoint()
-                self.held_out = self._evaluate_held_out()
-                self._draw(self.figures.final(self.agent.q_network, self.last_eval))
-                if self.figures.video is not None:
-                    log_video(self.logger, "eval/rollout", self.figures.video, self.progress.frames)
+            with times("end"):
+                self.save_checkpoint()
+                hooks.at_end(state)
             # The replay buffer at its fullest, the worker still running.
             self.resident_mb = resident_tree_mb()
         finally:
-            if self.pending is not None:  # the run is failing: let the child finish
-                self.pending.wait()
-            progress_bar.close()
-            self.collector.shutdown()
-            # torchrl's multi-process collectors add their workers' threads back
-            # to this process on shutdown; the next job of a sweep gets train.num_threads.
-            torch.set_num_threads(cfg.train.num_threads)
-            self.evaluator.close()
-            close_logger(self.logger)
+            try:
+                hooks.close()
+            finally:
+                self.collector.shutdown()
+                # torchrl's multi-process collectors add their workers' threads back
+                # to this process on shutdown; the next job of a sweep gets train.num_threads.
+                torch.set_num_threads(self.num_threads)
         times.add("other", time.perf_counter() - loop_started - sum(times.seconds.values()))
+        return self._finish(stopped_by)
+
+    def _count(self, data: TensorDictBase) -> None:
+        """The batch in the progress and the running means; the epsilon it was collected
+        with, for the exploration schedule."""
+        progress, stats = self.state.progress, self.state.stats
+        if self._first_of_process and self.first_batch_s is None:
+            self.first_batch_s = process_age_s()
+        self.state.batch_frames = frames = data.numel()
+        progress.frames += frames
+        done = data["next", "done"]
+        progress.episodes += int(done.sum())
+        stats.add("train/episode_return", data["next", "episode_reward"][done])
+        stats.add("train/episode_length", data["next", "step_count"][done])
+        if "chosen_action_value" in data:
+            q_values = data["chosen_action_value"]
+            if not torch.isfinite(q_values).all():
+                self._on_non_finite("a Q-value")
+            stats.add("train/q_value", q_values)
+        follow_collected_epsilon(self.exploration, data)
+
+    def _learning(self, frames: int) -> bool:
+        """Whether the gradient steps have started: after ``collector.init_random_frames``,
+        once the buffer holds a transition (n-step windows fill before they store, and a
+        resumed run starts with an empty buffer)."""
+        return frames >= self.learning_starts and len(self.buffer) > 0
+
+    def _update(self) -> None:
+        """``optim.updates_per_batch`` gradient steps on replayed batches."""
+        progress, stats = self.state.progress, self.state.stats
+        for batch in replay_batches(self.buffer, self.updates_per_batch):
+            loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
+            stats.add("train/q_loss", loss)
+            update_priorities(self.buffer, batch)
+            progress.updates += 1
+
+    def save_checkpoint(self) -> Path:
+        """``step-<frames>.pt`` of the run as it stands, an evaluation still out taken in."""
+        self.evaluations.take_in()
+        return self.checkpoints.save_step()
+
+    def _on_non_finite(self, what: str) -> None:
+        """Save the last good state (the bad step was not applied) and stop."""
+        path = self.save_checkpoint()
+        raise NonFiniteError(
+            f"{what} is NaN or infinite at {self.state.progress.frames} frames; "
+            f"the last good state is in {path}"
+        )
+
+    def _finish(self, stopped_by: int | None) -> dict[str, Any]:
+        """``summary.json``; after a stop signal, how to go on, and the signal's exit."""
+        state = self.state
         summary = run_summary(
-            self.progress,
-            self.history,
-            self.last_eval,
-            self.held_out,
+            state.progress,
+            state.history,
+            state.last_eval,
+            state.held_out,
             startup_s=self.startup_s,
-            times=times,
+            times=state.times,
             first_batch_s=self.first_batch_s,
             resumed_from=self.resumed_from,
             resident_mb=self.resident_mb,
@@ -272,98 +296,13 @@ class Trainer(RunEvaluations):
         if stopped_by is not None:
             name = signal.Signals(stopped_by).name
             print(
-                f"stopped by {name} at {self.progress.frames} frames; checkpoint in "
+                f"stopped by {name} at {state.progress.frames} frames; checkpoint in "
                 f"{self.run_dir / CHECKPOINT_DIR}; continue with: "
                 f"python -m circle_agent.train resume={self.run_dir}",
                 file=sys.stderr,
             )
             raise SystemExit(128 + stopped_by)
         return summary
-
-    def _learn_from(self, data: TensorDictBase) -> None:
-        cfg, progress = self.cfg, self.progress
-        frames = data.numel()
-        progress.frames += frames
-        done = data["next", "done"]
-        progress.episodes += int(done.sum())
-        self.stats.add("train/episode_return", data["next", "episode_reward"][done])
-        self.stats.add("train/episode_length", data["next", "step_count"][done])
-        if "chosen_action_value" in data:
-            q_values = data["chosen_action_value"]
-            self._check_finite(q_values, "a Q-value")
-            self.stats.add("train/q_value", q_values)
-        follow_collected_epsilon(self.exploration, data)
-        with self.times("storing"):
-            self.figures.record(data, progress.frames, float(self.exploration.eps))
-            store(self.buffer, data, self.n_step)
-        self.exploration.step(frames)
-        # n-step windows fill before they store (a resumed run starts with an empty buffer).
-        if progress.frames >= cfg.collector.init_random_frames and len(self.buffer):
-            if (lr := self.agent.follow_lr_schedule(progress.frames)) is not None:
-                self.stats.add("train/lr", torch.tensor([lr]))
-            with self.times("updates"):
-                for batch in replay_batches(self.buffer, cfg.optim.updates_per_batch):
-                    loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
-                    self.stats.add("train/q_loss", loss)
-                    update_priorities(self.buffer, batch)
-                    progress.updates += 1
-        sync_weights(self.collector)
-
-    def _check_finite(self, values: torch.Tensor, what: str) -> None:
-        if not torch.isfinite(values).all():
-            self._on_non_finite(what)
-
-    def _on_non_finite(self, what: str) -> None:
-        """Save the last good state (the bad step was not applied) and stop."""
-        path = self.save_step_checkpoint()
-        raise NonFiniteError(
-            f"{what} is NaN or infinite at {self.progress.frames} frames; "
-            f"the last good state is in {path}"
-        )
-
-    def _log(self, metrics: dict[str, float]) -> None:
-        progress = self.progress
-        elapsed = time.perf_counter() - self._start
-        metrics.update(self.stats.pop_means())
-        metrics["train/epsilon"] = float(self.exploration.eps)
-        metrics["train/updates"] = progress.updates
-        metrics["train/episodes"] = progress.episodes
-        metrics["time/fps"] = progress.frames / max(elapsed, 1e-9)
-        metrics["time/elapsed_s"] = elapsed
-        if self.pending is not None:  # its line (the first held) gets the evaluation
-            self._held_logs.append((progress.frames, metrics))
-        else:
-            self._write_log(progress.frames, metrics)
-
-    def _write_log(self, frames: int, metrics: dict[str, float]) -> None:
-        # After a resume, frames up to the last logged step are collected again:
-        # their scalars are not logged twice.
-        if frames > self.progress.last_logged_frames:
-            log_scalars(self.logger, self.run_dir, frames, metrics)
-            self.progress.last_logged_frames = frames
-            self.checkpoints.record_logged(frames)
-
-    def _episodes_per_robot(self) -> int:
-        return self.progress.episodes // max(self.task.num_envs, 1)
-
-    def _draw(self, images: dict[str, Path]) -> None:
-        if images:
-            log_images(self.logger, images, step=self.progress.frames)
-
-    def _show(self, progress_bar: ProgressBar, frames: int) -> None:
-        elapsed = time.perf_counter() - self._start
-        progress_bar.show(
-            frames,
-            fps=self.progress.frames / max(elapsed, 1e-9),
-            eps=float(self.exploration.eps),
-            last_return=self.stats.last.get("train/episode_return", float("nan")),
-            evaluation="-" if self.last_eval is None else self.last_eval.metrics.label(),
-        )
-
-
-def _next_multiple(frames: int, interval: int) -> int:
-    """The first multiple of ``interval`` above ``frames``."""
-    return (frames // interval + 1) * interval
 
 
 def train(

@@ -1,0 +1,135 @@
+"""A training run's greedy evaluations, as a hook of its loop.
+
+Every ``eval.interval`` frames, and at the budget's end, :class:`Evaluations` rolls out
+the greedy policy (``task.make_evaluator()``), counts it in the run's progress and
+history, and saves ``latest.pt`` (and ``best.pt``) with the picture of the rollout. By
+default the rollout runs in a forked copy of the run while training goes on
+(``eval.overlap_frames``, ``run/forked_evaluation.py``): the log lines made meanwhile
+are held by the scalar log and written, the evaluation's scalars first, when the result
+is taken in. At the end, the final policy drives each goal held out of training
+(``goal.held_out``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from circle_agent.dqn.network import q_value_net
+from circle_agent.run.forked_evaluation import ForkedEvaluation
+from circle_agent.run.hooks import Hook
+from circle_agent.run.progress import eval_metrics, next_multiple
+
+if TYPE_CHECKING:
+    from circle_agent.reporting.run_figures import RunFigures
+    from circle_agent.run.checkpoint import CheckpointHook
+    from circle_agent.run.loggers import RunLog
+    from circle_agent.run.progress import RunState, StopOnSuccess
+    from circle_agent.tasks.base import Task
+    from circle_agent.tasks.evaluation import Evaluation
+
+
+class Evaluations(Hook):
+    """The run's evaluations: between batches (``overlap`` ``None``) or forked, each taken
+    in ``overlap`` frames later or at the next evaluation point, whichever comes first."""
+
+    def __init__(
+        self,
+        task: Task,
+        q_network: Any,
+        interval: int,
+        overlap: int | None,
+        state: RunState,
+        checkpoints: CheckpointHook,
+        log: RunLog,
+        figures: RunFigures,
+        stop: StopOnSuccess,
+    ) -> None:
+        self.task, self.q_network = task, q_network
+        self.interval, self.overlap = interval, overlap
+        self.state, self.checkpoints, self.log = state, checkpoints, log
+        self.figures, self.stop = figures, stop
+        self.evaluator = task.make_evaluator()
+        self.next = next_multiple(state.progress.frames, interval)
+        self.pending: ForkedEvaluation | None = None
+
+    def after_batch(self, state: RunState) -> None:
+        frames = state.progress.frames
+        due = frames >= self.next or state.final
+        pending = self.pending
+        if pending is not None and (due or frames >= pending.due or self.checkpoints.due(state)):
+            self.take_in()
+        # A success just taken in ends the run at this batch (train.stop_when): no new one.
+        if not due or self.stop.stop_requested(state):
+            return
+        self.next = next_multiple(frames, self.interval)
+        if self.overlap is None or state.final:
+            self.evaluate()
+            self.log.evaluated(eval_metrics(state.last_eval, state.history))
+        else:
+            self._fork(state)
+            self.log.evaluated({})
+            self.log.hold()
+
+    def evaluate(self) -> tuple[Evaluation, float]:
+        """A greedy rollout, counted, with ``latest.pt``, ``best.pt`` and its picture;
+        the evaluation and the run's wall clock when it ended."""
+        state, q_network = self.state, self.q_network
+        with state.times("evaluation_rollouts"):
+            evaluation = self.evaluator(q_network, q_value_net(q_network))
+        wall_time_s = state.elapsed_s()
+        progress = state.progress
+        is_best = state.count(evaluation, wall_time_s, progress.frames, progress.episodes)
+        title = f"{progress.frames} frames: {evaluation.metrics.label()}"
+
+        def draw(picture):
+            self.task.evaluation_figure(evaluation, picture, q_network, title)
+
+        self.checkpoints.save_evaluated(is_best, draw)
+        return evaluation, wall_time_s
+
+    def _fork(self, state: RunState) -> None:
+        """:meth:`evaluate` in a forked child, which also writes the step checkpoint due
+        at this frame (as it would be, after this frame's log line, between batches)."""
+        with_checkpoint = self.checkpoints.claim(state)
+        progress = state.progress
+
+        def in_the_child() -> tuple[Evaluation, float]:
+            done = self.evaluate()
+            if with_checkpoint:
+                progress.last_logged_frames = max(progress.last_logged_frames, progress.frames)
+                self.checkpoints.save_step()
+            return done
+
+        self.pending = ForkedEvaluation(
+            in_the_child, progress.frames, progress.episodes, progress.frames + self.overlap
+        )
+
+    def take_in(self) -> None:
+        """Wait for the forked evaluation, if one is out, count it, and let the scalar log
+        write the lines it held since."""
+        pending, self.pending = self.pending, None
+        if pending is None:
+            return
+        state = self.state
+        with state.times("evaluation_wait"):
+            evaluation, wall_time_s = pending.result()
+        state.count(evaluation, wall_time_s, pending.frames, pending.episodes)
+        self.log.release(eval_metrics(evaluation, state.history))
+
+    def at_end(self, state: RunState) -> None:
+        """The final policy on each goal held out of training, and their picture together
+        (``figures/held_out.png``)."""
+        q_network = self.q_network
+        evaluations = {}
+        for name, evaluator in self.task.held_out_evaluators().items():
+            try:
+                evaluations[name] = evaluator(q_network, q_value_net(q_network))
+            finally:
+                evaluator.close()
+        self.log.images(self.figures.held_out(evaluations))
+        state.held_out = {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
+
+    def close(self) -> None:
+        if self.pending is not None:  # the run is failing: let the child finish
+            self.pending.wait()
+        self.evaluator.close()

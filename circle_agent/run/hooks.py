@@ -1,0 +1,149 @@
+"""Hooks: what a training run does besides the algorithm, called at named points of the loop.
+
+The loop (:meth:`~circle_agent.run.trainer.Trainer.run`) is DQN's: collect a batch,
+store it, take the gradient steps, copy the weights to the collector. At four points it
+calls its :class:`Hooks` in order, each a :class:`Hook` with its own state:
+
+* ``after_collect(state, data)``: a batch has been collected and counted;
+* ``before_updates(state)``: the gradient steps of this batch are about to start;
+* ``after_batch(state)``: the batch is stored, learned from and the weights synced;
+* ``at_end(state)``: the loop is over and the last checkpoint is written;
+
+``stop_requested(state)`` after every batch ends the loop when a hook says so, and
+``close()`` releases what a hook holds (a child process, a logger, a terminal bar),
+whether the run finished or failed. ``state`` is the run's
+:class:`~circle_agent.run.progress.RunState`, the one thing the loop and its hooks share.
+
+The hooks of a run, in the order they are called: the evaluations
+(``run/evaluations.py``), the scalar log (``run/loggers.py``), the periodic checkpoints
+(``run/checkpoint.py``), the run's figures (:class:`FigureHook`), the terminal bar and
+the stop on success (``run/progress.py``); before the updates, the learning-rate
+schedule (:class:`LearningRateSchedule`).
+
+torchrl's ``torchrl.trainers.Trainer`` registers operations the same way, but owns the
+loop, the optimiser step and the logging of each batch itself; the run here needs the
+n-step storage, the forked evaluations and the checkpoints of ``torchrl.checkpoint``
+between those steps, so the loop is the project's and only the idea is torchrl's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import torch
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from tensordict import TensorDictBase
+
+    from circle_agent.dqn.agent import Agent
+    from circle_agent.reporting.run_figures import RunFigures
+    from circle_agent.run.loggers import RunLog
+    from circle_agent.run.progress import RunState
+
+
+class Hook:
+    """One side concern of a run; every point does nothing unless a hook overrides it."""
+
+    def after_collect(self, state: RunState, data: TensorDictBase) -> None:
+        """A batch was collected; ``state.progress`` counts it already."""
+
+    def before_updates(self, state: RunState) -> None:
+        """The batch's gradient steps are next (not called before learning starts)."""
+
+    def after_batch(self, state: RunState) -> None:
+        """The batch is stored and learned from; the collector has the new weights."""
+
+    def stop_requested(self, state: RunState) -> bool:
+        """Whether the run should end after this batch."""
+        return False
+
+    def at_end(self, state: RunState) -> None:
+        """The loop is over (budget, stop request or signal); the last checkpoint is written."""
+
+    def close(self) -> None:
+        """Release what the hook holds; called once, also when the run fails."""
+
+
+class Hooks:
+    """A run's hooks, called in order at each point."""
+
+    def __init__(self, hooks: list[Hook]) -> None:
+        self.hooks = list(hooks)
+
+    def after_collect(self, state: RunState, data: TensorDictBase) -> None:
+        for hook in self.hooks:
+            hook.after_collect(state, data)
+
+    def before_updates(self, state: RunState) -> None:
+        for hook in self.hooks:
+            hook.before_updates(state)
+
+    def after_batch(self, state: RunState) -> None:
+        for hook in self.hooks:
+            hook.after_batch(state)
+
+    def stop_requested(self, state: RunState) -> bool:
+        return any(hook.stop_requested(state) for hook in self.hooks)
+
+    def at_end(self, state: RunState) -> None:
+        for hook in self.hooks:
+            hook.at_end(state)
+
+    def close(self) -> None:
+        """Close every hook, in order, even if one of them raises (the first error wins)."""
+        error: BaseException | None = None
+        for hook in self.hooks:
+            try:
+                hook.close()
+            except BaseException as raised:  # re-raised below
+                error = error or raised
+        if error is not None:
+            raise error
+
+
+class LearningRateSchedule(Hook):
+    """``optim.lr_end``: the optimiser's learning rate for the frames so far, before each
+    batch's updates (logged as ``train/lr``)."""
+
+    def __init__(self, agent: Agent) -> None:
+        self.agent = agent
+
+    def before_updates(self, state: RunState) -> None:
+        lr = self.agent.follow_lr_schedule(state.progress.frames)
+        if lr is not None:
+            state.stats.add("train/lr", torch.tensor([lr]))
+
+
+class FigureHook(Hook):
+    """The report's figures of a run (``reporting/run_figures.py``): the episodes of each
+    batch, the policy maps once every robot has finished k episodes, and at the end the
+    returns, epsilon, trajectory, reward profile, final policy map and video."""
+
+    def __init__(
+        self,
+        figures: RunFigures,
+        q_network: Any,
+        log: RunLog,
+        epsilon: Callable[[], float],
+        num_envs: int,
+    ) -> None:
+        self.figures, self.q_network, self.log = figures, q_network, log
+        self.epsilon, self.num_envs = epsilon, max(num_envs, 1)
+
+    def after_collect(self, state: RunState, data: TensorDictBase) -> None:
+        with state.times("storing"):
+            self.figures.record(data, state.progress.frames, self.epsilon())
+
+    def after_batch(self, state: RunState) -> None:
+        with state.times("figures"):
+            episodes_per_robot = state.progress.episodes // self.num_envs
+            self.log.images(self.figures.policy_maps_due(self.q_network, episodes_per_robot))
+
+    def at_end(self, state: RunState) -> None:
+        self.log.images(self.figures.final(self.q_network, state.last_eval))
+        video: Path | None = self.figures.video
+        if video is not None:
+            self.log.video("eval/rollout", video)
