@@ -76,8 +76,7 @@ from circle_agent.run.build import build_agent, build_exploration
 from circle_agent.run.cli import condense
 from circle_agent.run.config import ConfigError, validate
 from circle_agent.run.workarounds import pandas_probe_skipped
-from circle_agent.tasks.registry import make_task
-from circle_agent.tasks.turtlebot import domain
+from circle_agent.tasks.registry import load_domain, make_task
 
 
 def machine_facts() -> dict[str, object]:
@@ -147,7 +146,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
     task = make_task(cfg)
     agent = build_agent(cfg, task)
     policy = make_exploration_policy(agent.q_network, build_exploration(cfg, task))
-    wrapper = DMControlWrapper(domain.load(max_steps=None))
+    wrapper = DMControlWrapper(load_domain("turtlebot", max_steps=None))
     pipeline = {
         "raw_dm_control_sps": (
             "1 raw dm_control env.step loop",

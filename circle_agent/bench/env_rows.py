@@ -11,12 +11,11 @@ import numpy as np
 from omegaconf import DictConfig
 
 from circle_agent.dqn.collector import make_collector
-from circle_agent.tasks.registry import make_task
-from circle_agent.tasks.turtlebot import domain
+from circle_agent.tasks.registry import load_domain, make_task
 
 
 def raw_dm_control(cfg: DictConfig, steps: int) -> Callable[[], int]:
-    env = domain.load(max_steps=None, physics_timestep=cfg.env.physics_timestep)
+    env = load_domain("turtlebot", max_steps=None, physics_timestep=cfg.env.physics_timestep)
     env.reset()
     action = np.array([0.1])
 
@@ -30,7 +29,7 @@ def raw_dm_control(cfg: DictConfig, steps: int) -> Callable[[], int]:
 
 def raw_mujoco(cfg: DictConfig, steps: int) -> Callable[[], int]:
     """Control steps per second if the physics were all there is."""
-    env = domain.load(max_steps=None, physics_timestep=cfg.env.physics_timestep)
+    env = load_domain("turtlebot", max_steps=None, physics_timestep=cfg.env.physics_timestep)
     env.reset()
     model, data = env.physics.model.ptr, env.physics.data.ptr
     substeps = round(cfg.env.control_timestep / cfg.env.physics_timestep)

@@ -38,8 +38,6 @@ import torch  # noqa: E402
 
 from circle_agent.bench.loop_rows import compose_default  # noqa: E402
 from circle_agent.tasks.registry import make_task  # noqa: E402
-from circle_agent.tasks.turtlebot.gym_env import TurtleBotCircleEnv  # noqa: E402
-from circle_agent.tasks.turtlebot.task import MujocoEvaluator  # noqa: E402
 
 UPDATES_PER_STEP = 4  # 32 frames per env step, one update per 8 frames
 
@@ -60,17 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     torch.set_num_threads(cfg.train.num_threads)
     task = make_task(cfg)
-    env_cfg, ev = cfg.env, cfg.eval
-    kwargs = dict(
-        discrete=True,
-        n_actions=env_cfg.n_actions,
-        obs=env_cfg.obs.name,
-        history=env_cfg.history,
-        position_scale=env_cfg.position_scale,
-        max_steps=env_cfg.max_steps,
-        **task.robot_kwargs(),
-    )
-    envs = DummyVecEnv([lambda: TurtleBotCircleEnv(**kwargs)] * env_cfg.num_robots)
+    ev = cfg.eval
+    envs = DummyVecEnv([task.make_gym_env] * task.num_envs)
     envs.seed(cfg.seed)
     total = cfg.collector.total_frames
     model = DQN(
@@ -94,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         seed=cfg.seed,
         device="cpu",
     )
-    evaluator = MujocoEvaluator(task)
+    evaluator = task.make_evaluator()
     result = {"seed": cfg.seed, "frames": None, "wall_s": None, "evaluations": []}
 
     class Evaluate(BaseCallback):

@@ -167,7 +167,6 @@ class RunFigures:
             plot_epsilon_per_episode,
             plot_reward_profile,
         )
-        from circle_agent.reporting.video import save_video
 
         rows = self._rows()
         returns = np.array([float(row["return"]) for row in rows])
@@ -184,7 +183,7 @@ class RunFigures:
         task = self.task
         if last_eval is not None and task.eval_cfg.video:
             path = self.directory / "rollout.gif"
-            self.video = save_video(last_eval, task.env_cfg, task.eval_cfg, path)
+            self.video = task.save_video(last_eval, path)
         if last_eval is not None:
             drawn["figures/trajectory"] = task.evaluation_figure(
                 last_eval,

@@ -31,9 +31,7 @@ from circle_agent.run.checkpoint import CHECKPOINTS, CheckpointConfig
 from circle_agent.run.loggers import LOGGERS, LoggerConfig
 from circle_agent.tasks.base import EnvConfig
 from circle_agent.tasks.evaluation import EVAL, EvalConfig
-from circle_agent.tasks.registry import TASKS
-from circle_agent.tasks.turtlebot.goals import GOALS, GoalConfig
-from circle_agent.tasks.turtlebot.rewards import REWARDS, RewardConfig
+from circle_agent.tasks.registry import GOALS, REWARDS, TASKS, GoalConfig, RewardConfig
 
 __all__ = ["CONF_DIR", "GROUPS", "Config", "ConfigError", "from_container", "validate"]
 

@@ -30,7 +30,6 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from circle_agent.dqn.network import q_value_actor, q_value_net
-from circle_agent.reporting.video import save_video
 from circle_agent.run.checkpoint import CheckpointLoadError, resolve_checkpoint
 from circle_agent.run.checkpoint_reader import load_policy, read_config
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
@@ -144,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             comments="",
         )
     if cfg.eval.video:
-        save_video(result, cfg.env, cfg.eval, out / "eval_rollout.gif")
+        task.save_video(result, out / "eval_rollout.gif")
     title = f"{name}: {result.metrics.label()}"
     task.evaluation_figure(result, out / "eval_trajectory.png", policy, title)
     print(json.dumps(metrics))

@@ -63,7 +63,7 @@ class Task(ABC):
 
     name: ClassVar[str]
     renders_video: ClassVar[bool] = False
-    """Whether ``eval.video=true`` can draw this task (``reporting/video.py``)."""
+    """Whether ``eval.video=true`` can draw this task (:meth:`save_video`)."""
 
     observation_size: int
     n_actions: int
@@ -98,6 +98,15 @@ class Task(ABC):
         self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
     ) -> Path:
         """The picture of an evaluation (the driven path, a Q table, ...)."""
+
+    def make_gym_env(self):
+        """One training env of this task behind Gymnasium's API (discrete actions), for
+        libraries that train through it (``bench/peer_sb3.py``)."""
+        raise NotImplementedError(f"the {self.name} task has no Gymnasium face")
+
+    def save_video(self, evaluation: Evaluation, path: Path) -> Path:
+        """A video of the evaluation's rollout at ``path`` (tasks with ``renders_video``)."""
+        raise NotImplementedError(f"the {self.name} task renders no video")
 
     def oracle(self) -> torch.nn.Module:
         """A hand-written controller scored like a Q network (observation ->

@@ -1,6 +1,8 @@
-"""The ``env`` config group: task name -> (schema, task class, checks).
+"""The tasks' seam: the ``env`` config group (task name -> schema, task class, checks) and
+the groups the tasks read besides it (``reward``, ``goal``).
 
-``make_task(cfg)`` builds the task once; everything else asks it.
+``make_task(cfg)`` builds the task once; everything else asks it. Modules outside
+``tasks/`` know the tasks only through this module and ``tasks/base.py``.
 """
 
 from __future__ import annotations
@@ -15,6 +17,18 @@ from circle_agent.common.options import Option, OptionGroup
 from circle_agent.tasks.base import Task
 from circle_agent.tasks.maze.config import MazeEnvConfig, check_maze_env
 from circle_agent.tasks.turtlebot.config import TurtleBotEnvConfig, check_turtlebot_env
+from circle_agent.tasks.turtlebot.goals import GOALS, GoalConfig
+from circle_agent.tasks.turtlebot.rewards import REWARDS, RewardConfig
+
+__all__ = [
+    "GOALS",
+    "REWARDS",
+    "TASKS",
+    "GoalConfig",
+    "RewardConfig",
+    "load_domain",
+    "make_task",
+]
 
 
 @dataclass(frozen=True)
@@ -55,3 +69,15 @@ TASKS = OptionGroup(
 def make_task(cfg: DictConfig) -> Task:
     """The task of ``cfg.env`` (with its reward, evaluation and goal groups)."""
     return TASKS.build(cfg.env, cfg.reward, cfg.eval, cfg.get("goal"))
+
+
+DM_CONTROL_DOMAINS = {"turtlebot": "circle_agent.tasks.turtlebot.domain"}
+"""The tasks' dm_control domains, by name, each a module with ``load(**kwargs)``."""
+
+
+def load_domain(name: str, **kwargs: Any):
+    """The dm_control environment of domain ``name`` (as ``dm_control.suite.load`` gives
+    a suite's), imported when asked; ``kwargs`` go to the domain's ``load``."""
+    if name not in DM_CONTROL_DOMAINS:
+        raise ValueError(f"no dm_control domain {name!r} (have: {sorted(DM_CONTROL_DOMAINS)})")
+    return importlib.import_module(DM_CONTROL_DOMAINS[name]).load(**kwargs)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
-from circle_agent.reporting.video import can_write_mp4
 from circle_agent.run.checkpoint import BEST, CHECKPOINT_DIR
+from circle_agent.tasks.turtlebot.video import can_write_mp4
 from tests.conftest import (
     REPO_ROOT,
     agent_for,
@@ -119,7 +119,7 @@ _RENDER_A_STRAIGHT_DRIVE = """
 import sys
 import numpy as np
 from tests.conftest import compose_config
-from circle_agent.reporting.video import render_rollout
+from circle_agent.tasks.turtlebot.video import render_rollout
 
 cfg = compose_config(["eval.video_every=50"])
 positions = np.column_stack([np.linspace(0.0, 2.0, 101), np.zeros(101)])
@@ -133,7 +133,7 @@ def test_frames_show_the_whole_ring_with_a_margin_and_the_path_as_a_trail(tmp_pa
     process of its own: MuJoCo picks its GL backend at import): the ring (radius
     3 m) spans the frame with a margin on every side, and the trail grows along +x
     from the frame's centre."""
-    from circle_agent.reporting.video import RING_MARGIN
+    from circle_agent.tasks.turtlebot.video import RING_MARGIN
 
     frames = render_in_a_process(_RENDER_A_STRAIGHT_DRIVE, tmp_path)
     assert frames.shape == (3, 480, 480, 3)
@@ -154,7 +154,7 @@ _RENDER_A_GOAL_SWITCH = """
 import sys
 import numpy as np
 from tests.conftest import compose_config
-from circle_agent.reporting.video import render_rollout
+from circle_agent.tasks.turtlebot.video import render_rollout
 
 cfg = compose_config(["eval.video_every=50"])
 positions = np.zeros((101, 2))
@@ -168,7 +168,7 @@ np.save(sys.argv[1], np.stack(render_rollout(cfg.env, cfg.eval, positions, headi
 def test_a_switched_goal_moves_the_drawn_circle(tmp_path):
     """Frames before the switch show the 3 m circle about the origin; after it, the
     1.5 m circle about (2, 0) m: half the diameter, its centre 2 m to the right."""
-    from circle_agent.reporting.video import RING_MARGIN
+    from circle_agent.tasks.turtlebot.video import RING_MARGIN
 
     frames = render_in_a_process(_RENDER_A_GOAL_SWITCH, tmp_path)
     metres_per_pixel = 2 * RING_MARGIN * 3.0 / 480  # the view still frames the 3 m circle

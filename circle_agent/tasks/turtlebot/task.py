@@ -170,6 +170,25 @@ class TurtleBotTask(Task):
             path(GOAL_KEY),
         )
 
+    def make_gym_env(self):
+        from circle_agent.tasks.turtlebot.gym_env import TurtleBotCircleEnv
+
+        env = self.env_cfg
+        return TurtleBotCircleEnv(
+            discrete=True,
+            n_actions=env.n_actions,
+            obs=env.obs.name,
+            history=env.history,
+            position_scale=env.position_scale,
+            max_steps=env.max_steps,
+            **self.robot_kwargs(),
+        )
+
+    def save_video(self, evaluation: Evaluation, path: Path) -> Path:
+        from circle_agent.tasks.turtlebot.video import save_video
+
+        return save_video(evaluation, self.env_cfg, self.eval_cfg, path)
+
     def evaluation_figure(
         self, evaluation: Evaluation, path: Path, policy: TensorDictModuleBase, title: str
     ) -> Path:
