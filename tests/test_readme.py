@@ -1,4 +1,4 @@
-"""Every code block of README.md does what it says.
+"""Every code block of README.md and of the docs pages (``docs/*.md``) does what it says.
 
 - ``python`` blocks run, with the README's example run dir replaced by a run dir
   holding a checkpoint made here (untrained weights: the shapes and the calls
@@ -33,7 +33,10 @@ from tests.conftest import (
     exploration_for,
 )
 
-README = (REPO_ROOT / "README.md").read_text()
+DOCUMENTS = {
+    str(path.relative_to(REPO_ROOT)): path.read_text()
+    for path in [REPO_ROOT / "README.md", *sorted((REPO_ROOT / "docs").glob("*.md"))]
+}
 BLOCK = re.compile(r"^( *)```(\w*)\n(.*?)^\1```", re.DOTALL | re.MULTILINE)
 EXAMPLE_RUN_DIR = "outputs/2026-12-12/10-00-00"
 HYDRA_APPS = {
@@ -49,19 +52,23 @@ HELP_MAINS = {
 }
 
 
-def blocks(language: str) -> list[tuple[int, str]]:
-    """``(line number, code)`` of the README's blocks in ``language``."""
+def blocks(language: str, only: str | None = None) -> list[tuple[str, str]]:
+    """``("file:line", code)`` of the documents' blocks in ``language`` (of ``only``)."""
     found = []
-    for match in BLOCK.finditer(README):
-        if match.group(2) == language:
-            line = README[: match.start()].count("\n") + 1
-            indent = len(match.group(1))
-            found.append((line, "\n".join(row[indent:] for row in match.group(3).splitlines())))
+    for name, text in DOCUMENTS.items():
+        if only is not None and name != only:
+            continue
+        for match in BLOCK.finditer(text):
+            if match.group(2) == language:
+                line = text[: match.start()].count("\n") + 1
+                indent = len(match.group(1))
+                code = "\n".join(row[indent:] for row in match.group(3).splitlines())
+                found.append((f"{name}:{line}", code))
     return found
 
 
 def commands() -> list[tuple[str, dict[str, str], list[str]]]:
-    """Every command of the bash blocks: ``(README line, env prefixes, argv)``."""
+    """Every command of the bash blocks: ``("file:line", env prefixes, argv)``."""
     found = []
     for line, code in blocks("bash"):
         for text in code.replace("\\\n", " ").splitlines():
@@ -71,13 +78,14 @@ def commands() -> list[tuple[str, dict[str, str], list[str]]]:
                     key, _, value = argv.pop(0).partition("=")  # MUJOCO_GL=osmesa, ...
                     env[key] = value
                 if argv:
-                    found.append((f"README.md:{line}", env, argv))
+                    found.append((line, env, argv))
     return found
 
 
-def test_the_readme_has_the_blocks_this_test_reads():
+def test_the_documents_have_the_blocks_this_test_reads():
     assert len(blocks("python")) >= 2 and len(blocks("bash")) >= 10
     assert any(argv[:3] == ["python", "-m", "circle_agent.train"] for *_, argv in commands())
+    assert len(blocks("bash", only="README.md")) >= 3
 
 
 # ------------------------------------------------------------------ python blocks
@@ -95,11 +103,8 @@ def example_run_dir(tmp_path_factory):
 
 @pytest.mark.parametrize(("line", "code"), blocks("python"), ids=lambda v: str(v)[:40])
 def test_python_block_runs(line, code, example_run_dir, capsys):
-    namespace: dict = {"__name__": f"readme_line_{line}"}
-    exec(
-        compile(code.replace(EXAMPLE_RUN_DIR, str(example_run_dir)), f"README:{line}", "exec"),
-        namespace,
-    )
+    namespace: dict = {"__name__": f"block_{line}"}
+    exec(compile(code.replace(EXAMPLE_RUN_DIR, str(example_run_dir)), line, "exec"), namespace)
     if "load_policy" in code:  # the evaluation env: one robot, eval.steps steps
         assert tuple(namespace["xy"].shape) == (50, 2)
         assert '"steps": 50' in capsys.readouterr().out.replace("'", '"')
@@ -168,3 +173,32 @@ def test_bash_command_composes_or_answers_help(module, args, env, capsys, monkey
         assert module in HELP_MAINS, f"{module}: a README command this test does not know"
         code, out = _run_main(HELP_MAINS[module], ["--help"])
         assert code == 0 and "usage" in out.lower()
+
+
+# ------------------------------------------------------------------ the landing page and the site
+
+
+def test_the_readme_is_a_landing_page():
+    lines = DOCUMENTS["README.md"].splitlines()
+    assert len(lines) <= 300
+    headings = [line for line in lines if line.startswith("## ")]
+    for needed in ("## Install", "## Train", "## Watch the results", "## Read more"):
+        assert needed in headings
+
+
+def test_every_docs_page_is_in_the_site_and_the_site_builds(tmp_path):
+    import subprocess
+
+    import yaml
+
+    config = yaml.safe_load((REPO_ROOT / "mkdocs.yml").read_text())
+    in_nav = {page for entry in config["nav"] for page in entry.values()}
+    assert in_nav == {name.removeprefix("docs/") for name in DOCUMENTS if name.startswith("docs/")}
+    built = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path)],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert built.returncode == 0, built.stderr
+    assert (tmp_path / "results" / "index.html").is_file()

@@ -4,7 +4,7 @@
 (IQM and 95% CIs per arm and metric, success rates, probabilities of
 improvement) and ``figures/``; ``python -m circle_agent.report STUDY_DIR``
 shows them with this section above the usual per-job report: the tables of
-:mod:`~.study_tables`, as README prints them.
+:mod:`~.study_tables`, as docs/results.md prints them.
 """
 
 from __future__ import annotations

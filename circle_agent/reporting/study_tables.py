@@ -1,4 +1,4 @@
-"""A study's ``summary.json`` as rows of text cells: the tables that README's
+"""A study's ``summary.json`` as rows of text cells: the tables that docs/results.md's
 ``python -m circle_agent.study.markdown`` and the dashboard's study section render.
 
 The main table has one row per arm: its own overrides (those every arm has
@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 ORACLE_RADIUS_ERROR = 0.00138
-"""m: ``python -m circle_agent.evaluate policy=oracle`` on the default config (README)."""
+"""m: ``python -m circle_agent.evaluate policy=oracle`` on the default config (docs/results.md)."""
 
 Row = dict[str, str]
 

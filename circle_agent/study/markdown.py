@@ -1,4 +1,4 @@
-"""``python -m circle_agent.study.markdown STUDY_DIR [oracle=M]``: a study's tables for README.
+"""``python -m circle_agent.study.markdown STUDY_DIR [oracle=M]``: a study's tables, as Markdown.
 
 Prints the study dir's ``summary.json`` (run or rerun the study first) as the
 Markdown tables of :mod:`circle_agent.reporting.study_tables`, which the
@@ -7,7 +7,7 @@ metric, and, where the arms were evaluated on held-out goals, the seeds that
 circle each of them. ``oracle=M`` (metres) is the oracle's radius error for
 the "x oracle" column (default: the one ``python -m circle_agent.evaluate
 policy=oracle`` measured, passed in so that this command builds nothing). The
-tables in README are this command's output.
+tables in docs/results.md are this command's output.
 
 Example: python -m circle_agent.study.markdown outputs/studies/ablation oracle=0.00138
 """
