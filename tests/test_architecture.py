@@ -71,7 +71,7 @@ def test_the_trainer_takes_its_side_concerns_as_hooks():
         "circle_agent.run.evaluations": "Evaluations",
         "circle_agent.run.loggers": "RunLog",
         "circle_agent.run.checkpoint": "CheckpointHook",
-        "circle_agent.run.progress": "ProgressBar",
+        "circle_agent.run.hooks": "ProgressBar",
     }
     import importlib
 

@@ -22,8 +22,9 @@ from circle_agent.run.progress import eval_metrics, next_multiple
 if TYPE_CHECKING:
     from circle_agent.reporting.run_figures import RunFigures
     from circle_agent.run.checkpoint import CheckpointHook
+    from circle_agent.run.hooks import StopOnSuccess
     from circle_agent.run.loggers import RunLog
-    from circle_agent.run.progress import RunState, StopOnSuccess
+    from circle_agent.run.progress import RunState
     from circle_agent.tasks.base import Task
     from circle_agent.tasks.evaluation import Evaluation
 

@@ -16,9 +16,10 @@ whether the run finished or failed. ``state`` is the run's
 
 The hooks of a run, in the order they are called: the evaluations
 (``run/evaluations.py``), the scalar log (``run/loggers.py``), the periodic checkpoints
-(``run/checkpoint.py``), the run's figures (:class:`FigureHook`), the terminal bar and
-the stop on success (``run/progress.py``); before the updates, the learning-rate
-schedule (:class:`LearningRateSchedule`).
+(``run/checkpoint.py``), and the small ones here: the run's figures
+(:class:`FigureHook`), the terminal bar (:class:`ProgressBar`), the stop on success
+(:class:`StopOnSuccess`) and, before the updates, the learning-rate schedule
+(:class:`LearningRateSchedule`).
 
 torchrl's ``torchrl.trainers.Trainer`` registers operations the same way, but owns the
 loop, the optimiser step and the logging of each batch itself; the run here needs the
@@ -40,7 +41,6 @@ if TYPE_CHECKING:
 
     from circle_agent.dqn.agent import Agent
     from circle_agent.reporting.run_figures import RunFigures
-    from circle_agent.run.loggers import RunLog
     from circle_agent.run.progress import RunState
 
 
@@ -120,18 +120,20 @@ class LearningRateSchedule(Hook):
 class FigureHook(Hook):
     """The report's figures of a run (``reporting/run_figures.py``): the episodes of each
     batch, the policy maps once every robot has finished k episodes, and at the end the
-    returns, epsilon, trajectory, reward profile, final policy map and video."""
+    returns, epsilon, trajectory, reward profile, final policy map and video; each picture
+    goes to ``images`` (``{name: path}``), the video to ``video(name, path)``."""
 
     def __init__(
         self,
         figures: RunFigures,
         q_network: Any,
-        log: RunLog,
         epsilon: Callable[[], float],
         num_envs: int,
+        images: Callable[[dict[str, Path]], None],
+        video: Callable[[str, Path], None],
     ) -> None:
-        self.figures, self.q_network, self.log = figures, q_network, log
-        self.epsilon, self.num_envs = epsilon, max(num_envs, 1)
+        self.figures, self.q_network, self.epsilon = figures, q_network, epsilon
+        self.num_envs, self.images, self.video = max(num_envs, 1), images, video
 
     def after_collect(self, state: RunState, data: TensorDictBase) -> None:
         with state.times("storing"):
@@ -140,10 +142,47 @@ class FigureHook(Hook):
     def after_batch(self, state: RunState) -> None:
         with state.times("figures"):
             episodes_per_robot = state.progress.episodes // self.num_envs
-            self.log.images(self.figures.policy_maps_due(self.q_network, episodes_per_robot))
+            self.images(self.figures.policy_maps_due(self.q_network, episodes_per_robot))
 
     def at_end(self, state: RunState) -> None:
-        self.log.images(self.figures.final(self.q_network, state.last_eval))
-        video: Path | None = self.figures.video
-        if video is not None:
-            self.log.video("eval/rollout", video)
+        self.images(self.figures.final(self.q_network, state.last_eval))
+        if self.figures.video is not None:
+            self.video("eval/rollout", self.figures.video)
+
+
+class ProgressBar(Hook):
+    """The run's bar on the terminal (tqdm): frames of the budget, with frames per second,
+    epsilon, the last episode return and the last evaluation."""
+
+    def __init__(self, budget: int, frames: int, enabled: bool, epsilon) -> None:
+        from tqdm import tqdm
+
+        self.epsilon = epsilon
+        self._bar = tqdm(
+            total=budget, initial=frames, disable=not enabled, unit="frame", dynamic_ncols=True
+        )
+
+    def after_batch(self, state: RunState) -> None:
+        last = state.last_eval
+        self._bar.update(state.batch_frames)
+        self._bar.set_postfix(
+            fps=f"{state.progress.frames / max(state.elapsed_s(), 1e-9):.0f}",
+            eps=f"{self.epsilon():.2f}",
+            ret=f"{state.stats.last.get('train/episode_return', float('nan')):.1f}",
+            eval="-" if last is None else last.metrics.label(),
+            refresh=False,
+        )
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+class StopOnSuccess(Hook):
+    """``train.stop_when``: with anything but ``never``, the run ends at the batch where
+    its last evaluation succeeded."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+
+    def stop_requested(self, state: RunState) -> bool:
+        return self.enabled and state.last_eval is not None and state.last_eval.success

@@ -1,6 +1,6 @@
-"""What a training run keeps track of: its progress, evaluation history, running means and
-clock (:class:`RunState`, shared by the loop and its hooks), and the hooks that show it on
-the terminal and stop the run on success."""
+"""What a training run keeps track of: its progress, evaluation history, running means,
+phase times and clock (:class:`RunState`, shared by the loop and its hooks), and its stop
+requests."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from typing import Any
 import torch
 
 from circle_agent.common.signals import CaughtStopSignals
-from circle_agent.run.hooks import Hook
 from circle_agent.tasks.evaluation import Evaluation
 
 
@@ -117,44 +116,6 @@ class TrainingStats:
         self._sums.clear()
         self._counts.clear()
         return means
-
-
-class ProgressBar(Hook):
-    """The run's bar on the terminal (tqdm): frames of the budget, with frames per second,
-    epsilon, the last episode return and the last evaluation."""
-
-    def __init__(self, budget: int, frames: int, enabled: bool, epsilon) -> None:
-        from tqdm import tqdm
-
-        self.epsilon = epsilon
-        self._bar = tqdm(
-            total=budget, initial=frames, disable=not enabled, unit="frame", dynamic_ncols=True
-        )
-
-    def after_batch(self, state: RunState) -> None:
-        last = state.last_eval
-        self._bar.update(state.batch_frames)
-        self._bar.set_postfix(
-            fps=f"{state.progress.frames / max(state.elapsed_s(), 1e-9):.0f}",
-            eps=f"{self.epsilon():.2f}",
-            ret=f"{state.stats.last.get('train/episode_return', float('nan')):.1f}",
-            eval="-" if last is None else last.metrics.label(),
-            refresh=False,
-        )
-
-    def close(self) -> None:
-        self._bar.close()
-
-
-class StopOnSuccess(Hook):
-    """``train.stop_when``: with anything but ``never``, the run ends at the batch where
-    its last evaluation succeeded."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-
-    def stop_requested(self, state: RunState) -> bool:
-        return self.enabled and state.last_eval is not None and state.last_eval.success
 
 
 class PhaseTimes:

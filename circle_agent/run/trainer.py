@@ -47,19 +47,18 @@ from circle_agent.run.checkpoint import (
 from circle_agent.run.config import to_container
 from circle_agent.run.evaluations import Evaluations
 from circle_agent.run.forked_evaluation import overlap_frames
-from circle_agent.run.hooks import FigureHook, Hooks, LearningRateSchedule
+from circle_agent.run.hooks import (
+    FigureHook,
+    Hooks,
+    LearningRateSchedule,
+    ProgressBar,
+    StopOnSuccess,
+)
 from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import RunLog, make_logger, run_id
 from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
-from circle_agent.run.progress import (
-    EvaluationHistory,
-    Progress,
-    ProgressBar,
-    RunState,
-    StopOnSuccess,
-    StopRequest,
-)
+from circle_agent.run.progress import EvaluationHistory, Progress, RunState, StopRequest
 from circle_agent.run.storage import write_text
 from circle_agent.run.summary import SUMMARY_JSON, run_summary
 from circle_agent.tasks.registry import make_task
@@ -180,7 +179,7 @@ class Trainer:
         )
         state.progress.logger_run_id = run_id(log.logger)
         bar = ProgressBar(state.budget, state.progress.frames, cfg.train.progress_bar, epsilon)
-        figure_hook = FigureHook(figures, q_network, log, epsilon, task.num_envs)
+        figure_hook = FigureHook(figures, q_network, epsilon, task.num_envs, log.images, log.video)
         schedule = LearningRateSchedule(self.agent)
         return Hooks([self.evaluations, log, checkpoints, figure_hook, bar, stop, schedule])
 

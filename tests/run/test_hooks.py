@@ -13,15 +13,16 @@ import torch
 
 from circle_agent.run.checkpoint import CheckpointHook
 from circle_agent.run.evaluations import Evaluations
-from circle_agent.run.hooks import FigureHook, Hook, Hooks, LearningRateSchedule
-from circle_agent.run.loggers import LOG_INTERVAL_FRAMES, RunLog
-from circle_agent.run.progress import (
-    EvaluationHistory,
-    Progress,
+from circle_agent.run.hooks import (
+    FigureHook,
+    Hook,
+    Hooks,
+    LearningRateSchedule,
     ProgressBar,
-    RunState,
     StopOnSuccess,
 )
+from circle_agent.run.loggers import LOG_INTERVAL_FRAMES, RunLog
+from circle_agent.run.progress import EvaluationHistory, Progress, RunState
 from circle_agent.tasks.evaluation import Evaluation
 
 
@@ -370,7 +371,8 @@ def test_figures_record_each_batch_draw_policy_maps_and_the_final_figures(tmp_pa
 
     figures, state = Figures(), make_state(budget=1024)
     log = RunLog(None, tmp_path, FakeFolder(tmp_path), state, epsilon=lambda: 0.3)
-    fake_loop(state, Hooks([FigureHook(figures, None, log, lambda: 0.3, num_envs=2)]))
+    hook = FigureHook(figures, None, lambda: 0.3, 2, log.images, log.video)
+    fake_loop(state, Hooks([hook]))
     # One episode per batch over 2 robots: 0, then 1 finished episode per robot.
     assert figures.calls == [
         ("record", 512, 0.3),
