@@ -46,6 +46,7 @@ HYDRA_APPS = {
 }
 HELP_MAINS = {
     "circle_agent.evaluate": "circle_agent.run.evaluate_cli",
+    "circle_agent.export": "circle_agent.run.export_cli",
     "circle_agent.report": "circle_agent.report",
     "circle_agent.bench": "circle_agent.bench.__main__",
     "circle_agent.study.markdown": "circle_agent.study.markdown",
@@ -93,11 +94,14 @@ def test_the_documents_have_the_blocks_this_test_reads():
 
 @pytest.fixture(scope="module")
 def example_run_dir(tmp_path_factory):
+    from circle_agent.run.export_cli import main as export_main
+
     cfg = compose_config(["eval.steps=50", "eval.window_start=10"])
     run_dir = tmp_path_factory.mktemp("run")
     checkpoint_for(agent_for(cfg), exploration_for(cfg), {}, cfg).save(
         run_dir / CHECKPOINT_DIR / BEST
     )
+    assert export_main([f"checkpoint={run_dir}"]) == 0  # its checkpoints/export/
     return run_dir
 
 
@@ -108,6 +112,8 @@ def test_python_block_runs(line, code, example_run_dir, capsys):
     if "load_policy" in code:  # the evaluation env: one robot, eval.steps steps
         assert tuple(namespace["xy"].shape) == (50, 2)
         assert '"steps": 50' in capsys.readouterr().out.replace("'", '"')
+    if "CircleController" in code:  # a command of the action grid at the linear speed
+        assert namespace["v"] == 0.3 and namespace["omega"] in namespace["controller"].omegas
     if "gym.make" in code:
         assert namespace["observation"].tolist() == [0.0, 0.0, 1.0, 0.0]
 

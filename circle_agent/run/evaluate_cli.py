@@ -40,14 +40,16 @@ ORACLE_OUT = Path("outputs/oracle")
 """Where ``policy=oracle`` writes its files unless ``out=DIR`` says otherwise."""
 
 
-def _parse_overrides(args: list[str]) -> tuple[dict[str, str], list[str]]:
-    """(the CLI's own keys: checkpoint, policy, out; the config overrides)."""
+def parse_overrides(
+    args: list[str], extra: tuple[str, ...] = ()
+) -> tuple[dict[str, str], list[str]]:
+    """(the CLI's own keys: checkpoint, policy, out and ``extra``; the config overrides)."""
     own, overrides = {}, []
     for arg in args:
         key, sep, value = arg.partition("=")
         if not sep:
             raise ConfigError(f"{arg!r}: expected key=value (e.g. checkpoint=PATH)")
-        if key in ("checkpoint", "policy", "out"):
+        if key in ("checkpoint", "policy", "out", *extra):
             own[key] = value
         else:
             overrides.append(arg)
@@ -73,7 +75,7 @@ def _compose(overrides: list[str]) -> DictConfig:
         raise ConfigError(str(error).splitlines()[0]) from None
 
 
-def _load(own: dict[str, str], overrides: list[str]):
+def load(own: dict[str, str], overrides: list[str]):
     """(policy, cfg, task, dir for the files) of a checkpoint or of the task's oracle."""
     if own.get("policy") == "oracle":
         cfg = validate(_compose(overrides))
@@ -119,8 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     """CLI entry point (``circle-agent-eval``); returns the exit code."""
     args = _PARSER.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        own, overrides = _parse_overrides(args.overrides)
-        policy, cfg, task, out, name = _load(own, overrides)
+        own, overrides = parse_overrides(args.overrides)
+        policy, cfg, task, out, name = load(own, overrides)
     except (CheckpointLoadError, ConfigError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -99,6 +99,11 @@ class Task(ABC):
     ) -> Path:
         """The picture of an evaluation (the driven path, a Q table, ...)."""
 
+    def export_contract(self) -> dict:
+        """What a controller outside this package needs to drive an exported policy (JSON
+        data): how to make the observation, what each action index commands, how often."""
+        raise NotImplementedError(f"the {self.name} task has no export contract")
+
     def make_gym_env(self):
         """One training env of this task behind Gymnasium's API (discrete actions), for
         libraries that train through it (``bench/peer_sb3.py``)."""

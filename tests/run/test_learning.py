@@ -1,4 +1,5 @@
-"""The default config learns to circle: a real training run against a measured budget."""
+"""The default config learns to circle: a real training run against a measured budget; the
+policy it learned, exported, drives the ring from a process without torch."""
 
 from __future__ import annotations
 
@@ -37,7 +38,9 @@ def cpu_model() -> str:
     return ""
 
 
-def test_default_config_reaches_circling_within_the_budget(tmp_path):
+@pytest.fixture(scope="module")
+def circling_run(tmp_path_factory):
+    """Seed 0 of the default config trained to its first circling evaluation."""
     cfg = compose_config(
         [
             f"seed={SEED}",
@@ -47,7 +50,12 @@ def test_default_config_reaches_circling_within_the_budget(tmp_path):
             "logger=none",
         ]
     )
-    summary = train(cfg, tmp_path)
+    run_dir = tmp_path_factory.mktemp("circling")
+    return cfg, train(cfg, run_dir), run_dir
+
+
+def test_default_config_reaches_circling_within_the_budget(circling_run):
+    cfg, summary, tmp_path = circling_run
     assert summary["first_circling_frames"] is not None, json.dumps(summary["final_eval"])
     assert summary["first_circling_frames"] <= FRAME_BUDGET
     # Stopped at the first batch ``eval.overlap_frames`` after the forked evaluation's frame.
@@ -65,3 +73,74 @@ def test_default_config_reaches_circling_within_the_budget(tmp_path):
     per_robot = summary["first_circling_frames"] / cfg.env.num_robots / cfg.env.max_steps
     assert per_robot - 1 <= summary["first_circling_episodes"] < 10 * per_robot
     assert summary["first_circling_episodes"] <= summary["episodes"] / cfg.env.num_robots
+
+
+CONTROLLER_PROCESS = """
+import sys
+from circle_agent.deploy import CircleController
+controller = CircleController.from_export(sys.argv[1])
+print(" ".join(sorted(m for m in sys.modules if m == "torch" or m.startswith("torch."))) or "-")
+sys.stdout.flush()
+for line in sys.stdin:
+    v, omega = controller.step(*(float(value) for value in line.split()))
+    print(repr(v), repr(omega), flush=True)
+"""
+
+
+def test_the_exported_policy_drives_the_ring_from_a_process_without_torch(circling_run, tmp_path):
+    import subprocess
+    import sys
+
+    import numpy as np
+    import torch
+
+    from circle_agent.dqn.network import q_value_net
+    from circle_agent.run.checkpoint_reader import load_policy
+    from circle_agent.run.export_cli import main as export_main
+    from circle_agent.tasks.registry import make_task
+    from circle_agent.tasks.turtlebot.robots import Robots
+
+    cfg, _, run_dir = circling_run
+    assert export_main([f"checkpoint={run_dir}", f"out={tmp_path}"]) == 0
+    contract = json.loads((tmp_path / "policy.json").read_text())
+    assert contract["observation"]["frame"] == ["x", "y", "cos_yaw", "sin_yaw"]
+    assert contract["actions"]["linear_speed"] == 0.3 and contract["control_period_s"] == 0.1
+
+    policy, cfg = load_policy(run_dir)
+    task = make_task(cfg)
+    action_values = q_value_net(policy)
+    # The simulator here, the controller in a process of its own, a pose and a command
+    # crossing between them each control step, as on a robot.
+    controller = subprocess.Popen(
+        [sys.executable, "-c", CONTROLLER_PROCESS, str(tmp_path)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert controller.stdout.readline().strip() == "-"  # no torch module in that process
+        robots = Robots(1, **task.robot_kwargs(evaluation=True))
+        robots.reset()
+        steps = cfg.eval.steps
+        positions = [robots.observation()["position"][0].copy()]
+        for _ in range(steps):
+            seen = robots.observation()
+            yaw = float(robots.physics.robot_headings()[0])
+            x, y = (float(value) for value in seen["position"][0])
+            controller.stdin.write(f"{x!r} {y!r} {yaw!r}\n")
+            controller.stdin.flush()
+            v, omega = (float(value) for value in controller.stdout.readline().split())
+            frame = task.observation(seen["position"][0], seen["heading"][0], seen["goal"][0])
+            with torch.no_grad():
+                chosen = int(action_values(torch.from_numpy(frame)).argmax())
+            assert omega == float(task.action_values[chosen])  # the torch policy's action
+            assert v == cfg.env.linear_speed
+            robots.step(omega)
+            positions.append(robots.observation()["position"][0].copy())
+    finally:
+        controller.stdin.close()
+        controller.wait(timeout=30)
+    evaluator = task.make_evaluator()
+    evaluation = evaluator(policy, action_values)
+    np.testing.assert_array_equal(np.array(positions), evaluation.trajectory)
+    assert evaluation.success  # the same path, so the same circling metrics

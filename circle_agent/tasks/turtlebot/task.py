@@ -170,6 +170,32 @@ class TurtleBotTask(Task):
             path(GOAL_KEY),
         )
 
+    def export_contract(self) -> dict:
+        """The observation (``observation.PolicyObservation``: its frame, scale and history),
+        the omega of each action index with the constant linear speed, the control period
+        and the commanded circle (the evaluation's)."""
+        env, observation = self.env_cfg, self.observation
+        frame = ["x", "y"] + (["cos_yaw", "sin_yaw"] if "heading" in observation.keys else [])
+        if observation.goal_conditioned:
+            frame.append("radius")
+        radius, cx, cy = (float(value) for value in self.goals.goal)
+        return {
+            "observation": {
+                "mode": observation.obs,
+                "frame": frame,
+                "history": observation.history,
+                "size": observation.size,
+                "position_scale": float(env.position_scale),
+                "goal_conditioned": observation.goal_conditioned,
+            },
+            "actions": {
+                "omega": [float(omega) for omega in self.action_values],
+                "linear_speed": float(env.linear_speed),
+            },
+            "control_period_s": float(env.control_timestep),
+            "circle": {"radius": radius, "center": [cx, cy]},
+        }
+
     def make_gym_env(self):
         from circle_agent.tasks.turtlebot.gym_env import TurtleBotCircleEnv
 
