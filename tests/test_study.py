@@ -313,9 +313,13 @@ def test_the_readme_table_of_a_study(finished_study, capsys):
     summary = json.loads((study_dir / "summary.json").read_text())
     error = summary["arms"]["obs_xy"]["metrics"]["final_radius_error"]["iqm"]
     assert obs_xy[7] == f"{error / 0.002:.0f}"  # x oracle
-    assert obs_xy[-1].startswith(
-        f"{summary['probability_of_improvement']['frames_to_circling']['obs_xy']['value']:.2f} ["
-    )
+    frames = {name: arm["metrics"]["frames_to_circling"] for name, arm in summary["arms"].items()}
+    if all(entry["censored"] == entry["n"] for entry in frames.values()):  # tiny runs
+        assert obs_xy[4] == f"n/a ({frames['obs_xy']['n']} censored)"
+        assert obs_xy[-1] == "n/a (all ties) |"
+    else:
+        improvement = summary["probability_of_improvement"]["frames_to_circling"]["obs_xy"]
+        assert obs_xy[-1].startswith(f"{improvement['value']:.2f} [")
     assert main([str(study_dir / "nope")]) == 2
     assert "nope/summary.json" in capsys.readouterr().err
 

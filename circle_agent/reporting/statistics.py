@@ -1,8 +1,8 @@
 """Aggregate statistics over seeds with ``rliable`` (Agarwal et al., 2021).
 
-Every estimate is rliable's: the interquartile mean (IQM, the mean of the
-middle 50% of the seeds), percentile confidence intervals from its stratified
-bootstrap (one task here, so the seeds of an arm are resampled), the
+Every estimate is rliable's: the interquartile mean (IQM: the 25% trimmed mean, the mean
+of the middle 50% of the seeds), percentile bootstrap confidence intervals (rliable's
+stratified bootstrap, which with one task resamples the seeds of an arm), the
 probability of improvement (a Mann-Whitney U statistic) and performance
 profiles. Only the success rate's interval is not a bootstrap one: a bootstrap
 of 10 successes out of 10 has no width, so it is the Wilson score interval
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 CONFIDENCE = 0.95
-REPS = 2000
-"""Bootstrap replications (rliable's own default for performance profiles)."""
+REPS = 10_000
+"""Bootstrap replications of every interval."""
 SEED = 0
 
 
@@ -150,7 +150,7 @@ def improvement_estimates(
     Point estimates are rliable's ``probability_of_improvement``. Inside the
     bootstrap the same statistic (the Mann-Whitney U over ``len(x) * len(y)``)
     is counted over all pairs at once: rliable's calls scipy's ``mannwhitneyu``,
-    about 3 ms here, which over 2000 replications for 10 arms and 3 metrics is
+    about 3 ms here, which over 10,000 replications for 10 arms and 3 metrics is
     minutes; the test suite checks that both agree.
     """
     from rliable import metrics

@@ -42,13 +42,25 @@ def rate(entry: dict[str, Any], n: int) -> str:
     return f"{entry['successes']}/{n} [{low:.2f}, {high:.2f}]"
 
 
+def _all_censored(entry: dict[str, Any] | None) -> bool:
+    """Whether every seed of a time-to-event entry is censored."""
+    return bool(entry) and entry.get("censored") is not None and entry["censored"] == entry.get("n")
+
+
 def _frames(entry: dict[str, Any] | None) -> str:
-    text = interval(entry, ",.0f")
+    """IQM [CI] of a time-to-event metric with its censored seeds; ``n/a`` where every
+    seed is censored (the budget is then all the cell would say)."""
     censored = (entry or {}).get("censored")
+    if _all_censored(entry):
+        return f"n/a ({censored} censored)"
+    text = interval(entry, ",.0f")
     return f"{text} ({censored} censored)" if censored else text
 
 
-def _probability(entry: dict[str, Any]) -> str:
+def _probability(entry: dict[str, Any], all_ties: bool = False) -> str:
+    """P [CI]; ``n/a`` where every pair of seeds ties (both arms censored throughout)."""
+    if all_ties:
+        return "n/a (all ties)"
     low, high = entry["ci95"]
     return f"{entry['value']:.2f} [{low:.2f}, {high:.2f}]"
 
@@ -67,6 +79,9 @@ def summary_rows(
     improvement = (summary.get("probability_of_improvement") or {}).get("frames_to_circling", {})
     shared = set.intersection(*(set(arm["overrides"]) for arm in arms.values()))
     versus = f"P(fewer frames than {code(reference)})"
+    reference_censored = _all_censored(
+        (arms.get(reference) or {}).get("metrics", {}).get("frames_to_circling")
+    )
     rows = []
     for name, arm in arms.items():
         own = " ".join(code(o) for o in arm["overrides"] if o not in shared) or "-"
@@ -81,7 +96,8 @@ def summary_rows(
         row["final radius error (m)"] = interval(metrics.get("final_radius_error"), ".3f")
         row["x oracle"] = _times_oracle(metrics.get("final_radius_error"), oracle)
         row["centre offset (m)"] = interval(metrics.get("final_center_offset"), ".2f")
-        row[versus] = "-" if p is None else _probability(p)
+        all_ties = reference_censored and _all_censored(metrics.get("frames_to_circling"))
+        row[versus] = "-" if p is None else _probability(p, all_ties)
         rows.append(row)
     return rows
 

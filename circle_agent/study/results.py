@@ -296,10 +296,21 @@ def censored(rows: list[dict[str, Any]], metric: str) -> np.ndarray:
     )
 
 
+METRE_DECIMALS = 6
+"""Distances (m) are compared at a micrometre: two seeds whose policies drive the same path
+tie instead of differing in float noise."""
+
+
 def arm_scores(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
-    """Every seed's score of each metric that has one for every seed."""
+    """Every seed's score of each metric that has one for every seed (distances rounded
+    to ``METRE_DECIMALS``)."""
     scores = {metric: censored(rows, metric) for metric in CENSORED}
-    scores.update({metric: np.array([row[metric] for row in rows], float) for metric in COMPLETE})
+    scores.update(
+        {
+            metric: np.round(np.array([row[metric] for row in rows], float), METRE_DECIMALS)
+            for metric in COMPLETE
+        }
+    )
     return scores
 
 
@@ -418,7 +429,7 @@ def summarise(
         "bootstrap": {
             "reps": reps,
             "method": "percentile",
-            "resampling": "rliable stratified bootstrap over the seeds of an arm (one task)",
+            "resampling": "rliable's bootstrap over the seeds of an arm (one task)",
         },
         "success_rate_interval": "Wilson score",
         "censoring": CENSORING_NOTE,
