@@ -15,7 +15,8 @@ evaluation code; its files go to ``out`` (default ``outputs/oracle``). The
 metrics are printed as one JSON object on the last stdout line and written
 to ``eval.json`` (with the trajectory PNG ``eval_trajectory.png`` and its
 positions ``eval_trajectory.csv``, columns ``x``, ``y``) beside the
-checkpoint. A missing or unreadable checkpoint, or a bad override, exits
+checkpoint, or in ``out=DIR``; stderr names the files written. A missing or
+unreadable checkpoint, or a bad override, exits
 with code 2 and one line.
 """
 
@@ -91,7 +92,9 @@ def load(own: dict[str, str], overrides: list[str]):
     cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
     validate(cfg)
     policy, cfg = load_policy(path, cfg)
-    return policy, cfg, make_task(cfg), path.parent, path.name
+    out = Path(own["out"]) if "out" in own else path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    return policy, cfg, make_task(cfg), out, path.name
 
 
 _PARSER = command_parser(
@@ -148,5 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         task.save_video(result, out / "eval_rollout.gif")
     title = f"{name}: {result.metrics.label()}"
     task.evaluation_figure(result, out / "eval_trajectory.png", policy, title)
+    written = sorted(p.name for p in out.glob("eval*") if p.is_file())
+    print(f"wrote {', '.join(written)} in {out}", file=sys.stderr)
     print(json.dumps(metrics))
     return 0

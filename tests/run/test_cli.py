@@ -90,6 +90,17 @@ def test_evaluate_cli_accepts_overrides(trained_run):
     assert json.loads(result.stdout.strip().splitlines()[-1])["steps"] == 30
 
 
+def test_evaluate_cli_writes_into_out_and_names_its_files(trained_run, tmp_path):
+    out = tmp_path / "elsewhere"
+    result = run_module(
+        "circle_agent.evaluate", [f"checkpoint={trained_run}", f"out={out}"], REPO_ROOT
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    files = {"eval.json", "eval_trajectory.csv", "eval_trajectory.png"}
+    assert {p.name for p in out.iterdir()} == files
+    assert f"wrote {', '.join(sorted(files))} in {out}" in result.stderr
+
+
 @pytest.mark.parametrize("kind", ["missing", "corrupt"])
 def test_evaluate_cli_rejects_bad_checkpoints_with_exit_2(tmp_path, kind):
     path = tmp_path / "model.pt"
