@@ -9,8 +9,10 @@ project's own checks. Once the task runs, stderr is untouched.
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import io
+import re
 import sys
 from collections.abc import Callable
 
@@ -44,6 +46,63 @@ def condense(message: str) -> str:
         else:
             parts.append(line)
     return "; ".join(parts)
+
+
+_UNKNOWN_KEY = re.compile(
+    r"Could not override '(?P<key>[^']+)'\.; Key '(?P<leaf>[^']+)' not in '(?P<schema>\w+)'"
+    r"; full_key: (?P<full_key>[\w.]+)"
+)
+_UNKNOWN_OPTION = re.compile(
+    r"Could not find '(?P<group>[\w/]+)/(?P<option>[^']+)'; "
+    r"Available options in '[^']+': (?P<options>[^;]+)"
+)
+
+
+def schema_keys(schema: str) -> list[str]:
+    """The keys of the structured config named ``schema`` among those the app registered
+    with Hydra's ``ConfigStore`` (every group option's schema and the root's)."""
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import DictConfig, OmegaConf
+
+    keys: set[str] = set()
+    pending: list = [ConfigStore.instance().repo]
+    while pending:
+        item = pending.pop()
+        if isinstance(item, dict):
+            pending.extend(item.values())
+        elif isinstance(item, DictConfig):  # a schema, or a dataclass field of one
+            kind = OmegaConf.get_type(item)
+            if kind is not None and kind.__name__ == schema:
+                keys.update(str(key) for key in item)
+            pending.extend(
+                item._get_node(key) for key in item if OmegaConf.is_dict(item._get_node(key))
+            )
+        elif (node := getattr(item, "node", None)) is not None:
+            pending.append(node)
+    return sorted(keys)
+
+
+def explain(message: str) -> str:
+    """Hydra's one-line message in the project's words where it names a key or an option
+    that does not exist: the key, its near misses and the keys there are."""
+    if match := _UNKNOWN_KEY.search(message):
+        key, leaf = match["full_key"], match["leaf"]
+        parent = key.rpartition(".")[0]
+        known = schema_keys(match["schema"])
+        where = f" in {parent}" if parent else ""
+        text = f"{key}: no such key{where}"
+        if close := difflib.get_close_matches(leaf, known, n=1):
+            text += f" (did you mean {parent + '.' if parent else ''}{close[0]}?)"
+        return f"{text}; the keys{where}: {', '.join(known)}" if known else text
+    if match := _UNKNOWN_OPTION.search(message):
+        options = [name.strip() for name in match["options"].split(",")]
+        group, option = match["group"], match["option"]
+        text = f"{group}={option}: no such option; the options: {', '.join(options)}"
+        if close := difflib.get_close_matches(option, options, n=1):
+            text = f"{group}={option}: no such option (did you mean {group}={close[0]}?); " \
+                f"the options: {', '.join(options)}"
+        return text
+    return message
 
 
 def task_started() -> None:
@@ -85,7 +144,7 @@ def hydra_entry_point(hydra_main: Callable[[], object]) -> Callable[[], None]:
                 sys.stderr = _held.pop("stderr")
                 text = held.getvalue()
                 if exit_.code not in (0, None) and text.strip():
-                    print(f"error: {condense(text)}", file=sys.stderr)
+                    print(f"error: {explain(condense(text))}", file=sys.stderr)
                     raise SystemExit(2) from None
                 sys.stderr.write(text)
             raise

@@ -149,7 +149,7 @@ def test_csv_and_none_loggers(tmp_path):
 @pytest.mark.parametrize(
     ("override", "named"),
     [
-        ("reward=nope", "reward/nope"),  # unknown option
+        ("reward=nope", "reward=nope: no such option"),  # unknown option
         ("env.lienar_speed=0.3", "env.lienar_speed"),  # misspelled key
         ("optim.lr=fast", "optim.lr"),  # wrong type
         ("env.n_actions=1", "env.n_actions"),
@@ -173,6 +173,30 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and named in lines[0], lines
     assert not (run_dir / "checkpoints").exists() and not (run_dir / "wandb").exists()
+
+
+@pytest.mark.parametrize(
+    ("override", "line"),
+    [
+        (
+            "optim.lrr=1e-3",
+            "error: optim.lrr: no such key in optim (did you mean optim.lr?); the keys in optim: "
+            "compile, lr, lr_decay_frames, lr_end, max_grad_norm, updates_per_batch, weight_decay",
+        ),
+        ("train.stop_whenn=never", "(did you mean train.stop_when?)"),
+        ("optimm.lr=1", "error: optimm: no such key (did you mean optim?); the keys: checkpoint"),
+        (
+            "reward=tangentail",
+            "error: reward=tangentail: no such option (did you mean reward"
+            "=tangential?); the options: inverse_cap, inverse_cap10, inverse_cap2_floor",
+        ),
+    ],
+)
+def test_a_misspelled_key_or_option_gets_its_near_miss(override, line):
+    result = run_module("circle_agent.train", [override], REPO_ROOT, timeout=120)
+    assert result.returncode == 2
+    (only,) = result.stderr.strip().splitlines()
+    assert line in only
 
 
 def test_evaluate_cli_names_both_shapes_when_the_network_does_not_fit(trained_run):
