@@ -15,6 +15,7 @@ Hydra's config errors come without it.
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -47,6 +48,24 @@ def _discard_resume_files(hydra_cfg) -> None:
         shutil.rmtree(Path(hydra_cfg.runtime.output_dir) / subdir, ignore_errors=True)
 
 
+def _discard_new_run_dir(hydra_cfg) -> None:
+    """Remove what Hydra wrote for a single run refused before it started (``.hydra/`` and
+    ``train.log``), and the run dir with them if nothing else is in it and the command did
+    not name it (``hydra.run.dir=``): a rejected command leaves no empty run behind."""
+    if hydra_cfg.mode != RunMode.RUN:
+        return  # a sweep reports its failed jobs, in their dirs
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    if not run_dir.is_dir() or not set(os.listdir(run_dir)) <= {".hydra", "train.log"}:
+        return
+    shutil.rmtree(run_dir / ".hydra", ignore_errors=True)
+    (run_dir / "train.log").unlink(missing_ok=True)
+    named = any(o.startswith("hydra.run.dir=") for o in hydra_cfg.overrides.hydra)
+    if not named and not os.listdir(run_dir):
+        run_dir.rmdir()
+        if not os.listdir(run_dir.parent):  # outputs/<date>/, made for this run
+            run_dir.parent.rmdir()
+
+
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def hydra_main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
@@ -67,6 +86,8 @@ def hydra_main(cfg: DictConfig) -> float | None:
         validate(cfg)
     except (ConfigError, ResumeError, CheckpointLoadError) as error:
         _discard_resume_files(hydra_cfg)
+        if not resuming:
+            _discard_new_run_dir(hydra_cfg)
         _fail(str(error))
     if resuming and resume.finished():
         _discard_resume_files(hydra_cfg)

@@ -172,7 +172,16 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and named in lines[0], lines
-    assert not (run_dir / "checkpoints").exists() and not (run_dir / "wandb").exists()
+    assert not run_dir.exists() or list(run_dir.iterdir()) == []  # nothing left behind
+
+
+def test_a_rejected_run_leaves_no_run_dir(tmp_path):
+    result = run_module("circle_agent.train", ["env.n_actions=1"], tmp_path, timeout=120)
+    assert result.returncode == 2 and "env.n_actions" in result.stderr
+    assert not (tmp_path / "outputs").exists() or [
+        p for p in (tmp_path / "outputs").rglob("*") if p.is_file()
+    ] == []
+    assert list((tmp_path / "outputs").glob("*/*")) == []
 
 
 @pytest.mark.parametrize(
