@@ -20,7 +20,8 @@ BLOCK = re.compile(r"^```bash\n(.*?)^```\n", re.DOTALL | re.MULTILINE)
 
 
 def reuse_commands() -> list[tuple[int, list[str], str]]:
-    """``(line, study args, the table after the block)`` for each kept-rows command."""
+    """``(line, study args, the page from the first table after the block)`` for each
+    kept-rows command."""
     text = PAGE.read_text()
     found = []
     for match in BLOCK.finditer(text):
@@ -33,9 +34,9 @@ def reuse_commands() -> list[tuple[int, list[str], str]]:
             ):
                 continue
             rest = text[match.end() :]
-            table = re.search(r"^\|.*?(?=^(?!\|))", rest, re.DOTALL | re.MULTILINE)
+            table = re.search(r"^\|", rest, re.MULTILINE)  # the first table after the block
             line = text[: match.start()].count("\n") + 1
-            found.append((line, argv[3:], table.group(0).strip() if table else ""))
+            found.append((line, argv[3:], rest[table.start() :] if table else ""))
     return found
 
 
@@ -65,7 +66,9 @@ def test_a_kept_table_is_what_its_rows_give(line, args, table, tmp_path, monkeyp
     stops = any(str(plan.composed["train"]["stop_when"]) != "never" for plan in plans)
     summary = summarise(study, options.dir, rows, missing, options.reps, stops)
     assert table, f"docs/results.md:{line}: no table after the command"
-    assert markdown_table(summary).split("\n\n")[0] == table.split("\n\n")[0]
+    # The command's tables (the main one, and the convergence one of a study whose seeds
+    # ran their whole budget), one after the other.
+    assert table.startswith(markdown_table(summary) + "\n")
 
 
 def test_a_cell_with_nothing_to_say_reads_n_a():

@@ -26,7 +26,7 @@ from circle_agent.study.jobs import (
     override_difference,
 )
 from circle_agent.study.runner import Forwarded, sweep_command
-from circle_agent.study.spec import StudyError, load_study, parse_command_line
+from circle_agent.study.spec import SEED_SETS, StudyError, load_study, parse_command_line
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 TINY = [
@@ -623,9 +623,14 @@ def test_the_kept_results_are_of_the_configs_their_arms_compose_to_now(path, tmp
     # must be rerun (study.reuse would refuse them).
     from circle_agent.study.results import read_kept_rows
 
-    study, options = parse_command_line(load_study(path.stem), [f"study.dir={tmp_path}"])
     rows = read_kept_rows(path)
-    plans = runner.inspect_arms(study, options)
-    runner.keep_rows(plans, [(path, rows)])
-    kept = {(plan.arm.name, seed) for plan in plans for seed in plan.kept}
+    kept = set()
+    seed_sets = {"confirmation" if row["seed"] >= SEED_SETS["confirmation"] else "tuning"
+                 for row in rows}
+    for seed_set in seed_sets:  # a study's CSV keeps the rows of both seed sets
+        args = [f"study.dir={tmp_path}", f"study.seed_set={seed_set}"]
+        study, options = parse_command_line(load_study(path.stem), args)
+        plans = runner.inspect_arms(study, options)
+        runner.keep_rows(plans, [(path, rows)])
+        kept |= {(plan.arm.name, seed) for plan in plans for seed in plan.kept}
     assert rows and all((row["arm"], row["seed"]) in kept for row in rows)

@@ -151,8 +151,9 @@ class FigureHook(Hook):
 
 
 class ProgressBar(Hook):
-    """The run's bar on the terminal (tqdm): frames of the budget, with frames per second,
-    epsilon, the last episode return and the last evaluation."""
+    """The run's bar on the terminal (tqdm): frames of the budget and tqdm's frames per
+    second, with epsilon, the last logged mean episode return (``-`` before the first) and
+    the last evaluation."""
 
     def __init__(self, budget: int, frames: int, enabled: bool, epsilon) -> None:
         from tqdm import tqdm
@@ -163,12 +164,11 @@ class ProgressBar(Hook):
         )
 
     def after_batch(self, state: RunState) -> None:
-        last = state.last_eval
-        self._bar.update(state.batch_frames)
+        last, episode_return = state.last_eval, state.stats.last.get("train/episode_return")
+        self._bar.update(state.batch_frames)  # the bar shows frames per second itself
         self._bar.set_postfix(
-            fps=f"{state.progress.frames / max(state.elapsed_s(), 1e-9):.0f}",
             eps=f"{self.epsilon():.2f}",
-            ret=f"{state.stats.last.get('train/episode_return', float('nan')):.1f}",
+            ret="-" if episode_return is None else f"{episode_return:.1f}",
             eval="-" if last is None else last.metrics.label(),
             refresh=False,
         )

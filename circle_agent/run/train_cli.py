@@ -48,6 +48,22 @@ def _discard_resume_files(hydra_cfg) -> None:
         shutil.rmtree(Path(hydra_cfg.runtime.output_dir) / subdir, ignore_errors=True)
 
 
+LIBRARY_LOGGERS = ("absl", "torchrl")
+"""Loggers whose INFO lines (MuJoCo's GL backend and version, torchrl's storage, in colour)
+say nothing a user acts on; their warnings still show."""
+
+
+def quiet_library_loggers() -> None:
+    """Only warnings and errors from :data:`LIBRARY_LOGGERS`, on the console and in
+    ``train.log``, here and in the collector's worker processes (``RL_LOGGING_LEVEL``,
+    which torchrl reads at import; a value the user set stays)."""
+    import logging
+
+    os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
+    for name in LIBRARY_LOGGERS:
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+
 def _discard_new_run_dir(hydra_cfg) -> None:
     """Remove what Hydra wrote for a single run refused before it started (``.hydra/`` and
     ``train.log``), and the run dir with them if nothing else is in it and the command did
@@ -70,12 +86,14 @@ def _discard_new_run_dir(hydra_cfg) -> None:
 def hydra_main(cfg: DictConfig) -> float | None:
     """Hydra entry point; returns the final evaluation's score (higher is better, for sweepers)."""
     task_started()
+    quiet_library_loggers()  # absl's, before dm_control comes in
     from circle_agent.run.lock import RunDirLocked
     from circle_agent.run.resume import ResumeError, prepare_resume
     from circle_agent.run.storage import StorageError
     from circle_agent.run.trainer import train
     from circle_agent.run.workarounds import pandas_probe_skipped
 
+    quiet_library_loggers()  # torchrl sets its own level when it is imported
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     resuming = bool(cfg.resume)
@@ -106,7 +124,10 @@ def hydra_main(cfg: DictConfig) -> float | None:
         if error.filename is None:
             raise
         _fail(str(StorageError(error.filename, error)), code=1)
-    print(closing_summary(summary, run_dir, cfg.logger.kind), flush=True)
+    closing = closing_summary(summary, run_dir, cfg.logger.kind)
+    print(closing, flush=True)
+    with (run_dir / "train.log").open("a") as log:  # the run dir keeps what was said
+        log.write(closing + "\n")
     return summary["final_score"]
 
 

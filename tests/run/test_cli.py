@@ -175,12 +175,29 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):
     assert not run_dir.exists() or list(run_dir.iterdir()) == []  # nothing left behind
 
 
+def test_a_run_says_only_what_a_user_acts_on_and_keeps_it(tmp_path):
+    run_dir = tmp_path / "run"
+    result = run_module(
+        "circle_agent.train",
+        [*TINY_RUN, f"hydra.run.dir={run_dir}", "train.progress_bar=true"],
+        REPO_ROOT,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    said = result.stdout + result.stderr
+    assert "[absl][INFO]" not in said and "[torchrl][INFO]" not in said
+    assert "\x1b[" not in said  # no colour codes
+    assert "ret=nan" not in said and "fps=" not in said  # one speed: tqdm's
+    closing = result.stdout.strip().splitlines()
+    assert closing[0].startswith("run dir: ") and closing[0] in (run_dir / "train.log").read_text()
+
+
 def test_a_rejected_run_leaves_no_run_dir(tmp_path):
     result = run_module("circle_agent.train", ["env.n_actions=1"], tmp_path, timeout=120)
     assert result.returncode == 2 and "env.n_actions" in result.stderr
-    assert not (tmp_path / "outputs").exists() or [
-        p for p in (tmp_path / "outputs").rglob("*") if p.is_file()
-    ] == []
+    assert (
+        not (tmp_path / "outputs").exists()
+        or [p for p in (tmp_path / "outputs").rglob("*") if p.is_file()] == []
+    )
     assert list((tmp_path / "outputs").glob("*/*")) == []
 
 
