@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -37,6 +39,7 @@ from circle_agent.run.config import CONF_DIR, ConfigError, validate
 from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task
 
+T = TypeVar("T")
 ORACLE_OUT = Path("outputs/oracle")
 """Where ``policy=oracle`` writes its files unless ``out=DIR`` says otherwise."""
 
@@ -120,18 +123,25 @@ _PARSER.add_argument(
 )
 
 
+def checked(work: Callable[[], T]) -> T | None:
+    """``work()``, or ``None`` after the one-line error of a bad command (a missing or
+    unreadable checkpoint, a bad key or value) on stderr."""
+    try:
+        return work()
+    except (CheckpointLoadError, ConfigError) as error:
+        print(f"error: {error}", file=sys.stderr)
+    except OmegaConfBaseException as error:
+        print(f"error: override {str(error).splitlines()[0]}", file=sys.stderr)
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point (``circle-agent-eval``); returns the exit code."""
     args = _PARSER.parse_args(sys.argv[1:] if argv is None else argv)
-    try:
-        own, overrides = parse_overrides(args.overrides)
-        policy, cfg, task, out, name = load(own, overrides)
-    except (CheckpointLoadError, ConfigError) as error:
-        print(f"error: {error}", file=sys.stderr)
+    loaded = checked(lambda: load(*parse_overrides(args.overrides)))
+    if loaded is None:
         return 2
-    except OmegaConfBaseException as error:
-        print(f"error: override {str(error).splitlines()[0]}", file=sys.stderr)
-        return 2
+    policy, cfg, task, out, name = loaded
     evaluator = task.make_evaluator()
     try:
         result = evaluator(policy, q_value_net(policy))

@@ -27,14 +27,12 @@ import warnings
 from pathlib import Path
 
 import torch
-from omegaconf.errors import OmegaConfBaseException
 from torch import nn
 
 from circle_agent.deploy.controller import CONTRACT
 from circle_agent.dqn.network import q_value_net
-from circle_agent.run.checkpoint import CheckpointLoadError
 from circle_agent.run.config import ConfigError
-from circle_agent.run.evaluate_cli import load, parse_overrides
+from circle_agent.run.evaluate_cli import checked, load, parse_overrides
 from circle_agent.run.help import command_parser
 
 FORMATS = {"onnx": "policy.onnx", "torchscript": "policy.pt"}
@@ -97,7 +95,8 @@ _PARSER.add_argument(
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; returns the exit code."""
     args = _PARSER.parse_args(sys.argv[1:] if argv is None else argv)
-    try:
+
+    def parse_and_load():
         own, overrides = parse_overrides(args.overrides, extra=("format",))
         fmt = own.pop("format", "onnx")
         if fmt not in FORMATS:
@@ -105,13 +104,12 @@ def main(argv: list[str] | None = None) -> int:
         if own.get("policy", "checkpoint") != "checkpoint":
             raise ConfigError("policy: export takes checkpoint=PATH")
         out = Path(own.pop("out")) if "out" in own else None
-        policy, _, task, where, name = load(own, overrides)
-    except (CheckpointLoadError, ConfigError) as error:
-        print(f"error: {error}", file=sys.stderr)
+        return fmt, out, *load(own, overrides)
+
+    loaded = checked(parse_and_load)
+    if loaded is None:
         return 2
-    except OmegaConfBaseException as error:
-        print(f"error: override {str(error).splitlines()[0]}", file=sys.stderr)
-        return 2
+    fmt, out, policy, _, task, where, name = loaded
     out = where / "export" if out is None else out
     out.mkdir(parents=True, exist_ok=True)
     greedy = GreedyPolicy(q_value_net(policy)).eval()

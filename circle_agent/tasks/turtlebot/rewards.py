@@ -127,20 +127,24 @@ class TangentialReward(InverseErrorReward):
     def __call__(
         self, position: Array, velocity: Array | None = None, goal: Array | None = None
     ) -> Array:
-        position, radius = about_goal(position, goal, self.radius)
-        distance, alignment = tangential_alignment(position, velocity, type(self).__name__)
-        return self._of_error(abs(distance - radius)) * alignment
+        error, alignment = error_and_alignment(self, position, velocity, goal)
+        return self._of_error(error) * alignment
 
 
-def tangential_alignment(position: Array, velocity: Array | None, who: str) -> tuple[Array, Array]:
-    """Distance of each ``position`` from the centre, and ``|sin a|``, ``a`` the angle
-    between the position and the velocity (1 driving around the centre, 0 towards it)."""
+def error_and_alignment(
+    reward: CircleReward, position: Array, velocity: Array | None, goal: Array | None
+) -> tuple[Array, Array]:
+    """The distance ``e`` of each ``position`` from ``reward``'s circle (about ``goal``'s),
+    and ``|sin a|``, ``a`` the angle between the position about the centre and the
+    velocity (1 driving around the centre, 0 towards it)."""
     if velocity is None:
-        raise ValueError(f"{who} needs the velocity")
+        raise ValueError(f"{type(reward).__name__} needs the velocity")
+    position, radius = about_goal(position, goal, reward.radius)
     velocity = velocity[..., :2]
     cross = abs(position[..., 0] * velocity[..., 1] - position[..., 1] * velocity[..., 0])
     distance = distance_from_origin(position)
-    return distance, cross / (distance * distance_from_origin(velocity)).clip(min=1e-9)
+    alignment = cross / (distance * distance_from_origin(velocity)).clip(min=1e-9)
+    return abs(distance - radius), alignment
 
 
 @dataclass(frozen=True)
@@ -158,9 +162,8 @@ class SoftTangentialReward(CircleReward):
     def __call__(
         self, position: Array, velocity: Array | None = None, goal: Array | None = None
     ) -> Array:
-        position, radius = about_goal(position, goal, self.radius)
-        distance, alignment = tangential_alignment(position, velocity, type(self).__name__)
-        return alignment / (abs(distance - radius) + 1.0 / self.cap)
+        error, alignment = error_and_alignment(self, position, velocity, goal)
+        return alignment / (error + 1.0 / self.cap)
 
 
 @dataclass(frozen=True)
