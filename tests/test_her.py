@@ -375,11 +375,11 @@ def test_a_her_run_resumes_with_its_buffer_whole(tmp_path):
     extended = compose_config([*overrides, "collector.total_frames=960"])
     resumed = Trainer(extended, tmp_path, "her", resume=True)
     try:
-        assert resumed.progress.frames == first["frames"] == 640
+        assert resumed.state.progress.frames == first["frames"] == 640
         assert resumed.buffer.stored_steps == 640 // robots
         assert len(resumed.buffer) == 640
         batch = resumed.buffer.sample(64)
         assert batch["observation"].shape == (64, resumed.task.observation_size)
     finally:
         resumed.collector.shutdown()
-        resumed.evaluator.close()
+        resumed.hooks.close()  # the evaluator, the bar
