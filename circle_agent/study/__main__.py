@@ -5,7 +5,7 @@
 ``outputs/studies/<STUDY>``), ``study.seeds=N`` (at most N seeds per arm),
 ``study.seed_set=confirmation`` (seeds 100, 101, ... instead of 0, 1, ...),
 ``study.arms=[a,b]`` (only these arms), ``study.reps=N`` (bootstrap
-replications, default 2000), ``study.launch=false`` (only read the finished
+replications, default 10,000), ``study.launch=false`` (only read the finished
 jobs back), ``study.reuse=CSV`` or ``[CSV,...]`` (the ``results.csv`` of
 earlier runs, e.g. kept under ``docs/results/``: a seed with a row there made with
 the config its arm composes to now, for this arm or an identical job of another
