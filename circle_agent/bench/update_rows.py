@@ -11,7 +11,7 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDict
 
-from circle_agent.dqn.replay_buffer import make_replay_buffer, replay_batches
+from circle_agent.dqn.replay_buffer import make_replay_buffer
 from circle_agent.run.build import build_agent
 from circle_agent.tasks.registry import make_task
 
@@ -74,8 +74,7 @@ def project_update_step(cfg: DictConfig, reference: bool = False) -> Callable[[]
             for _ in range(count):
                 agent.update(buffer.sample())
         else:
-            for batch in replay_batches(buffer, count):
-                agent.update(batch)
+            agent.learn(buffer, count)
 
     return step
 

@@ -25,6 +25,7 @@ from circle_agent.dqn.network import action_spec
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
+    from torchrl.data import TensorDictReplayBuffer
     from torchrl.modules import QValueActor
     from torchrl.objectives import DQNLoss
     from torchrl.objectives.utils import TargetNetUpdater
@@ -54,7 +55,9 @@ class LossConfig:
     tau: float = 0.02
     hard_update_interval: int = 1000
     fast: bool = True
-    """``TensorDQNLoss``, ``ForeachSoftUpdate``: torchrl's numbers on plain tensors, faster."""
+    """The fused step (``fused_update.FusedUpdate``) where it applies, else
+    ``TensorDQNLoss`` and ``ForeachSoftUpdate``: torchrl's numbers to float rounding,
+    faster. ``false``: torchrl's ``DQNLoss`` and ``SoftUpdate`` with autograd and Adam."""
 
 
 def _check_loss(loss: DictConfig) -> None:
@@ -185,6 +188,9 @@ class Agent:
     """The scalar loss of a batch; default: ``loss(batch)["loss"]``, eager."""
     lr_schedule: Callable[[int], float] | None = None
     """The learning rate after a number of collected frames (:func:`scheduled_lr`)."""
+    fused: Callable[..., torch.Tensor] | None = None
+    """The whole step written out (``fused_update.FusedUpdate``, ``loss.fast=true``);
+    ``None``: autograd, ``clip_grad_norm_``, the optimizer and the target updater."""
 
     def follow_lr_schedule(self, frames: int) -> float | None:
         """Set the optimiser's learning rate for ``frames`` collected frames and return
@@ -196,6 +202,30 @@ class Agent:
             group["lr"] = lr
         return lr
 
+    def learn(
+        self,
+        buffer: TensorDictReplayBuffer,
+        count: int,
+        on_non_finite: Callable[[str], None] | None = None,
+    ) -> list[torch.Tensor]:
+        """``count`` gradient steps on batches replayed from ``buffer``; their losses.
+
+        A prioritized buffer gets each batch's new priorities before the next is
+        drawn. With the fused step and uniform sampling, the ``count`` batches are
+        drawn at once and stepped through together (``FusedUpdate.steps``).
+        """
+        from circle_agent.dqn.replay_buffer import replay_batches, replay_sample, update_priorities
+
+        if self.fused is not None:
+            samples = replay_sample(buffer, count)
+            if samples is not None:
+                return list(self.fused.steps(samples, count, on_non_finite))
+        losses = []
+        for batch in replay_batches(buffer, count):
+            losses.append(self.update(batch, on_non_finite))
+            update_priorities(buffer, batch)
+        return losses
+
     def update(
         self, batch: TensorDictBase, on_non_finite: Callable[[str], None] | None = None
     ) -> torch.Tensor:
@@ -206,6 +236,8 @@ class Agent:
         infinite loss or gradient is never applied: ``on_non_finite(what)``
         is called instead (it is expected to raise).
         """
+        if self.fused is not None:
+            return self.fused(batch, on_non_finite)
         loss = self.loss_fn(batch) if self.loss_fn else self.loss(batch)["loss"]
         if on_non_finite is not None and not torch.isfinite(loss):
             on_non_finite("the loss")
@@ -238,19 +270,29 @@ def make_agent(
     loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueActor, budget: int
 ) -> Agent:
     """The agent that trains ``q_network`` over ``budget`` frames: loss, target updater,
-    optimiser and its learning-rate schedule (``optim.lr_end``)."""
+    optimiser and its learning-rate schedule (``optim.lr_end``); with ``loss.fast`` and
+    without ``optim.compile``, the fused step over them where it applies."""
+    from circle_agent.dqn.fused_update import FusedUpdate, unsupported
+
     loss = make_loss(loss_cfg, q_network)
+    target_updater = make_target_updater(loss_cfg, loss)
+    optimizer = make_optimizer(optim_cfg, loss)
     schedule = None
     if optim_cfg.lr_end is not None:
         schedule = functools.partial(scheduled_lr, optim_cfg, budget=budget)
+    fused = None
+    if (loss_cfg.fast and not optim_cfg.compile
+            and unsupported(loss, optimizer, target_updater) is None):
+        fused = FusedUpdate(loss, optimizer, target_updater, optim_cfg.max_grad_norm)
     return Agent(
         q_network=q_network,
         loss=loss,
-        target_updater=make_target_updater(loss_cfg, loss),
-        optimizer=make_optimizer(optim_cfg, loss),
+        target_updater=target_updater,
+        optimizer=optimizer,
         max_grad_norm=optim_cfg.max_grad_norm,
         loss_fn=compiled_loss(loss) if optim_cfg.compile else None,
         lr_schedule=schedule,
+        fused=fused,
     )
 
 

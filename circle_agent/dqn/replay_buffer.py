@@ -30,28 +30,37 @@ PRIORITY_KEY = "td_error"
 """Where ``DQNLoss`` writes each sample's (squared) TD error."""
 
 
-def replay_batches(buffer: TensorDictReplayBuffer, count: int) -> Iterator[TensorDictBase]:
-    """``count`` batches of ``buffer.batch_size`` transitions, one after the other.
+def replay_sample(buffer: TensorDictReplayBuffer, count: int) -> TensorDictBase | None:
+    """``count`` batches of ``buffer.batch_size`` transitions drawn at once, one after
+    the other in a single sample; ``None`` for a sampler that must draw each batch when
+    it is needed (prioritized replay, whose priorities change after every update).
 
-    Uniform sampling (torchrl's ``RandomSampler``) draws each batch's indices
-    with one ``torch.randint``; one draw of ``count`` batches gives the same
-    indices in the same order (``tests/dqn/test_replay_and_collectors.py``), and
-    gathers them from the storage once, several times faster than ``count``
-    samples (BENCHMARKS.md). Other samplers (prioritized replay, whose priorities
-    change after every update) draw each batch when it is needed.
+    torchrl's ``RandomSampler`` draws a batch's indices with one ``torch.randint``, so
+    one draw of ``count`` batches gives the same indices in the same order as ``count``
+    draws (``tests/dqn/test_replay_and_collectors.py``).
     """
     from torchrl.data.replay_buffers.samplers import RandomSampler
 
-    size = buffer.batch_size
     if type(buffer.sampler) is not RandomSampler:
-        for _ in range(count):
-            yield buffer.sample()
-        return
+        return None
     with warnings.catch_warnings():
         # One sample of count * batch_size differs from the buffer's batch size, on purpose.
         warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
-        batches = buffer.sample(size * count)
-    yield from batches.split(size)
+        return buffer.sample(buffer.batch_size * count)
+
+
+def replay_batches(buffer: TensorDictReplayBuffer, count: int) -> Iterator[TensorDictBase]:
+    """``count`` batches of ``buffer.batch_size`` transitions, one after the other.
+
+    Drawn together by :func:`replay_sample` where the sampler allows it (several
+    times faster than ``count`` samples, BENCHMARKS.md), else one by one.
+    """
+    samples = replay_sample(buffer, count)
+    if samples is None:
+        for _ in range(count):
+            yield buffer.sample()
+        return
+    yield from samples.split(buffer.batch_size)
 
 
 def update_priorities(buffer: TensorDictReplayBuffer, batch: TensorDictBase) -> None:

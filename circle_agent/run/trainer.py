@@ -29,7 +29,7 @@ from tensordict import TensorDictBase
 
 from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
 from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
-from circle_agent.dqn.replay_buffer import replay_batches, store, update_priorities
+from circle_agent.dqn.replay_buffer import store
 from circle_agent.reporting.run_figures import RunFigures
 from circle_agent.run.build import (
     build_agent,
@@ -258,10 +258,8 @@ class Trainer:
     def _update(self) -> None:
         """``optim.updates_per_batch`` gradient steps on replayed batches."""
         progress, stats = self.state.progress, self.state.stats
-        for batch in replay_batches(self.buffer, self.updates_per_batch):
-            loss = self.agent.update(batch, on_non_finite=self._on_non_finite)
+        for loss in self.agent.learn(self.buffer, self.updates_per_batch, self._on_non_finite):
             stats.add("train/q_loss", loss)
-            update_priorities(self.buffer, batch)
             progress.updates += 1
 
     def save_checkpoint(self) -> Path:

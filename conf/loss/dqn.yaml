@@ -10,4 +10,4 @@ n_steps: 5               # n-step returns (torchrl MultiStepTransform on the sto
 target_update: soft      # soft: Polyak averaging with tau per update | hard: copy every hard_update_interval updates
 tau: 0.02
 hard_update_interval: 1000
-fast: true               # TensorDQNLoss + ForeachSoftUpdate: the same numbers on plain tensors | false: torchrl DQNLoss, SoftUpdate as they are
+fast: true               # the fused step (dqn/fused_update.py): torchrl's numbers to float rounding, written out on flat buffers | false: torchrl DQNLoss, autograd, Adam, SoftUpdate as they are

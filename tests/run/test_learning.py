@@ -23,10 +23,13 @@ frames after that evaluation (``eval.overlap_frames``), which it reports at its 
 budget leaves room for the floating-point differences of another CPU."""
 
 RECORDED_CPU = "AMD EPYC"
-RECORDED = {"first_circling_frames": 45_056, "radius_error": 0.1438927, "laps": 2.4567513}
-"""Seed 0's first circling evaluation on the AMD EPYC, recorded before the training loop
-became hooks (commit 0d8bb7c, the convergence study's ``default/seed0``): the refactor
-must give it bit for bit. On another CPU the floats differ and only the budget is checked."""
+RECORDED = {"first_circling_frames": 45_056, "radius_error": 0.2410854, "laps": 2.4214181}
+"""Seed 0's first circling evaluation on the AMD EPYC with the fused update step
+(``loss.fast=true``, ``dqn/fused_update.py``): any change to the code that should leave the
+arithmetic alone must give it bit for bit. The fused step rounds differently from torchrl's
+``DQNLoss`` and autograd (within float rounding, ``tests/dqn/test_fused_update.py``), and a
+training run amplifies that: before it, the same seed first circled at the same frame with a
+radius error of 0.1438927 m. On another CPU the floats differ and only the budget is checked."""
 
 
 def cpu_model() -> str:
