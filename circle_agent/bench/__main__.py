@@ -23,11 +23,13 @@ Rows:
      the configured collector (by default ``async``: collection in a worker
      process, overlapping the updates) and with ``collector=sync`` (collection
      in the training process, between the updates);
-  7. ms per optimisation step (sample, loss, backward, Adam, target update),
-     eager, as torchrl's ``DQNLoss``/``SoftUpdate`` with one sample per update
-     (``loss.fast=false``, the reference) and with ``optim.compile=true``
-     (compiled before timing), beside a plain-PyTorch double-DQN step of the
-     same network and batch;
+  7. ms per optimisation step (sample, loss, backward, Adam, target update) on
+     one core: the project's (the fused step, ``loss.fast=true``), torchrl's
+     ``DQNLoss``/``SoftUpdate`` with one sample per update (``loss.fast=false``,
+     the reference) and with ``optim.compile=true`` (compiled before timing),
+     beside a plain-PyTorch double-DQN step of the same network and batch and,
+     where ``jax`` and ``optax`` are installed (``.[peer]``), the same step jitted
+     by JAX with its sampling inside (``bench/jax_update.py``, ``update_jax_ms``);
   8. greedy evaluation rollouts through TorchRL and stepped on MuJoCo directly.
 
 Rows 1-5 take turns, one repeat of each per round, so that their ratios to row 1
@@ -40,11 +42,15 @@ Example: ``python -m circle_agent.bench env.num_robots=16 repeats=1 steps=500``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
 import resource
+import shutil
+import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import mujoco
@@ -77,6 +83,36 @@ from circle_agent.run.cli import condense
 from circle_agent.run.config import ConfigError, validate
 from circle_agent.run.workarounds import pandas_probe_skipped
 from circle_agent.tasks.registry import load_domain, make_task
+
+
+@contextlib.contextmanager
+def one_core() -> Iterator[int | None]:
+    """This process held to one core (the first it may use) inside the block; that core."""
+    if not hasattr(os, "sched_setaffinity"):
+        yield None
+        return
+    allowed = os.sched_getaffinity(0)
+    core = min(allowed)
+    os.sched_setaffinity(0, {core})
+    try:
+        yield core
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+def jax_update_floor(overrides: list[str], repeats: int, core: int | None) -> dict | None:
+    """Row 7's floor, ``bench/jax_update.py`` in a process of its own on ``core`` (XLA's
+    flags are read at its import); ``None`` without jax and optax."""
+    command = [sys.executable, "-m", "circle_agent.bench.jax_update", f"repeats={repeats}",
+               *overrides]
+    if core is not None:
+        command = ["taskset", "-c", str(core), *command] if shutil.which("taskset") else command
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        if done.returncode != 3:
+            print(f"jax_update failed: {done.stderr[-500:]}", file=sys.stderr)
+        return None
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def machine_facts() -> dict[str, object]:
@@ -135,6 +171,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
 
     rows: list[tuple[str, str, float]] = []
     results: dict[str, float] = {}
+    extras: dict[str, object] = {}  # facts of the JAX floor (versions, its core)
 
     def measure(key: str, label: str, unit: str, rate: float) -> None:
         rows.append((label, unit, rate))
@@ -206,8 +243,13 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
         "update_reference_ms": (project_update_step(cfg, reference=True), calls, per_batch),
         "plain_update_ms": (plain_update_step(cfg), calls * per_batch, 1),
     }
-    results.update(interleaved_ms(updates, max(repeats, 5)))
+    with one_core() as core:  # as the JAX floor runs: one thread, one core
+        results.update(interleaved_ms(updates, max(repeats, 5)))
     plain_ms = results["plain_update_ms"]
+    jax_floor = jax_update_floor(overrides, max(repeats, 5), core)
+    if jax_floor is not None:
+        results["update_jax_ms"] = jax_floor.pop("update_jax_ms")
+        extras.update(jax_floor)
     measure(
         "train_fps",
         "6a training loop (no evaluation)",
@@ -261,12 +303,20 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
             f"{label:<40} {results[key]:>12.2f}  {'ms':<9} {results[key] / plain_ms:>7.2f}x plain"
         )
     print(f"{'7 update step (plain PyTorch)':<40} {plain_ms:>12.2f}  {'ms':<9}")
+    if "update_jax_ms" in results:
+        jax_ms = results["update_jax_ms"]
+        print(
+            f"{'7 update step (JAX jit, the floor)':<40} {jax_ms:>12.2f}  {'ms':<9}"
+            f" project {results['update_ms'] / jax_ms:.2f}x"
+        )
+    else:
+        print("7 update step (JAX jit): not measured (pip install -e .[peer])")
     print(
         f"replay buffer at {cfg.replay_buffer.size:,} transitions: "
         f"{results['replay_buffer_mb']:.1f} MB; this process peaked at "
         f"{results['peak_rss_mb']:,.0f} MB resident"
     )
-    print(json.dumps({**{k: round(v, 3) for k, v in results.items()}, **facts}))
+    print(json.dumps({**{k: round(v, 3) for k, v in results.items()}, **facts, **extras}))
     return 0
 
 

@@ -30,6 +30,7 @@ def run_summary(
     startup_s: float,
     times: PhaseTimes,
     first_batch_s: float | None,
+    process_at_start_s: float | None = None,
     resumed_from: Path | None,
     resident_mb: float | None,
 ) -> dict[str, Any]:
@@ -50,6 +51,9 @@ def run_summary(
     summary["startup_s"] = startup_s
     summary["time_split_s"] = {"startup": startup_s, **times.seconds}
     summary["process_to_first_batch_s"] = first_batch_s
+    # Process age when the run's clock (wall_time_s) started; null for a sweep's later
+    # runs. With it, a run's seconds from its process's start to an evaluation.
+    summary["process_at_start_s"] = process_at_start_s
     summary["resumed_from"] = None if resumed_from is None else str(resumed_from)
     summary["peak_rss_mb"] = peak_rss_mb()
     summary["peak_rss_total_mb"] = peak_rss_total_mb()  # with the collector worker

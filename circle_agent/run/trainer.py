@@ -78,6 +78,8 @@ class Trainer:
         # Wall clock counts from here: building the env, logger and collector
         # (a worker process for collector=async) is part of a run's time.
         started = time.perf_counter()
+        self.process_at_start_s = process_age_s()
+        """How long this process had run when the run's clock started (its imports)."""
         self.run_dir = Path(run_dir)
         self.num_threads = cfg.train.num_threads
         torch.set_num_threads(self.num_threads)
@@ -286,6 +288,7 @@ class Trainer:
             startup_s=self.startup_s,
             times=state.times,
             first_batch_s=self.first_batch_s,
+            process_at_start_s=self.process_at_start_s if self._first_of_process else None,
             resumed_from=self.resumed_from,
             resident_mb=self.resident_mb,
         )

@@ -1,0 +1,54 @@
+"""The peers' table reads its runs' results; the JAX floor computes the project's step."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from circle_agent.bench import peers
+
+
+def test_an_unknown_peer_is_refused_in_one_line(capsys):
+    assert peers.main(["peers=sb3,rllib"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "rllib" in err and "sb3" in err
+
+
+def test_the_table_gives_medians_and_the_peers_ratios(monkeypatch, capsys):
+    ours = {31: (50_176, 30.0), 32: (45_056, 20.0), 33: (75_008, 40.0)}
+    sb3 = {31: (40_000, 45.0), 32: (40_000, 60.0), 33: (40_000, 30.0)}
+    monkeypatch.setattr(peers, "run_ours", lambda seed, _: dict(
+        zip(("frames", "wall_s"), ours[seed], strict=True)))
+    monkeypatch.setattr(peers, "run_peer", lambda peer, seed, _: None if seed == 33 else dict(
+        zip(("frames", "wall_s"), sb3[seed], strict=True)))
+    assert peers.main(["peers=sb3"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["medians"]["ours"]["wall_s"] == 30.0
+    assert result["medians"]["sb3"]["wall_s"] == 52.5  # seed 33 never circled: left out
+    per_frame_ours = sorted(1e3 * w / f for f, w in ours.values())[1]
+    per_frame_sb3 = (45.0 / 40_000 + 60.0 / 40_000) / 2 * 1e3
+    assert result["ratios"]["sb3"]["wall"] == pytest.approx(52.5 / 30.0, abs=1e-3)
+    assert result["ratios"]["sb3"]["per_frame"] == pytest.approx(
+        per_frame_sb3 / per_frame_ours, abs=1e-3)
+
+
+def test_the_jax_floor_takes_descending_steps():
+    """The jitted step is the project's DQN step: on a fixed buffer its loss falls."""
+    pytest.importorskip("jax")
+    pytest.importorskip("optax")
+    code = (
+        "import jax, sys; from circle_agent.bench import jax_update as j; "
+        "from tests.conftest import compose_config; "
+        "run, carry = j.jitted_update(compose_config([]), 4, 21); key = jax.random.PRNGKey(0); "
+        "first = None\n"
+        "for i in range(60):\n"
+        "    key, k = jax.random.split(key); carry, losses = run(carry, k)\n"
+        "    first = first if first is not None else float(losses[0])\n"
+        "print(first, float(losses[-1]))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-500:]
+    first, last = map(float, done.stdout.split())
+    assert last < first
