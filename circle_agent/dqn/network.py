@@ -15,7 +15,7 @@ import torch
 from omegaconf import DictConfig
 from torch import nn
 
-from circle_agent.common.options import Option, OptionGroup, require
+from circle_agent.common.options import ConfigError, Option, OptionGroup, require
 
 if TYPE_CHECKING:  # torchrl is imported when a network is built: the config loads without it
     from torchrl.data import Categorical
@@ -39,11 +39,40 @@ class NetworkConfig:
 
     num_cells: list[int] = field(default_factory=lambda: [100, 100])
     activation: Activation = Activation.relu
+    difference_gain: float | None = None
+    """For stacked 2-D positions (``env.obs=xy_history``): the first layer starts by
+    seeing the newest position and this factor times each step between consecutive
+    positions (:func:`differences_map`), then trains as usual; null: ``nn.Linear``'s
+    initialisation. 100 is ``position_scale / (linear_speed * control_timestep)`` of
+    the default task (3 / 0.03): a step of the robot then reads as its heading."""
 
 
 def _check_network(network: DictConfig) -> None:
     for index, width in enumerate(network.num_cells):
         require(width >= 1, f"network.num_cells[{index}]", ">= 1", width)
+    if network.difference_gain is not None:
+        require(network.difference_gain > 0, "network.difference_gain", "> 0 or null",
+                network.difference_gain)
+
+
+def differences_map(observation_size: int, gain: float) -> torch.Tensor:
+    """``D`` with ``D @ [p_1, ..., p_k] = [p_k, gain (p_k - p_(k-1)), ..., gain (p_2 - p_1)]``
+    for ``k`` stacked 2-D positions, oldest first (``env.obs=xy_history``)."""
+    if observation_size % 2 or observation_size < 4:
+        raise ConfigError(
+            "network.difference_gain needs stacked (x, y) positions "
+            f"(env.obs=xy_history with env.history >= 2); the observation has {observation_size}"
+        )
+    frames = observation_size // 2
+    eye = torch.eye(2)
+    rows = [torch.zeros(2, observation_size)]
+    rows[0][:, -2:] = eye
+    for newer in range(frames - 1, 0, -1):
+        row = torch.zeros(2, observation_size)
+        row[:, 2 * newer : 2 * newer + 2] = gain * eye
+        row[:, 2 * newer - 2 : 2 * newer] = -gain * eye
+        rows.append(row)
+    return torch.cat(rows)
 
 
 def action_spec(n_actions: int) -> Categorical:
@@ -54,7 +83,9 @@ def action_spec(n_actions: int) -> Categorical:
 
 
 def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -> QValueActor:
-    """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax."""
+    """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax; with
+    ``network.difference_gain`` the first layer starts as ``nn.Linear``'s random
+    layer applied to :func:`differences_map` of the input (one matrix, trained as usual)."""
     from torchrl.modules import MLP
 
     mlp = MLP(
@@ -63,6 +94,11 @@ def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -
         num_cells=list(network.num_cells),
         activation_class=ACTIVATIONS[network.activation.name],
     )
+    if network.difference_gain is not None:
+        first = mlp[0]
+        with torch.no_grad():  # nn.Linear's init on the differences, then trained as usual
+            first.weight.copy_(first.weight @ differences_map(observation_size,
+                                                              network.difference_gain))
     return q_value_actor(mlp, n_actions)
 
 

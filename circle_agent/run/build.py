@@ -33,6 +33,12 @@ def seed_everything(seed: int) -> None:
 
 def build_agent(cfg: DictConfig, task: Task) -> Agent:
     """A fresh Q network for ``task`` and the agent that trains it over the run's budget."""
+    require(
+        cfg.network.difference_gain is None or (task.position_frames or 0) >= 2,
+        "network.difference_gain",
+        "null unless the observation is stacked positions (env.obs=xy_history, env.history >= 2)",
+        cfg.network.difference_gain,
+    )
     q_network = make_q_network(cfg.network, task.observation_size, task.n_actions)
     return make_agent(cfg.loss, cfg.optim, q_network, collected_frames(cfg.collector))
 

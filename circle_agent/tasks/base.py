@@ -69,6 +69,9 @@ class Task(ABC):
     n_actions: int
     action_values: torch.Tensor | None = None
     """The value each discrete action stands for (float64), if any (omega, rad/s)."""
+    position_frames: int | None = None
+    """How many 2-D positions, oldest first, make the whole observation, where that is
+    all it is (``network.difference_gain`` needs two or more); ``None`` otherwise."""
 
     def __init__(self, env_cfg: DictConfig, eval_cfg: DictConfig) -> None:
         self.env_cfg, self.eval_cfg = env_cfg, eval_cfg

@@ -5,3 +5,6 @@ defaults:
 
 num_cells: [100, 100]
 activation: relu
+difference_gain: null    # for stacked positions (env.obs=xy_history): the first layer starts
+                         # seeing the newest position and this factor times each step between
+                         # positions, then trains; 100 = position_scale / (v * control_timestep)

@@ -11,6 +11,10 @@ arms:
   xy: [env.obs=xy]
   xy_history_2: [env.obs=xy_history, env.history=2]
   xy_history_4: [env.obs=xy_history, env.history=4]
+  # The raw stacked positions with a first layer that starts by seeing the steps between
+  # them (network.difference_gain=100), then learns as usual.
+  xy_history_2_differences: [env.obs=xy_history, env.history=2, network.difference_gain=100]
+  xy_history_4_differences: [env.obs=xy_history, env.history=4, network.difference_gain=100]
   report_xy: {overrides: [experiment=report], seeds: 5}
   report_xy_history_2: {overrides: [experiment=report, env.obs=xy_history, env.history=2], seeds: 5}
   report_xy_history_4: {overrides: [experiment=report, env.obs=xy_history, env.history=4], seeds: 5}

@@ -185,3 +185,25 @@ def test_a_run_ends_its_learning_rate_schedule_at_lr_end(tmp_path):
     logged = [value for _, value in read_scalars(tmp_path / "run" / SCALARS_CSV)["train/lr"]]
     assert len(logged) >= 2 and all(0.002 <= lr < 0.01 for lr in logged)
     assert logged == sorted(logged, reverse=True)
+
+
+def test_a_differences_first_layer_sees_the_step_between_stacked_positions():
+    """``network.difference_gain=g`` on 3 stacked positions: the first layer's response
+    equals a random layer's on ``[p3, g (p3 - p2), g (p2 - p1)]``."""
+    from circle_agent.dqn.network import differences_map, q_value_net
+
+    overrides = ["env.obs=xy_history", "env.history=3"]
+    torch.manual_seed(0)
+    plain = q_value_net(q_network_for(compose_config(overrides)))[0]
+    torch.manual_seed(0)
+    cfg = compose_config([*overrides, "network.difference_gain=100"])
+    first = q_value_net(q_network_for(cfg))[0]
+    p1, p2, p3 = torch.tensor([1.0, 0.5]), torch.tensor([1.01, 0.5]), torch.tensor([1.01, 0.51])
+    stacked = torch.cat([p1, p2, p3])
+    features = torch.cat([p3, 100 * (p3 - p2), 100 * (p2 - p1)])
+    torch.testing.assert_close(first(stacked), plain(features), atol=1e-4, rtol=1e-4)
+    assert first.weight.requires_grad  # it trains as usual
+    with pytest.raises(ValueError, match="stacked"):
+        differences_map(4 + 1, 100.0)
+    with pytest.raises(ValueError, match=r"network\.difference_gain"):
+        agent_for(compose_config(["network.difference_gain=100"]))  # position and heading

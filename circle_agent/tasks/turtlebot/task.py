@@ -77,6 +77,8 @@ class TurtleBotTask(Task):
             env_cfg.obs.name, env_cfg.position_scale, conditioned, history
         )
         self.observation_size = self.observation.size
+        if env_cfg.obs.name == HISTORY_OBS and not conditioned:
+            self.position_frames = history
         self.n_actions = env_cfg.n_actions
         self.action_values = omega_grid(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
 
