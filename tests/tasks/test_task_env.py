@@ -136,3 +136,19 @@ def test_leaving_the_arena_terminates():
     assert last["terminated"].item() and not last["truncated"].item()
     assert last["position"][0].item() > 10.0
     assert len(steps) < 400
+
+
+def test_an_evaluation_too_short_for_a_lap_is_warned_about_once(capsys, monkeypatch):
+    """A lap of the 3 m circle at 0.3 m/s is 628 steps: 600 steps with the window from step
+    500 cannot pass the circling test, and the user is told what would."""
+    import circle_agent.tasks.turtlebot.task as task_module
+
+    monkeypatch.setattr(task_module, "_WARNED", set())
+    task_for(compose_config(["eval.steps=600"]))
+    task_for(compose_config(["eval.steps=600"]))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "eval.steps=600" in err[0] and "628 steps" in err[0] and ">= 1129" in err[0]
+    task_for(compose_config(["eval.steps=1129"]))
+    task_for(compose_config(["eval.steps=1500", "env.radius=5", "eval.window_start=0"]))
+    assert capsys.readouterr().err == ""  # 1129 steps hold a lap; 1500 a lap of 5 m (1048)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +46,9 @@ from circle_agent.tasks.turtlebot.observation import (
 from circle_agent.tasks.turtlebot.oracle import CircleOracle
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
 
+_WARNED: set[str] = set()
+"""The warnings this process has printed."""
+
 
 class TurtleBotTask(Task):
     """``env=turtlebot``: drive the commanded circle (``goal``; by default radius
@@ -65,6 +69,7 @@ class TurtleBotTask(Task):
         self.reward: CircleReward = REWARDS.build(reward_cfg, env_cfg.radius)
         self.goals: CircleGoals = make_goals(goal_cfg, env_cfg.radius, env_cfg.arena_half_width)
         self.held_out = held_out_goals(goal_cfg, env_cfg.arena_half_width)
+        self._warn_if_too_short(eval_cfg)
         conditioned = goal_cfg is not None and goal_cfg.in_observation
         history = env_cfg.history if env_cfg.obs.name == HISTORY_OBS else 1
         require(
@@ -98,6 +103,24 @@ class TurtleBotTask(Task):
             reward=self.reward,
             goals=self.goals.evaluation() if evaluation else self.goals,
         )
+
+    def _warn_if_too_short(self, ev: DictConfig) -> None:
+        """Warn when an evaluation cannot pass the circling test however well the policy
+        drives: the steps after ``eval.window_start`` are fewer than
+        ``eval.circling_min_laps`` laps of the largest circle it commands."""
+        env = self.env_cfg
+        radius = max([float(self.goals.goal[0]), *(float(c[0]) for c in self.held_out)])
+        lap_steps = 2 * np.pi * radius / (env.linear_speed * env.control_timestep)
+        needed = ev.window_start + int(np.ceil(ev.circling_min_laps * lap_steps))
+        message = (
+            f"warning: eval.steps={ev.steps} cannot show a circle: at {env.linear_speed} m/s a "
+            f"lap of the {radius:g} m circle takes {lap_steps:.0f} steps, and the circling test "
+            f"counts {ev.circling_min_laps:g} lap(s) after eval.window_start={ev.window_start};"
+            f" use eval.steps >= {needed}"
+        )
+        if ev.steps < needed and message not in _WARNED:
+            _WARNED.add(message)  # once per process: a run builds its task more than once
+            print(message, file=sys.stderr)
 
     def make_env(
         self, *, evaluation: bool = False, max_steps: int | None = None, seed: int | None = None
