@@ -35,8 +35,9 @@ def greedy(q_network, observation: np.ndarray) -> int:
 
 @pytest.mark.parametrize(
     "overrides",
-    [[], ["env.obs=xy_history", "env.history=3"], ["goal=random", "goal.in_observation=true"]],
-    ids=["xy_heading", "xy_history", "goal_conditioned"],
+    [[], ["env.obs=xy_history", "env.history=3"], ["env.obs=xy_displacement"],
+     ["goal=random", "goal.in_observation=true"]],
+    ids=["xy_heading", "xy_history", "xy_displacement", "goal_conditioned"],
 )
 def test_the_controller_sees_what_the_env_shows_and_acts_as_the_torch_policy(tmp_path, overrides):
     from circle_agent.tasks.turtlebot.observation import FrameHistory
@@ -53,9 +54,14 @@ def test_the_controller_sees_what_the_env_shows_and_acts_as_the_torch_policy(tmp
         heading = np.array([math.cos(yaw), math.sin(yaw)])
         frame = torch.from_numpy(observation(position, heading, goal))
         expected = (history.reset(frame) if step == 0 else history.push(frame)).numpy()
+        seen = observation.finish(expected)  # the stack itself but for xy_displacement
+        np.testing.assert_array_equal(
+            controller.observe(float(position[0]), float(position[1]), yaw), seen
+        )
+        controller._frames.pop()  # observe moved the history on: take the step back
         action = controller.action(float(position[0]), float(position[1]), yaw)
         np.testing.assert_array_equal(np.concatenate(tuple(controller._frames)), expected)
-        assert action == greedy(q_network, expected)
+        assert action == greedy(q_network, seen)
     assert controller.contract["observation"]["size"] == task.observation_size
 
 

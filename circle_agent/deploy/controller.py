@@ -46,6 +46,8 @@ class CircleController:
         self.frame = list(observation["frame"])
         self.history = int(observation["history"])
         self.goal_conditioned = bool(observation["goal_conditioned"])
+        gain = observation.get("displacement_gain")  # xy_displacement
+        self._gain = None if gain is None else np.float32(gain)
         # The env multiplies by 1 / position_scale rounded to float32, in float32.
         self._scale = np.float32(1.0 / observation["position_scale"])
         self.omegas = np.asarray(contract["actions"]["omega"], dtype=np.float64)
@@ -91,13 +93,19 @@ class CircleController:
         return np.concatenate(parts)
 
     def observe(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """The observation ``[size]`` for this pose: the last ``history`` frames, oldest first."""
+        """The observation ``[size]`` for this pose: the last ``history`` frames, oldest first
+        (``xy_displacement``: the newest position and its step from the previous one)."""
         frame = self.observation_frame(x, y, yaw)
         if not self._frames:
             self._frames.extend([frame] * self.history)
         else:
             self._frames.append(frame)
-        return np.concatenate(tuple(self._frames))
+        stacked = np.concatenate(tuple(self._frames))
+        if self._gain is None:
+            return stacked
+        # xy_displacement: the newest position and the step from the one before, as the env
+        older, newer = stacked[0:2], stacked[2:4]
+        return np.concatenate([newer, (newer - older) * self._gain])
 
     def action(self, x: float, y: float, yaw: float) -> int:
         """The greedy action index for this pose (the history moves on by one frame)."""

@@ -17,5 +17,6 @@ start_radius: 6.0        # ... at a uniform point of this disc (0: at the origin
 num_robots: 32           # robots driving at once in one MuJoCo model (1: DMControlWrapper)
 obs: xy_heading          # xy (the report) | xy_heading (adds cos, sin of heading)
                          # | xy_history (the last `history` positions, no heading)
+                         # | xy_displacement (position, step from the last one over v*dt)
 history: 4               # positions the policy sees with obs=xy_history (torchrl CatFrames)
 position_scale: ${.radius}  # the policy sees x / position_scale, y / position_scale (m)

@@ -15,6 +15,8 @@ arms:
   # them (network.difference_gain=100), then learns as usual.
   xy_history_2_differences: [env.obs=xy_history, env.history=2, network.difference_gain=100]
   xy_history_4_differences: [env.obs=xy_history, env.history=4, network.difference_gain=100]
+  # The position and its step from the previous one over v * dt (env.obs=xy_displacement).
+  xy_displacement: [env.obs=xy_displacement]
   report_xy: {overrides: [experiment=report], seeds: 5}
   report_xy_history_2: {overrides: [experiment=report, env.obs=xy_history, env.history=2], seeds: 5}
   report_xy_history_4: {overrides: [experiment=report, env.obs=xy_history, env.history=4], seeds: 5}

@@ -35,10 +35,11 @@ def both_evaluations(overrides: list[str], network=None):
         ["env.obs=xy_heading"],
         ["env.obs=xy"],
         ["env.obs=xy_history", "env.history=3"],
+        ["env.obs=xy_displacement"],
         # The goal frame: about an off-centre circle, divided by its radius.
         ["goal.in_observation=true", "goal.radius=2.5", "goal.center=[1.0,-0.5]"],
     ],
-    ids=["xy_heading", "xy", "xy_history", "goal_frame"],
+    ids=["xy_heading", "xy", "xy_history", "xy_displacement", "goal_frame"],
 )
 def test_same_trajectory_return_and_metrics(overrides):
     direct, reference = both_evaluations([*overrides, "eval.steps=400"])

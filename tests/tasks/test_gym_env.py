@@ -19,7 +19,9 @@ ENV = "circle_agent.tasks.turtlebot.gym_env:circle_agent/TurtleBotCircle-v0"
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{}, {"discrete": False}, {"obs": "xy"}, {"obs": "xy_history", "history": 3}]
+    "kwargs",
+    [{}, {"discrete": False}, {"obs": "xy"}, {"obs": "xy_history", "history": 3},
+     {"obs": "xy_displacement"}],
 )
 def test_gymnasium_env_checker_passes(kwargs):
     env = gym.make(ENV, **kwargs)
@@ -74,6 +76,24 @@ def test_xy_history_holds_the_last_positions():
         seen = [*seen[1:], info["position"]]
         np.testing.assert_allclose(obs, np.concatenate(seen) / 3.0, rtol=1e-6, atol=1e-7)
     assert obs.shape == (6,) and abs(obs[5]) > 0
+
+
+def test_xy_displacement_reads_the_heading_from_two_positions():
+    """A physics fact: the step between two positions over v * dt is the unit vector of
+    the direction the robot drove in; straight ahead from the origin facing +x, (1, 0)."""
+    env = gym.make(ENV, obs="xy_displacement", random_heading=False)
+    obs, info = env.reset(seed=0)
+    np.testing.assert_allclose(obs, [*info["position"] / 3.0, 0.0, 0.0], atol=1e-7)
+    previous = info["position"]
+    for _ in range(5):
+        obs, *_, info = env.step(10)  # omega 0: straight on
+        np.testing.assert_allclose(obs[:2], info["position"] / 3.0, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(obs[2:], (info["position"] - previous) / 0.03, atol=1e-4)
+        previous = info["position"]
+    np.testing.assert_allclose(obs[2:], [1.0, 0.0], atol=0.02)
+    for _ in range(20):
+        obs, *_ = env.step(20)  # omega 1 rad/s: the step turns with the heading
+    assert np.linalg.norm(obs[2:]) == pytest.approx(1.0, abs=0.02) and abs(obs[3]) > 0.1
 
 
 def test_random_heading_follows_the_reset_seed():

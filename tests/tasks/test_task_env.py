@@ -49,6 +49,8 @@ OPTIONS = [
     ["env.obs=xy"],
     ["env.obs=xy_history", "env.history=3"],
     [*ONE_ROBOT_FROM_THE_ORIGIN, "env.obs=xy_history"],
+    ["env.obs=xy_displacement"],
+    [*ONE_ROBOT_FROM_THE_ORIGIN, "env.obs=xy_displacement"],
     ["env.random_heading=false"],
     ["env.n_actions=5", "env.omega_min=-0.5"],
     *_options("env"),
@@ -93,6 +95,23 @@ def test_xy_history_is_the_last_positions_oldest_first_and_no_heading(robots):
     # cos/sin pair of the steps.
     first = td["observation"][0].reshape(k, 2)
     torch.testing.assert_close(first, path[0].expand(k, 2))
+
+
+@pytest.mark.parametrize("robots", [32, 1])
+def test_xy_displacement_is_the_position_and_the_step_from_the_last(robots):
+    cfg = compose_config(["env.obs=xy_displacement", f"env.num_robots={robots}"])
+    env = env_for(cfg, seed=1)
+    assert env.observation_spec["observation"].shape[-1] == 4 == task_for(cfg).observation_size
+    td = env.rollout(12)
+    if robots > 1:
+        td = td[0]
+    path = torch.cat([td["position"][:1], td["next", "position"]])  # [T + 1, 2] (m)
+    torch.testing.assert_close(td["observation"][0], torch.cat([path[0] / 3.0, torch.zeros(2)]))
+    for t in range(len(td)):
+        step = (path[t + 1] - path[t]) / 0.03  # over v * dt: the direction driven
+        expected = torch.cat([path[t + 1] / 3.0, step])
+        torch.testing.assert_close(td["next", "observation"][t], expected, rtol=1e-4, atol=1e-4)
+        assert step.norm() == pytest.approx(1.0, abs=0.02)
 
 
 def test_xy_history_refuses_a_goal_in_the_observation():

@@ -12,12 +12,14 @@ from circle_agent.tasks.base import EnvConfig, check_episodes
 
 
 class Observation(Enum):
-    """What the Q network sees: ``xy`` as in the report, position and heading, or the
-    last ``env.history`` positions."""
+    """What the Q network sees: ``xy`` as in the report, position and heading, the
+    last ``env.history`` positions, or the position and its step from the previous one
+    (``tasks/turtlebot/observation.py``)."""
 
     xy = "xy"
     xy_heading = "xy_heading"
     xy_history = "xy_history"
+    xy_displacement = "xy_displacement"
 
 
 @dataclass

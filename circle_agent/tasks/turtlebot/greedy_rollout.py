@@ -58,7 +58,7 @@ class GreedyRollout:
         self._robots = Robots(1, **robot_kwargs)
         self._omegas = omegas.numpy()
         self._observation = observation
-        self._history = FrameHistory(observation.history)
+        self._history = FrameHistory(observation.history, observation.finish)
         self._switch = goal_switch
 
     def _frame(self, observation: dict) -> torch.Tensor:

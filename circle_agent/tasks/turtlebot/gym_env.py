@@ -8,8 +8,8 @@
 (``import circle_agent`` registers the bare id, see ``tasks/gym_ids.py``; the
 ``module:`` prefix still works). Keyword arguments are those of :func:`~.domain.load` plus
 ``discrete`` (21 actions on the omega grid, or the continuous omega),
-``n_actions``, ``obs`` (``xy``, ``xy_heading`` or ``xy_history``), ``history`` (positions
-seen with ``xy_history``) and ``position_scale``.
+``n_actions``, ``obs`` (``xy``, ``xy_heading``, ``xy_history`` or ``xy_displacement``),
+``history`` (positions seen with ``xy_history``) and ``position_scale``.
 The robot steps through the project's one step path (:class:`~.robots.Robots`),
 is rewarded by the training reward and observed by the policy's observation
 function (float32 values, here as float64).
@@ -28,9 +28,11 @@ from circle_agent.tasks.gym_ids import register_ids
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import omega_grid
 from circle_agent.tasks.turtlebot.observation import (
+    DISPLACEMENT_OBS,
     HISTORY_OBS,
     FrameHistory,
     PolicyObservation,
+    displacement_gain,
 )
 from circle_agent.tasks.turtlebot.robots import Robots
 
@@ -52,9 +54,18 @@ class TurtleBotCircleEnv(gymnasium.Env):
         history: int = 4,
         **task_kwargs: Any,
     ):
-        history = history if obs == HISTORY_OBS else 1
-        self._observation = PolicyObservation(obs, float(position_scale), history=history)
-        self._history = FrameHistory(history)
+        history = {HISTORY_OBS: history, DISPLACEMENT_OBS: 2}.get(obs, 1)
+        gain = None
+        if obs == DISPLACEMENT_OBS:
+            gain = displacement_gain(
+                float(position_scale),
+                task_kwargs.get("linear_speed", domain.DEFAULT_LINEAR_SPEED),
+                task_kwargs.get("control_timestep", domain.DEFAULT_CONTROL_TIMESTEP),
+            )
+        self._observation = PolicyObservation(
+            obs, float(position_scale), history=history, displacement_gain=gain
+        )
+        self._history = FrameHistory(history, self._observation.finish)
         self._robots = Robots(1, **task_kwargs)
         self._max_steps, self._steps = max_steps, 0
         low, high = self._robots.task.omega_range
@@ -68,6 +79,8 @@ class TurtleBotCircleEnv(gymnasium.Env):
         reach = 2 * self._robots.task.arena_half_width / position_scale
         frame = [reach, reach, 1.0, 1.0][: self._observation.frame_size]
         bound = np.array(frame * history)
+        if obs == DISPLACEMENT_OBS:  # a step over v * dt: 1 for a robot at speed v
+            bound = np.array([reach, reach, 2.0, 2.0])
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float64)
 
     def _observe(self, *, reset: bool = False) -> tuple[np.ndarray, dict]:

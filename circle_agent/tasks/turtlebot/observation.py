@@ -1,10 +1,12 @@
 """The policy's observation of a TurtleBot: the one function every path calls.
 
 ``env.obs`` chooses what the Q network sees: ``xy`` (the report's position),
-``xy_heading`` (position and the heading's cos and sin) or ``xy_history``
+``xy_heading`` (position and the heading's cos and sin), ``xy_history``
 (the last ``env.history`` positions, oldest first, and no heading: the
-report's sensor with a memory, from which the heading can be read). The
-position is
+report's sensor with a memory, from which the heading can be read) or
+``xy_displacement`` (the position and the step from the previous one over
+``linear_speed * control_timestep``: from positions alone, the cos and sin of
+the direction the robot drove in). The position is
 taken about the commanded centre (``goals.py``; exact for the origin) and
 multiplied by ``1 / position_scale`` in float32. A goal-conditioned
 observation (``goal.in_observation``) divides it by the commanded radius
@@ -16,7 +18,9 @@ the greedy MuJoCo rollout, the policy maps and the Gymnasium face all call
 :class:`PolicyObservation`, so they feed the network the same numbers. It
 makes one frame; the TorchRL env stacks ``history`` frames with torchrl's
 ``CatFrames``, and the paths that step without TorchRL with
-:class:`FrameHistory`, which keeps them as ``CatFrames`` does.
+:class:`FrameHistory`, which keeps them as ``CatFrames`` does; then
+:meth:`PolicyObservation.finish` turns the stacked frames into the observation
+(the displacement of ``xy_displacement``; the stack itself for the others).
 """
 
 from __future__ import annotations
@@ -39,11 +43,20 @@ OBSERVATION_KEYS = {
     "xy": ("position",),
     "xy_heading": ("position", "heading"),
     "xy_history": ("position",),
+    "xy_displacement": ("position",),
 }
 """The task observations that make up each ``env.obs`` choice's frame, in order."""
 Array = TypeVar("Array", np.ndarray, torch.Tensor)
 HISTORY_OBS = "xy_history"
 """The ``env.obs`` choice whose observation is several frames."""
+DISPLACEMENT_OBS = "xy_displacement"
+"""The ``env.obs`` choice made from the last two positions (:meth:`PolicyObservation.finish`)."""
+
+
+def displacement_gain(position_scale: float, linear_speed: float, control_timestep: float) -> float:
+    """The factor that turns the step between two scaled positions into units of a step
+    of the robot: ``position_scale / (linear_speed * control_timestep)``."""
+    return position_scale / (linear_speed * control_timestep)
 
 
 @dataclass(frozen=True)
@@ -55,12 +68,17 @@ class PolicyObservation:
     position_scale: float
     goal_conditioned: bool = False
     history: int = 1
-    """Frames the policy sees (``obs="xy_history"``; 1 for the others)."""
+    """Frames stacked (``obs="xy_history"``; 2 for ``xy_displacement``; 1 for the others)."""
+    displacement_gain: float | None = None
+    """``xy_displacement``: :func:`displacement_gain` of the task."""
 
     def __post_init__(self) -> None:
         if self.obs not in OBSERVATION_KEYS:
             raise ValueError(f"obs must be one of {sorted(OBSERVATION_KEYS)} (got {self.obs!r})")
-        if self.history < 1 or (self.history > 1 and self.obs != HISTORY_OBS):
+        if self.obs == DISPLACEMENT_OBS:
+            if self.history != 2 or self.displacement_gain is None:
+                raise ValueError(f"obs={DISPLACEMENT_OBS!r} stacks 2 frames and needs its gain")
+        elif self.history < 1 or (self.history > 1 and self.obs != HISTORY_OBS):
             raise ValueError(f"history must be 1, or >= 1 with obs={HISTORY_OBS!r}")
         if self.history > 1 and self.goal_conditioned:
             # HER recomputes observations about other goals from one state.
@@ -113,6 +131,19 @@ class PolicyObservation:
         return np.concatenate(parts, axis=-1)
 
 
+    def finish(self, stacked: Array) -> Array:
+        """The observation from the stacked frames ``[..., size]``, oldest first: for
+        ``xy_displacement`` ``[p_t, gain * (p_t - p_(t-1))]`` (float32), else ``stacked``."""
+        if self.obs != DISPLACEMENT_OBS:
+            return stacked
+        older, newer = stacked[..., 0:2], stacked[..., 2:4]
+        gain = float(np.float32(self.displacement_gain))
+        step = (newer - older) * gain
+        if isinstance(stacked, torch.Tensor):
+            return torch.cat([newer, step], dim=-1)
+        return np.concatenate([newer, step], axis=-1)
+
+
 def _float32(values: Array) -> Array:
     """``values`` as float32, a tensor or a NumPy array as given."""
     if isinstance(values, torch.Tensor):
@@ -128,8 +159,9 @@ class FrameHistory:
     Gymnasium face); ``CatFrames`` needs a TorchRL env to hold its buffer.
     """
 
-    def __init__(self, length: int) -> None:
+    def __init__(self, length: int, finish=None) -> None:
         self._frames: deque[torch.Tensor] = deque(maxlen=length)
+        self._finish = finish  # PolicyObservation.finish: the stack to the observation
 
     def reset(self, frame: torch.Tensor) -> torch.Tensor:
         self._frames.extend([frame] * self._frames.maxlen)
@@ -142,7 +174,8 @@ class FrameHistory:
     def observation(self) -> torch.Tensor:
         if self._frames.maxlen == 1:  # no history: the frame itself, no copy
             return self._frames[0]
-        return torch.cat(tuple(self._frames), dim=-1)
+        stacked = torch.cat(tuple(self._frames), dim=-1)
+        return stacked if self._finish is None else self._finish(stacked)
 
 
 class PolicyObservationTransform(Transform):
@@ -178,3 +211,20 @@ class PolicyObservationTransform(Transform):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.observation})"
+
+
+class FinishObservation(Transform):
+    """``observation`` after ``CatFrames`` made into the policy's observation by
+    :meth:`PolicyObservation.finish` (``xy_displacement``); the shape stays."""
+
+    def __init__(self, observation: PolicyObservation) -> None:
+        super().__init__(in_keys=[POLICY_OBSERVATION_KEY], out_keys=[POLICY_OBSERVATION_KEY])
+        self.observation = observation
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        key = self.in_keys[0]
+        next_tensordict.set(key, self.observation.finish(next_tensordict.get(key)))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
+        return self._call(tensordict_reset)

@@ -38,10 +38,13 @@ from circle_agent.tasks.turtlebot.goals import (
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
 from circle_agent.tasks.turtlebot.observation import (
+    DISPLACEMENT_OBS,
     HISTORY_OBS,
     POLICY_OBSERVATION_KEY,
+    FinishObservation,
     PolicyObservation,
     PolicyObservationTransform,
+    displacement_gain,
 )
 from circle_agent.tasks.turtlebot.oracle import CircleOracle
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
@@ -71,15 +74,22 @@ class TurtleBotTask(Task):
         self.held_out = held_out_goals(goal_cfg, env_cfg.arena_half_width)
         self._warn_if_too_short(eval_cfg)
         conditioned = goal_cfg is not None and goal_cfg.in_observation
-        history = env_cfg.history if env_cfg.obs.name == HISTORY_OBS else 1
+        obs = env_cfg.obs.name
+        history = {HISTORY_OBS: env_cfg.history, DISPLACEMENT_OBS: 2}.get(obs, 1)
         require(
             not (conditioned and history > 1),
             "env.obs",
-            "not xy_history with goal.in_observation=true (HER relabels one state)",
+            "not xy_history or xy_displacement with goal.in_observation=true "
+            "(HER relabels one state)",
             env_cfg.obs.name,
         )
+        gain = None
+        if obs == DISPLACEMENT_OBS:
+            gain = displacement_gain(
+                env_cfg.position_scale, env_cfg.linear_speed, env_cfg.control_timestep
+            )
         self.observation = PolicyObservation(
-            env_cfg.obs.name, env_cfg.position_scale, conditioned, history
+            obs, env_cfg.position_scale, conditioned, history, gain
         )
         self.observation_size = self.observation.size
         if env_cfg.obs.name == HISTORY_OBS and not conditioned:
@@ -133,7 +143,8 @@ class TurtleBotTask(Task):
         2. one robot only: ``DoubleToFloat`` (dm_control's float64 observations
            and reward -> float32; the task's reward is already a float32 value);
         3. ``PolicyObservationTransform``: the policy ``observation``, and with
-           ``env.obs=xy_history`` torchrl's ``CatFrames``: the last ``env.history``;
+           ``env.obs=xy_history`` torchrl's ``CatFrames``: the last ``env.history``
+           (``xy_displacement``: the last 2, then ``FinishObservation``);
         4. ``StepCounter(max_steps)``, ``RewardSum``, ``InitTracker``,
            ``EpisodeCounter`` (``tasks/transforms.py``).
         """
@@ -154,6 +165,8 @@ class TurtleBotTask(Task):
             env.append_transform(
                 CatFrames(self.observation.history, dim=-1, in_keys=[POLICY_OBSERVATION_KEY])
             )
+        if self.observation.obs == DISPLACEMENT_OBS:
+            env.append_transform(FinishObservation(self.observation))
         return finish_env(env, max_steps, seed)
 
     def make_evaluator(self) -> Evaluator:
@@ -212,6 +225,8 @@ class TurtleBotTask(Task):
                 "size": observation.size,
                 "position_scale": float(env.position_scale),
                 "goal_conditioned": observation.goal_conditioned,
+                # xy_displacement: the 2 stacked frames become [p_t, gain (p_t - p_(t-1))]
+                "displacement_gain": observation.displacement_gain,
             },
             "actions": {
                 "omega": [float(omega) for omega in self.action_values],
@@ -291,7 +306,7 @@ class TurtleBotTask(Task):
             note = f", the last {history} positions along the circle's tangent"
         else:
             note = ", heading tangent to the circle" if "heading" in observation.keys else ""
-        return torch.cat(frames, dim=-1), note
+        return observation.finish(torch.cat(frames, dim=-1)), note
 
     def held_out_evaluators(self) -> dict[str, Evaluator]:
         """``goal.held_out``: for each circle, the evaluator of this task commanding it
