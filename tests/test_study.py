@@ -26,7 +26,13 @@ from circle_agent.study.jobs import (
     override_difference,
 )
 from circle_agent.study.runner import Forwarded, sweep_command
-from circle_agent.study.spec import SEED_SETS, StudyError, load_study, parse_command_line
+from circle_agent.study.spec import (
+    SEED_SETS,
+    StudyError,
+    available_studies,
+    load_study,
+    parse_command_line,
+)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 TINY = [
@@ -110,6 +116,7 @@ def test_positions_arms_see_positions_only():
     }
     assert sizes == {
         "xy_heading": 4, "xy": 2, "xy_history_2": 4, "xy_history_4": 8,
+        "xy_history_2_differences": 4, "xy_history_4_differences": 8, "xy_displacement": 4,
         "report_xy": 2, "report_xy_history_2": 4, "report_xy_history_4": 8,
     }
     assert arms["report_xy_history_4"].seeds == 5 and arms["xy_history_4"].seeds == 10
@@ -624,12 +631,15 @@ def test_the_kept_results_are_of_the_configs_their_arms_compose_to_now(path, tmp
     from circle_agent.study.results import read_kept_rows
 
     rows = read_kept_rows(path)
+    # A CSV is its study's (positions.csv) or a set of it (frames_fused.csv: frames).
+    studies = available_studies().split(", ")
+    name = max((s for s in studies if path.stem == s or path.stem.startswith(f"{s}_")), key=len)
     kept = set()
     seed_sets = {"confirmation" if row["seed"] >= SEED_SETS["confirmation"] else "tuning"
                  for row in rows}
     for seed_set in seed_sets:  # a study's CSV keeps the rows of both seed sets
         args = [f"study.dir={tmp_path}", f"study.seed_set={seed_set}"]
-        study, options = parse_command_line(load_study(path.stem), args)
+        study, options = parse_command_line(load_study(name), args)
         plans = runner.inspect_arms(study, options)
         runner.keep_rows(plans, [(path, rows)])
         kept |= {(plan.arm.name, seed) for plan in plans for seed in plan.kept}

@@ -53,13 +53,13 @@ class CircleController:
         self.omegas = np.asarray(contract["actions"]["omega"], dtype=np.float64)
         self.linear_speed = float(contract["actions"]["linear_speed"])
         self.control_period_s = float(contract["control_period_s"])
+        self._frames: deque[np.ndarray] = deque(maxlen=self.history)
         circle = contract["circle"]
         self.command_circle(circle["radius"], circle["center"])
         self._session = onnxruntime.InferenceSession(
             str(model_path), providers=["CPUExecutionProvider"]
         )
         self._input = self._session.get_inputs()[0].name
-        self._frames: deque[np.ndarray] = deque(maxlen=self.history)
 
     @classmethod
     def from_export(cls, path: str | Path) -> CircleController:
@@ -73,8 +73,11 @@ class CircleController:
 
     def command_circle(self, radius: float, center: tuple[float, float] | list[float]) -> None:
         """Drive this circle from now on (a goal-conditioned policy drives any; another
-        policy drives the one it was trained on, about a centre it is told here)."""
+        policy drives the one it was trained on, about a centre it is told here). The
+        history starts again, as the greedy rollout's does at a goal switch: frames about
+        the old centre would read as a jump."""
         self._goal = np.array([radius, *center], dtype=np.float32)
+        self._frames.clear()
 
     def reset(self) -> None:
         """Forget the history: the next step starts a new episode."""

@@ -122,6 +122,16 @@ def unsupported(loss: nn.Module, optimizer: torch.optim.Optimizer, updater: obje
     return None
 
 
+def _separate_steps(optimizer: torch.optim.Optimizer, state_dict: dict) -> dict:
+    """``Optimizer.state_dict`` post-hook: each parameter's ``step`` its own tensor, as
+    ``Adam`` keeps them (the fused step shares one; another ``Adam`` given the shared one
+    would add to it once per parameter)."""
+    for param_state in state_dict["state"].values():
+        if "step" in param_state:
+            param_state["step"] = param_state["step"].clone()
+    return state_dict
+
+
 def _flatten(tensors: Sequence[torch.Tensor]) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """One contiguous buffer holding ``tensors``' values, and a view of it shaped as each."""
     flat = torch.cat([t.detach().reshape(-1) for t in tensors])
@@ -203,6 +213,9 @@ class FusedUpdate:
         )
         for param, avg, sq in zip(params, avg_views, sq_views, strict=True):
             state[param] = {"step": self._step, "exp_avg": avg, "exp_avg_sq": sq}
+        if not getattr(self.optimizer, "_fused_update_hook", False):
+            self.optimizer.register_state_dict_post_hook(_separate_steps)
+            self.optimizer._fused_update_hook = True
 
         position = {key: index for index, key in enumerate(self._keys)}
         modules = list(self._qnet)
@@ -294,9 +307,13 @@ class FusedUpdate:
             distance.unbind(0), strict=True,
         )):
             norm = self._step_on(*step_rows)
-            if on_non_finite is not None and not math.isfinite(norm):
-                bad_loss = not torch.isfinite(distance[index]).all()
-                on_non_finite("the loss" if bad_loss else "a gradient")
+            if on_non_finite is not None:
+                # The loss first: a clamped slope (smooth_l1, l1) keeps an infinite
+                # loss's gradient finite.
+                if not math.isfinite(float(distance[index].sum())):
+                    on_non_finite("the loss")
+                if not math.isfinite(norm):
+                    on_non_finite("a gradient")
             self._apply(norm)
         samples.set(keys.priority, priority.reshape(count * size, 1), inplace=True)
         if weights is None:

@@ -169,3 +169,37 @@ def test_what_the_fused_step_does_not_take_is_left_to_torchrl():
     agent = agent_for(compose_config([]))
     sgd = torch.optim.SGD(agent.loss.parameters(), lr=0.1)
     assert "not Adam" in unsupported(agent.loss, sgd, agent.target_updater)
+
+
+@pytest.mark.parametrize("loss_function", ["smooth_l1", "l1"])
+def test_an_infinite_loss_with_a_clamped_slope_is_still_reported(loss_function):
+    """smooth_l1 and l1 clamp the slope: an infinite TD error leaves the gradient finite,
+    and the loss is what tells."""
+    _, agent = agents([f"loss.loss_function={loss_function}"])
+    batch = batch_for(agent, 0)
+    batch["next", "reward"][3] = float("inf")
+    before = [p.detach().clone() for p in agent.q_network.parameters()]
+    reported = []
+
+    def stop(what):
+        reported.append(what)
+        raise RuntimeError(what)
+
+    with pytest.raises(RuntimeError):
+        agent.update(batch, on_non_finite=stop)
+    assert reported == ["the loss"]
+    assert all(torch.equal(a, b) for a, b in zip(before, agent.q_network.parameters(),
+                                                  strict=True))
+
+
+def test_a_state_dict_handed_to_torchs_adam_keeps_one_step_per_parameter():
+    """The fused step shares one ``step`` tensor; its state dict gives each parameter
+    its own, so torch's Adam given it counts steps as usual, and the original is untouched."""
+    reference, fused = agents([])
+    for seed in range(3):
+        fused.update(batch_for(fused, seed))
+    reference.optimizer.load_state_dict(fused.optimizer.state_dict())
+    reference.update(batch_for(reference, 3))
+    steps = [s["step"].item() for s in reference.optimizer.state_dict()["state"].values()]
+    assert steps == [4.0] * len(steps)
+    assert fused.fused._step.item() == 3.0

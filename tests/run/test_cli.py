@@ -232,7 +232,9 @@ def test_evaluate_cli_names_both_shapes_when_the_network_does_not_fit(trained_ru
         REPO_ROOT,
     )
     assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
+    # The run's own eval.steps=60 is warned about first: too short to show a lap.
+    lines = [line for line in result.stderr.strip().splitlines()
+             if not line.startswith("warning: eval.steps=")]
     assert len(lines) == 1
     assert "size mismatch" in lines[0] and "[100, 4]" in lines[0] and "[50, 4]" in lines[0]
 
