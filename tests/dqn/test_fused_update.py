@@ -9,13 +9,14 @@ import io
 import pytest
 import torch
 from tensordict import TensorDict
-from torchrl.objectives import DQNLoss, ValueEstimators
+from torchrl.objectives import ValueEstimators
 
 from circle_agent.dqn.fused_update import FusedUpdate, unsupported
 from circle_agent.dqn.network import q_value_net
 from tests.conftest import agent_for, compose_config
 
 from .test_agent import random_batch
+from .test_loss import agent_pair
 
 CONFIGS = [
     [],
@@ -31,13 +32,8 @@ CONFIGS = [
 
 def agents(overrides: list[str]):
     """The same initial agent twice: torchrl's step (reference) and the fused one."""
-    pair = []
-    for fast in ("false", "true"):
-        torch.manual_seed(0)
-        pair.append(agent_for(compose_config([*overrides, f"loss.fast={fast}"])))
-    reference, fused = pair
-    assert reference.fused is None and type(reference.loss) is DQNLoss
-    assert isinstance(fused.fused, FusedUpdate)
+    reference, fused = agent_pair(overrides)
+    assert reference.fused is None and isinstance(fused.fused, FusedUpdate)
     return reference, fused
 
 
@@ -139,23 +135,28 @@ def test_a_loaded_checkpoint_is_bound_again_and_goes_on_as_the_original():
     assert_same_state(original, resumed)
 
 
+def assert_reported_and_not_applied(agent, batch, what: str) -> None:
+    """``agent.update(batch)`` calls ``on_non_finite(what)`` and leaves the network as it was."""
+    before = [p.detach().clone() for p in agent.q_network.parameters()]
+    reported = []
+
+    def stop(message):
+        reported.append(message)
+        raise RuntimeError(message)
+
+    with pytest.raises(RuntimeError):
+        agent.update(batch, on_non_finite=stop)
+    assert reported == [what]
+    for old, new in zip(before, agent.q_network.parameters(), strict=True):
+        assert torch.equal(old, new)
+
+
 def test_a_non_finite_step_is_reported_and_not_applied():
     _, agent = agents([])
     agent.update(batch_for(agent, 0))
     batch = batch_for(agent, 1)
     batch["next", "reward"][3] = float("nan")
-    before = [p.detach().clone() for p in agent.q_network.parameters()]
-    reported = []
-
-    def stop(what):
-        reported.append(what)
-        raise RuntimeError(what)
-
-    with pytest.raises(RuntimeError):
-        agent.update(batch, on_non_finite=stop)
-    assert reported == ["the loss"]
-    for old, new in zip(before, agent.q_network.parameters(), strict=True):
-        assert torch.equal(old, new)
+    assert_reported_and_not_applied(agent, batch, "the loss")
 
 
 def test_what_the_fused_step_does_not_take_is_left_to_torchrl():
@@ -178,18 +179,7 @@ def test_an_infinite_loss_with_a_clamped_slope_is_still_reported(loss_function):
     _, agent = agents([f"loss.loss_function={loss_function}"])
     batch = batch_for(agent, 0)
     batch["next", "reward"][3] = float("inf")
-    before = [p.detach().clone() for p in agent.q_network.parameters()]
-    reported = []
-
-    def stop(what):
-        reported.append(what)
-        raise RuntimeError(what)
-
-    with pytest.raises(RuntimeError):
-        agent.update(batch, on_non_finite=stop)
-    assert reported == ["the loss"]
-    assert all(torch.equal(a, b) for a, b in zip(before, agent.q_network.parameters(),
-                                                  strict=True))
+    assert_reported_and_not_applied(agent, batch, "the loss")
 
 
 def test_a_state_dict_handed_to_torchs_adam_keeps_one_step_per_parameter():
