@@ -47,7 +47,6 @@ import json
 import os
 import platform
 import resource
-import shutil
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -86,27 +85,25 @@ from circle_agent.tasks.registry import load_domain, make_task
 
 
 @contextlib.contextmanager
-def one_core() -> Iterator[int | None]:
-    """This process held to one core (the first it may use) inside the block; that core."""
+def one_core() -> Iterator[None]:
+    """This process held to the first core it may use inside the block, the core
+    ``bench/jax_update.py`` holds itself to (a child inherits the affinity)."""
     if not hasattr(os, "sched_setaffinity"):
-        yield None
+        yield
         return
     allowed = os.sched_getaffinity(0)
-    core = min(allowed)
-    os.sched_setaffinity(0, {core})
+    os.sched_setaffinity(0, {min(allowed)})
     try:
-        yield core
+        yield
     finally:
         os.sched_setaffinity(0, allowed)
 
 
-def jax_update_floor(overrides: list[str], repeats: int, core: int | None) -> dict | None:
-    """Row 7's floor, ``bench/jax_update.py`` in a process of its own on ``core`` (XLA's
-    flags are read at its import); ``None`` without jax and optax."""
+def jax_update_floor(overrides: list[str], repeats: int) -> dict | None:
+    """Row 7's floor, ``bench/jax_update.py`` in a process of its own (XLA's flags are
+    read at its import); ``None`` without jax and optax."""
     command = [sys.executable, "-m", "circle_agent.bench.jax_update", f"repeats={repeats}",
                *overrides]
-    if core is not None:
-        command = ["taskset", "-c", str(core), *command] if shutil.which("taskset") else command
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
         if done.returncode != 3:
@@ -243,10 +240,10 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
         "update_reference_ms": (project_update_step(cfg, reference=True), calls, per_batch),
         "plain_update_ms": (plain_update_step(cfg), calls * per_batch, 1),
     }
-    with one_core() as core:  # as the JAX floor runs: one thread, one core
+    with one_core():  # as the JAX floor runs: one thread, one core
         results.update(interleaved_ms(updates, max(repeats, 5)))
     plain_ms = results["plain_update_ms"]
-    jax_floor = jax_update_floor(overrides, max(repeats, 5), core)
+    jax_floor = jax_update_floor(overrides, max(repeats, 5))
     if jax_floor is not None:
         results["update_jax_ms"] = jax_floor.pop("update_jax_ms")
         extras.update(jax_floor)

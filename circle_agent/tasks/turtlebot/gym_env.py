@@ -29,10 +29,8 @@ from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import omega_grid
 from circle_agent.tasks.turtlebot.observation import (
     DISPLACEMENT_OBS,
-    HISTORY_OBS,
     FrameHistory,
     PolicyObservation,
-    displacement_gain,
 )
 from circle_agent.tasks.turtlebot.robots import Robots
 
@@ -54,17 +52,14 @@ class TurtleBotCircleEnv(gymnasium.Env):
         history: int = 4,
         **task_kwargs: Any,
     ):
-        history = {HISTORY_OBS: history, DISPLACEMENT_OBS: 2}.get(obs, 1)
-        gain = None
-        if obs == DISPLACEMENT_OBS:
-            gain = displacement_gain(
-                float(position_scale),
-                task_kwargs.get("linear_speed", domain.DEFAULT_LINEAR_SPEED),
-                task_kwargs.get("control_timestep", domain.DEFAULT_CONTROL_TIMESTEP),
-            )
-        self._observation = PolicyObservation(
-            obs, float(position_scale), history=history, displacement_gain=gain
+        self._observation = PolicyObservation.of(
+            obs,
+            float(position_scale),
+            history=history,
+            linear_speed=task_kwargs.get("linear_speed", domain.DEFAULT_LINEAR_SPEED),
+            control_timestep=task_kwargs.get("control_timestep", domain.DEFAULT_CONTROL_TIMESTEP),
         )
+        history = self._observation.history
         self._history = FrameHistory(history, self._observation.finish)
         self._robots = Robots(1, **task_kwargs)
         self._max_steps, self._steps = max_steps, 0

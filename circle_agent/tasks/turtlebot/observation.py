@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -71,6 +72,29 @@ class PolicyObservation:
     """Frames stacked (``obs="xy_history"``; 2 for ``xy_displacement``; 1 for the others)."""
     displacement_gain: float | None = None
     """``xy_displacement``: :func:`displacement_gain` of the task."""
+
+    @staticmethod
+    def frames_for(obs: str, history: int) -> int:
+        """Frames stacked for ``env.obs=obs`` with ``env.history=history``."""
+        return {HISTORY_OBS: history, DISPLACEMENT_OBS: 2}.get(obs, 1)
+
+    @classmethod
+    def of(
+        cls,
+        obs: str,
+        position_scale: float,
+        *,
+        history: int,
+        linear_speed: float,
+        control_timestep: float,
+        goal_conditioned: bool = False,
+    ) -> PolicyObservation:
+        """The observation of ``env.obs=obs`` for a task with these settings: its frames
+        (:meth:`frames_for`) and, for ``xy_displacement``, its :func:`displacement_gain`."""
+        gain = None
+        if obs == DISPLACEMENT_OBS:
+            gain = displacement_gain(position_scale, linear_speed, control_timestep)
+        return cls(obs, position_scale, goal_conditioned, cls.frames_for(obs, history), gain)
 
     def __post_init__(self) -> None:
         if self.obs not in OBSERVATION_KEYS:
@@ -130,6 +154,10 @@ class PolicyObservation:
             return torch.cat(parts, dim=-1)
         return np.concatenate(parts, axis=-1)
 
+    @functools.cached_property
+    def _gain(self) -> float:
+        # The gain rounded to float32, as the scale: a weak scalar to torch and NumPy alike.
+        return float(np.float32(self.displacement_gain))
 
     def finish(self, stacked: Array) -> Array:
         """The observation from the stacked frames ``[..., size]``, oldest first: for
@@ -137,8 +165,7 @@ class PolicyObservation:
         if self.obs != DISPLACEMENT_OBS:
             return stacked
         older, newer = stacked[..., 0:2], stacked[..., 2:4]
-        gain = float(np.float32(self.displacement_gain))
-        step = (newer - older) * gain
+        step = (newer - older) * self._gain
         if isinstance(stacked, torch.Tensor):
             return torch.cat([newer, step], dim=-1)
         return np.concatenate([newer, step], axis=-1)
@@ -159,7 +186,9 @@ class FrameHistory:
     Gymnasium face); ``CatFrames`` needs a TorchRL env to hold its buffer.
     """
 
-    def __init__(self, length: int, finish=None) -> None:
+    def __init__(
+        self, length: int, finish: Callable[[torch.Tensor], torch.Tensor] | None = None
+    ) -> None:
         self._frames: deque[torch.Tensor] = deque(maxlen=length)
         self._finish = finish  # PolicyObservation.finish: the stack to the observation
 

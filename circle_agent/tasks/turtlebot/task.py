@@ -44,7 +44,6 @@ from circle_agent.tasks.turtlebot.observation import (
     FinishObservation,
     PolicyObservation,
     PolicyObservationTransform,
-    displacement_gain,
 )
 from circle_agent.tasks.turtlebot.oracle import CircleOracle
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
@@ -75,25 +74,24 @@ class TurtleBotTask(Task):
         self._warn_if_too_short(eval_cfg)
         conditioned = goal_cfg is not None and goal_cfg.in_observation
         obs = env_cfg.obs.name
-        history = {HISTORY_OBS: env_cfg.history, DISPLACEMENT_OBS: 2}.get(obs, 1)
         require(
-            not (conditioned and history > 1),
+            not (conditioned and PolicyObservation.frames_for(obs, env_cfg.history) > 1),
             "env.obs",
             "not xy_history or xy_displacement with goal.in_observation=true "
             "(HER relabels one state)",
             env_cfg.obs.name,
         )
-        gain = None
-        if obs == DISPLACEMENT_OBS:
-            gain = displacement_gain(
-                env_cfg.position_scale, env_cfg.linear_speed, env_cfg.control_timestep
-            )
-        self.observation = PolicyObservation(
-            obs, env_cfg.position_scale, conditioned, history, gain
+        self.observation = PolicyObservation.of(
+            obs,
+            env_cfg.position_scale,
+            history=env_cfg.history,
+            linear_speed=env_cfg.linear_speed,
+            control_timestep=env_cfg.control_timestep,
+            goal_conditioned=conditioned,
         )
         self.observation_size = self.observation.size
-        if env_cfg.obs.name == HISTORY_OBS and not conditioned:
-            self.position_frames = history
+        if obs == HISTORY_OBS and not conditioned:
+            self.position_frames = self.observation.history
         self.n_actions = env_cfg.n_actions
         self.action_values = omega_grid(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
 
