@@ -49,8 +49,13 @@ def test_the_controller_sees_what_the_env_shows_and_acts_as_the_torch_policy(tmp
     observation, goal = task.observation, task.goals.goal
     history = FrameHistory(observation.history)
     rng = np.random.default_rng(0)
+    # Poses of a drive (a step of v * dt = 0.03 m, the heading wandering), as odometry
+    # gives them: uniform random poses would make steps of metres, which no robot
+    # drives, and the displacement observation hundreds of units.
+    position, yaw = rng.uniform(-6, 6, size=2), rng.uniform(-math.pi, math.pi)
     for step in range(200):
-        position, yaw = rng.uniform(-6, 6, size=2), rng.uniform(-math.pi, math.pi)
+        yaw += rng.uniform(-0.1, 0.1)
+        position = position + 0.03 * np.array([math.cos(yaw), math.sin(yaw)])
         heading = np.array([math.cos(yaw), math.sin(yaw)])
         frame = torch.from_numpy(observation(position, heading, goal))
         expected = (history.reset(frame) if step == 0 else history.push(frame)).numpy()
