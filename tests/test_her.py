@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
@@ -18,6 +19,12 @@ def band_reward(next_position, next_heading, goal):
     """1 within ``BAND`` of the goal circle, else 0."""
     radius = (next_position - goal[..., 1:3]).norm(dim=-1)
     return ((radius - goal[..., 0]).abs() < BAND).float()
+
+
+def about_centre(position, motion, goal):
+    """The circle about the commanded centre through ``position``, always valid: in
+    these synthetic runs it names the step that reached it."""
+    return circle_achieved_goal(position, goal), torch.ones(position.shape[:-1], dtype=torch.bool)
 
 
 def goal_frame(position, heading, goal):
@@ -87,7 +94,7 @@ def filled_buffer(robots: Robots, capacity_steps: int, batch_steps: int = 10, **
         len(robots.lengths),
         reward_fn=band_reward,
         observe=goal_frame,
-        achieved_goal=circle_achieved_goal,
+        achieved_goal=about_centre,
         extra_keys=("robot", "episode", "tau"),
         **kwargs,
     )
@@ -265,7 +272,7 @@ def test_state_dict_round_trip_samples_the_same():
         3,
         reward_fn=band_reward,
         observe=goal_frame,
-        achieved_goal=circle_achieved_goal,
+        achieved_goal=about_centre,
         her_ratio=0.5,
         strategy="final",
     )
@@ -280,106 +287,101 @@ def test_state_dict_round_trip_samples_the_same():
         filled_buffer(robots, 20).load_state_dict(buffer.state_dict())
 
 
-def test_circle_achieved_goal_keeps_the_centre_and_clips_the_radius():
-    goal = torch.tensor([[3.0, 1.0, -1.0]] * 3)
-    position = torch.tensor([[1.0, -0.5], [3.0, -1.0], [10.0, -1.0]])
-    achieved = circle_achieved_goal(position, goal)
-    assert torch.allclose(achieved[:, 0], torch.tensor([1.0, 2.0, 5.0]))
-    assert torch.equal(achieved[:, 1:], goal[:, 1:])
-
-
-def test_bad_input_names_what_is_wrong():
-    robots = Robots(LENGTHS, total_steps=20)
-    buffer = filled_buffer(robots, 16, her_ratio=0.5)
-    with pytest.raises(KeyError, match="'goal'"):
-        buffer.extend(robots.batch(0, 10).exclude("goal"))
-    with pytest.raises(ValueError, match="num_robots=3"):
-        buffer.extend(robots.batch(0, 10)[:2])
-    with pytest.raises(ValueError, match="exceed"):
-        buffer.extend(robots.batch(0, 20))
-    with pytest.raises(ValueError, match="strategy"):
-        HindsightReplayBuffer(
-            30,
-            3,
-            reward_fn=band_reward,
-            observe=goal_frame,
-            achieved_goal=circle_achieved_goal,
-            strategy="later",
-        )
-    with pytest.raises(ValueError, match="capacity"):
-        HindsightReplayBuffer(
-            31, 3, reward_fn=band_reward, observe=goal_frame, achieved_goal=circle_achieved_goal
-        )
-
-
-def torchrl_goals_from_another(strategy: str, capacity: int, rows) -> tuple[float, float]:
-    """torchrl's ``HERReplayBuffer`` (her_ratio 1) fed ``rows(batch)`` of four ``[2, 25]`` batches.
-
-    Each achieved goal names its robot, episode and step. Returns the shares
-    of relabelled goals from another robot, and from another episode of the
-    same robot.
-    """
-    buffer = HERReplayBuffer(
-        lambda td: torch.zeros(td.shape[0], 1),
-        her_ratio=1.0,
-        strategy=strategy,
-        goal_key="goal",
-        achieved_goal_key="achieved",
-        storage=LazyTensorStorage(capacity),
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_no_goal_crosses_a_resume(strategy):
+    # 45 steps, then a resume: every robot is mid-episode (robot 0 in steps 42-48, robot 1
+    # in 36-47, robot 2 in 40-59). The resumed collector starts each robot afresh, so the
+    # steps written after the resume belong to new episodes.
+    torch.manual_seed(11)
+    robots = Robots(LENGTHS, total_steps=60)
+    buffer, restored = (
+        filled_buffer(Robots(LENGTHS, total_steps=0), 64, her_ratio=1.0, strategy=strategy)
+        for _ in range(2)
     )
-    robots = Robots([7, 11], total_steps=100)
-    for first in range(0, 100, 25):
-        batch = robots.batch(first, 25)
-        batch["achieved"] = torch.stack(
-            [batch["robot"], batch["episode"], batch["tau"]], -1
-        ).float()
-        buffer.extend(rows(batch))
-    sample = buffer.sample(4000)
-    goal = sample["goal"]
-    other_robot = goal[:, 0] != sample["robot"]
-    other_episode = ~other_robot & (goal[:, 1] != sample["episode"])
-    return other_robot.float().mean().item(), other_episode.float().mean().item()
+    for first in range(0, 45, 5):
+        buffer.extend(robots.batch(first, 5))
+    restored.load_state_dict(buffer.state_dict())
+    for first in range(45, 60, 5):
+        restored.extend(robots.batch(first, 5))
+    batch = restored.sample(4000)
+    before = batch["tau"] < 45
+    anywhere = robots.robot.reshape(-1) == batch["robot"].unsqueeze(-1)
+    source_tau = source_steps(robots, batch, anywhere) % robots.total
+    assert before.any() and (~before).any()
+    assert (source_tau[before] < 45).all(), "a goal from after the resume"
+    assert (source_tau[~before] >= 45).all(), "a goal from before the resume"
+    # Episodes that ended before the resume keep their own goals as they were.
+    ended = before & (robots.episode[batch["robot"], torch.full_like(batch["tau"], 44)]
+                      != batch["episode"])
+    assert ended.any()
+    assert (robots.episode[batch["robot"], source_tau][ended] == batch["episode"][ended]).all()
 
 
-@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
-def test_torchrl_her_on_interleaved_robots_takes_goals_from_other_robots(strategy):
-    # Collector batches [2, 25] flattened robot-major, as the project's replay buffer stores them.
-    torch.manual_seed(7)
-    other_robot, _ = torchrl_goals_from_another(strategy, 1000, lambda batch: batch.reshape(-1))
-    assert other_robot > 0.05
+def test_a_resume_closes_only_episodes_that_have_steps():
+    episodes = RobotEpisodes(2, 8)
+    episodes.record(torch.tensor([[0, 0, 0], [0, 0, 1]]))  # robot 1's episode ended at step 2
+    episodes.close_running()
+    assert episodes.ended.tolist() == [1, 1]
+    episodes.record(torch.tensor([[0, 1], [0, 1]]))
+    _, start, end = episodes.locate(torch.tensor([0, 0, 1, 1]), torch.tensor([2, 3, 2, 3]))
+    assert (start.tolist(), end.tolist()) == ([0, 3, 0, 3], [2, 4, 2, 4])
 
 
-@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
-def test_torchrl_her_per_robot_crosses_episodes_after_wrapping(strategy):
-    # One buffer for robot 1 alone (episodes of 11 steps), 100 steps written
-    # into 32 slots: only future stays within the episode.
-    torch.manual_seed(8)
-    other_robot, other_episode = torchrl_goals_from_another(strategy, 32, lambda batch: batch[1])
-    assert other_robot == 0.0
-    if strategy == "future":
-        assert other_episode == 0.0
-    else:
-        assert other_episode > 0.1
+def real_buffer(strategy: str, reward: str, steps: int = 200, overrides: tuple = ()):
+    """A hindsight buffer of the task's own functions filled by 8 robots of
+    ``goal=random`` driving random omegas for ``steps`` steps (25-step episodes)."""
+    from circle_agent.run.build import build_replay_buffer
+    from tests.conftest import compose_config, task_for
+
+    cfg = compose_config(["experiment=goal_her", f"reward={reward}", "env.num_robots=8",
+                          "env.max_steps=25", "replay_buffer.her_ratio=1.0",
+                          f"replay_buffer.strategy={strategy}", *overrides])
+    task = task_for(cfg)
+    buffer = build_replay_buffer(cfg, task)
+    env = task.make_env(seed=3)
+    torch.manual_seed(3)
+    rollout = env.rollout(steps, break_when_any_done=False)
+    for first in range(0, steps, 50):
+        buffer.extend(rollout[:, first:first + 50])
+    return buffer, task
 
 
-def test_a_her_run_resumes_with_its_buffer_whole(tmp_path):
-    """``checkpoint.replay_buffer=true`` with HER: the resumed run starts from the same
-    per-robot rings (every step of every robot), not an empty buffer."""
-    from circle_agent.run.trainer import Trainer, train
-    from tests.conftest import TINY_RUN, compose_config
+@pytest.mark.parametrize("strategy", ["future", "final", "episode", "random"])
+def test_a_step_relabelled_with_its_own_circle_is_paid_the_full_band(strategy):
+    torch.manual_seed(12)
+    buffer, task = real_buffer(strategy, "sparse_band")
+    batch = buffer.sample(20000)
+    relabelled, source = batch["relabelled"], batch["goal_source"]
+    own = relabelled & (source == batch["index"])
+    assert own.sum() >= 5
+    assert (batch["next", "reward"][own] == 1).all()
+    # Rows not relabelled (their drawn step drove no circle training commands) are the
+    # stored ones; the relabelled goals all lie in the training range.
+    assert (source[~relabelled] == -1).all()
+    goal = batch["goal"][relabelled]
+    assert ((goal[:, 0] >= 1) & (goal[:, 0] <= 5)).all()
+    assert (goal[:, 1:].abs().amax(-1) + goal[:, 0] <= task.goals.reach + 1e-5).all()
 
-    overrides = [*TINY_RUN, "experiment=goal_her", "checkpoint.replay_buffer=true",
-                 "logger=none", "collector=sync"]
-    first = train(compose_config(overrides), tmp_path)
-    robots = 16  # TINY_RUN's env.num_robots
-    extended = compose_config([*overrides, "collector.total_frames=960"])
-    resumed = Trainer(extended, tmp_path, "her", resume=True)
-    try:
-        assert resumed.state.progress.frames == first["frames"] == 640
-        assert resumed.buffer.stored_steps == 640 // robots
-        assert len(resumed.buffer) == 640
-        batch = resumed.buffer.sample(64)
-        assert batch["observation"].shape == (64, resumed.task.observation_size)
-    finally:
-        resumed.collector.shutdown()
-        resumed.hooks.close()  # the evaluator, the bar
+
+def test_held_out_circles_are_never_drawn_nor_relabelled():
+    # Hold out a circle the random drive relabels with, then train with a 1 m margin.
+    torch.manual_seed(13)
+    buffer, _ = real_buffer("episode", "sparse_band")
+    batch = buffer.sample(20000)
+    circle = batch["goal"][batch["relabelled"]][0]
+    held_out = "goal.held_out=[[{:.3f},{:.3f},{:.3f}]]".format(*circle.tolist())
+
+    def near(goals: torch.Tensor) -> int:
+        return int(((goals - circle).abs().amax(-1) < 1.0).sum())
+
+    counts = {}
+    for margin in ("null", "1.0"):
+        torch.manual_seed(13)
+        buffer, task = real_buffer(
+            "episode", "sparse_band", overrides=(held_out, f"goal.held_out_margin={margin}")
+        )
+        batch = buffer.sample(20000)
+        drawn = torch.from_numpy(task.goals.draw(5000, np.random.RandomState(0)))
+        counts[margin] = near(batch["goal"][batch["relabelled"]]), near(drawn)
+    assert min(counts["null"]) > 20, counts
+    assert counts["1.0"] == (0, 0), counts

@@ -37,10 +37,15 @@ numbers each robot's episodes as its steps are written and keeps where they
 start and end, so a goal is drawn from the same robot's same episode
 (``random``: any stored step of the same robot, where torchrl's takes any
 row of the buffer) whatever the other robots did and wherever the ring
-wraps, at O(steps written) per batch and O(rows drawn) per draw. Each drawn
-row is relabelled with probability ``her_ratio``; the task's functions
-recompute its goal, reward and both observations. ``done`` and
-``terminated`` do not depend on the goal in this task and are kept.
+wraps, at O(steps written) per batch and O(rows drawn) per draw. The goal
+each step achieved is the task's ``achieved_goal`` of the state it reached,
+computed once as the step is written, with whether it is a goal to relabel
+with. Each drawn row is picked for relabelling with probability
+``her_ratio`` and relabelled where the step its goal comes from achieved a
+valid one; the task's functions recompute its reward and both observations.
+``done`` and ``terminated`` do not depend on the goal in this task and are
+kept. Loading a state dict ends every robot's running episode, since a
+resumed run's collector starts every robot afresh.
 """
 
 from __future__ import annotations
@@ -63,8 +68,12 @@ from circle_agent.dqn.keys import TRANSITION_KEYS
 
 RELABELLED_KEY = "relabelled"
 """Set in each sampled row whose goal, reward and observations were relabelled."""
+SOURCE_KEY = "goal_source"
+"""The slot whose achieved goal relabelled each sampled row (-1: not relabelled)."""
 
-AchievedGoal = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+AchievedGoal = Callable[
+    [torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]
+]
 RewardFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 Observe = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -82,8 +91,11 @@ class HindsightReplayBuffer:
             (``[...]`` or ``[..., 1]``), ``next_motion`` the stored ``("next", motion_key)``.
         observe: ``observe(position, heading, goal) -> observation``, the
             policy's observation of a state given a goal.
-        achieved_goal: ``achieved_goal(position, goal) -> goal'``, the goal
-            that reaching ``position`` achieves for an episode commanded ``goal``.
+        achieved_goal: ``achieved_goal(position, motion, goal) -> (goal', valid)``,
+            the goal that a step reaching ``position`` with ``motion`` achieved in an
+            episode commanded ``goal``, and whether it is one to relabel with. Computed
+            once per step as it is written; a row whose drawn step achieved no valid
+            goal is left as it was stored.
         batch_size: rows per :meth:`sample`.
         her_ratio: probability that a sampled row is relabelled, in ``[0, 1]``.
         strategy: ``future``, ``final``, ``episode`` or ``random`` (torchrl's
@@ -143,8 +155,9 @@ class HindsightReplayBuffer:
             storage=LazyTensorStorage(capacity), sampler=RandomSampler()
         )
         self._episodes = RobotEpisodes(num_robots, self.steps_per_robot)
-        # ("next", position_key) of every slot, [robot, ring row]: goals are made of these.
-        self._reached: torch.Tensor | None = None
+        # The goal each slot's step achieved and whether it is valid, [robot, ring row].
+        self._achieved: torch.Tensor | None = None
+        self._achievable: torch.Tensor | None = None
 
     @property
     def sampler(self) -> RandomSampler:
@@ -177,54 +190,78 @@ class HindsightReplayBuffer:
         ring = self._episodes.record(data["next", "done"].reshape(robots, steps))
         if not torch.equal(index, (ring.unsqueeze(-1) * robots + torch.arange(robots)).reshape(-1)):
             raise RuntimeError("storage: rows written out of the robots' ring order")
-        reached = data["next", self.position_key]
-        if self._reached is None:
-            self._reached = reached.new_zeros(robots, self.steps_per_robot, *reached.shape[2:])
-        self._reached[:, ring] = reached
+        self._achieve(data, ring)
+
+    def _achieve(self, data: TensorDictBase, ring: torch.Tensor) -> None:
+        """Compute and keep the goals that the steps of ``data`` ``[N, T]`` (written to
+        the ring rows ``ring``) achieved."""
+        goal, valid = self.achieved_goal(
+            data["next", self.position_key], data["next", self.motion_key], data[self.goal_key]
+        )
+        if self._achieved is None:
+            robots = self.num_robots
+            self._achieved = goal.new_zeros(robots, self.steps_per_robot, *goal.shape[2:])
+            self._achievable = torch.zeros(robots, self.steps_per_robot, dtype=torch.bool)
+        self._achieved[:, ring] = goal
+        self._achievable[:, ring] = valid
 
     def sample(self, batch_size: int | None = None) -> TensorDictBase:
-        """``batch_size`` stored rows, a ``her_ratio`` share of them relabelled.
+        """``batch_size`` stored rows, each drawn for relabelling with probability
+        ``her_ratio`` and relabelled where the step its goal comes from achieved a valid one.
 
-        Rows come back with the stored keys, ``"index"`` (their slots) and
-        ``"relabelled"``; the others are as they were stored.
+        Rows come back with the stored keys, ``"index"`` (their slots), ``"relabelled"``
+        and ``"goal_source"`` (the slot whose achieved goal relabelled the row, -1 for
+        the others, which are as they were stored).
         """
         batch = self._buffer.sample(batch_size or self.batch_size)
-        relabel = torch.rand(batch.shape[0]) < self.her_ratio
+        drawn = (torch.rand(batch.shape[0]) < self.her_ratio).nonzero().squeeze(-1)
+        sources = self.goal_sources(batch["index"][drawn])
+        robots = self.num_robots
+        valid = self._achievable[sources % robots, sources // robots] if len(drawn) else None
+        rows, sources = (drawn, sources) if valid is None else (drawn[valid], sources[valid])
+        relabel = torch.zeros(batch.shape[0], dtype=torch.bool)
+        relabel[rows] = True
+        source = torch.full((batch.shape[0],), -1, dtype=torch.long)
+        source[rows] = sources
         batch.set(RELABELLED_KEY, relabel)
-        rows = relabel.nonzero().squeeze(-1)
+        batch.set(SOURCE_KEY, source)
         if len(rows):
-            self._relabel(batch, rows)
+            self._relabel(batch, rows, sources)
         return batch
 
     def state_dict(self) -> dict[str, Any]:
-        """The stored transitions, the robots' episodes and the reached positions."""
-        return {
-            "buffer": self._buffer.state_dict(),
-            "episodes": self._episodes.state_dict(),
-            "reached": None if self._reached is None else self._reached.clone(),
-        }
+        """The stored transitions and the robots' episodes."""
+        return {"buffer": self._buffer.state_dict(), "episodes": self._episodes.state_dict()}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        """Restore :meth:`state_dict` of a buffer of the same capacity and robots."""
+        """Restore :meth:`state_dict` of a buffer of the same capacity and robots, and
+        end every robot's running episode there: a resumed run's collector starts every
+        robot afresh, and no goal may come from across the resume. The achieved goals are
+        computed again from the stored steps (a checkpoint's ``"reached"`` is ignored)."""
         self._episodes.load_state_dict(state_dict["episodes"])
         self._buffer.load_state_dict(state_dict["buffer"])
-        reached = state_dict["reached"]
-        self._reached = None if reached is None else reached.clone()
+        self._episodes.close_running()
+        self._achieved = self._achievable = None
+        stored = self._episodes.stored
+        if stored:
+            ring = torch.arange(stored)
+            slots = (ring.unsqueeze(-1) * self.num_robots + torch.arange(self.num_robots))
+            rows = self._buffer.storage[slots.reshape(-1)].reshape(stored, self.num_robots)
+            self._achieve(rows.transpose(0, 1), ring)
 
-    def _relabel(self, batch: TensorDictBase, rows: torch.Tensor) -> None:
-        """Give ``rows`` of ``batch`` hindsight goals, rewards and observations.
+    def _relabel(self, batch: TensorDictBase, rows: torch.Tensor, sources: torch.Tensor) -> None:
+        """Give ``rows`` of ``batch`` the goals achieved at the slots ``sources``, and the
+        rewards and observations of those goals.
 
         Only the keys relabelling reads are gathered, and only the four it
         writes are written (in place, into the sampled copy).
         """
-        sources = self.goal_sources(batch["index"][rows])
         robots = self.num_robots
-        reached = self._reached[sources % robots, sources // robots]
+        goal = self._achieved[sources % robots, sources // robots]
 
         def taken(key: NestedKey) -> torch.Tensor:
             return batch.get(key)[rows]
 
-        goal = self.achieved_goal(reached, taken(self.goal_key))
         next_position = taken(("next", self.position_key))
         next_heading = taken(("next", self.heading_key))
         new = {

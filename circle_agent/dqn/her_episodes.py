@@ -66,6 +66,20 @@ class RobotEpisodes:
         self.written += done.shape[-1]
         return rows
 
+    def close_running(self) -> None:
+        """End every robot's running episode at its last written step, as if it had been
+        ``done`` there (a robot whose running episode has no step yet is left alone)."""
+        size = self.ring + 1
+        robot = torch.arange(len(self.ended))
+        running = self.ended % size
+        last = self.written - 1
+        open_ = self.start[robot, running] <= last
+        robot, ending = robot[open_], self.ended[open_]
+        self.end[robot, ending % size] = last
+        self.start[robot, (ending + 1) % size] = last + 1
+        self.end[robot, (ending + 1) % size] = RUNNING
+        self.ended[robot] += 1
+
     def locate(
         self, robot: torch.Tensor, row: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

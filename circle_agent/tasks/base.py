@@ -39,15 +39,18 @@ class EnvConfig:
 class GoalFunctions:
     """What a goal-conditioned task tells a hindsight replay buffer, on plain tensors.
 
-    ``achieved_goal(position, goal)``: the goal that reaching ``position``
-    achieves for an episode commanded ``goal``; ``reward(next_position,
+    ``achieved_goal(position, motion, goal)``: the goal that a step reaching
+    ``position`` with ``motion`` achieved in an episode commanded ``goal``, and
+    whether it is one to relabel with (``[...]`` bool); ``reward(next_position,
     next_motion, goal)``: the step's reward, the env's own; ``observe(position,
     heading, goal)``: the policy's observation; ``goal_key`` and
     ``motion_key``: where the collected data keep the goal and the motion the
     reward reads.
     """
 
-    achieved_goal: Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+    achieved_goal: Callable[
+        [torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]
+    ]
     reward: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
     observe: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
     goal_key: str

@@ -8,3 +8,6 @@ arms:
   soft: [reward=tangential_soft]                          # pays for precision below 0.1 m
   lr_decay: [optim.lr_end=0.0005]                         # lr 0.005 -> 0.0005 over the budget
   soft_lr_decay: [reward=tangential_soft, optim.lr_end=0.0005]
+  # tangential_soft times max(0, 1 - turn_cost * omega^2): the ring held with small turns
+  smooth: [reward=tangential_smooth]                       # turn_cost 0.5
+  smooth_1.5: [reward=tangential_smooth, reward.turn_cost=1.5]

@@ -11,6 +11,7 @@ import torch
 
 from circle_agent.common.options import ConfigError
 from circle_agent.run.build import build_replay_buffer
+from circle_agent.tasks.registry import REWARDS
 from circle_agent.tasks.turtlebot.goals import CircleGoals
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
 from circle_agent.tasks.turtlebot.observation import PolicyObservation
@@ -143,11 +144,20 @@ def test_hindsight_functions_give_back_the_envs_own_rewards_and_observations():
     assert torch.equal(reward.unsqueeze(-1), nxt["reward"])
     observed = functions.observe(rollout["position"], rollout["heading"], rollout["goal"])
     assert torch.equal(observed, rollout["observation"])
-    achieved = functions.achieved_goal(nxt["position"], nxt["goal"])
+    achieved, valid = functions.achieved_goal(
+        nxt["position"], nxt[functions.motion_key], nxt["goal"]
+    )
+    assert valid.float().mean() > 0.1  # random omegas: 0.1-0.3 rad/s give radii 1-3 m
+    assert torch.equal(achieved[~valid], nxt["goal"][~valid])
+    # On the circle it was driving, every step is paid the reward's full value: 10 (the
+    # cap) for the tangential reward, 1 for the band.
     on_it = functions.reward(nxt["position"], nxt[functions.motion_key], achieved)
-    radius = (nxt["position"] - nxt["goal"][..., 1:]).norm(dim=-1)
-    inside = (radius > 1.0) & (radius < 5.0)
-    assert (on_it[inside] > 0).all()  # on the circle it reached: the capped reward times |sin a|
+    assert torch.allclose(on_it[valid], torch.tensor(10.0), rtol=1e-4)
+    band = REWARDS.build(compose_config(["reward=sparse_band"]).reward, 3.0)
+    assert (band(nxt["position"], nxt[functions.motion_key], achieved)[valid] == 1).all()
+    radius, centre = achieved[..., 0], achieved[..., 1:]
+    assert ((radius[valid] >= 1) & (radius[valid] <= 5)).all()
+    assert (centre[valid].abs().amax(-1) + radius[valid] <= task.goals.reach).all()
 
 
 def test_her_needs_the_goal_in_the_observation():

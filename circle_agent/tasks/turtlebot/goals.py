@@ -15,6 +15,7 @@ the observation is today's.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,6 +42,10 @@ class CircleGoals:
     radius_range: tuple[float, float] = (1.0, 5.0)
     reach: float = 9.0
     """A drawn circle keeps ``|cx| + R`` and ``|cy| + R`` within this (m)."""
+    excluded: tuple[tuple[float, float, float], ...] = ()
+    """Circles ``(R, cx, cy)`` kept out of training: no drawn or relabelled goal lies within
+    ``margin`` of one in each of R, cx and cy (the held-out goals)."""
+    margin: float = 0.0
 
     @property
     def goal(self) -> np.ndarray:
@@ -53,16 +58,40 @@ class CircleGoals:
 
     def switched(self, radius: float, center: tuple[float, float]) -> CircleGoals:
         """Another fixed goal with the same draw ranges."""
-        return CircleGoals(radius, tuple(center), self.random, self.radius_range, self.reach)
+        return dataclasses.replace(self, radius=radius, center=tuple(center))
+
+    def commandable(self, circle: torch.Tensor) -> torch.Tensor:
+        """Whether training could command each circle ``[..., 3]``: its radius within
+        ``radius_range``, ``|cx| + R`` and ``|cy| + R`` within ``reach``, and not within
+        ``margin`` of an excluded circle. ``[...]`` bool."""
+        radius = circle[..., 0]
+        inside = (
+            (radius >= self.radius_range[0])
+            & (radius <= self.radius_range[1])
+            & (circle[..., 1:].abs().amax(dim=-1) + radius <= self.reach)
+        )
+        for other in self.excluded:
+            near = (circle - circle.new_tensor(other)).abs().amax(dim=-1) < self.margin
+            inside &= ~near
+        return inside
 
     def draw(self, count: int, random: np.random.RandomState) -> np.ndarray:
         """``count`` goals ``[count, 3]`` (float32): copies of the fixed one, or draws."""
         if not self.random:
             return np.tile(self.goal, (count, 1))
-        radius = random.uniform(*self.radius_range, size=count)
-        room = self.reach - radius
-        centre = random.uniform(-1.0, 1.0, size=(count, 2)) * room[:, None]
-        return np.concatenate([radius[:, None], centre], axis=1).astype(np.float32)
+        goals = np.empty((count, GOAL_SIZE), dtype=np.float32)
+        todo = np.arange(count)
+        for _ in range(1000):  # redraw those near an excluded circle
+            radius = random.uniform(*self.radius_range, size=len(todo))
+            room = self.reach - radius
+            centre = random.uniform(-1.0, 1.0, size=(len(todo), 2)) * room[:, None]
+            goals[todo] = np.concatenate([radius[:, None], centre], axis=1)
+            if not self.excluded:
+                return goals
+            todo = todo[~self.commandable(torch.from_numpy(goals[todo])).numpy()]
+            if not len(todo):
+                return goals
+        raise ValueError("goal.held_out_margin: no circle left to draw outside the margins")
 
 
 def circle_achieved_goal(
@@ -72,11 +101,37 @@ def circle_achieved_goal(
 
     ``goal``: ``[..., 3]`` (radius, cx, cy); the radius ``|position - centre|``
     is clipped to ``radius_range``, the range goals are drawn from. Broadcasts.
-    This is what a hindsight buffer relabels with: the circle the robot was on.
+    The Gymnasium goal face reports it as the achieved goal.
     """
     centre = goal[..., 1:3]
     radius = (position - centre).norm(dim=-1, keepdim=True).clamp(*radius_range)
     return torch.cat([radius, centre.expand(*radius.shape[:-1], 2)], dim=-1)
+
+
+def turning_circle(
+    position: torch.Tensor, velocity: torch.Tensor, goal: torch.Tensor, goals: CircleGoals
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The circle the robot is driving at a state, and whether training could command it.
+
+    ``position`` ``[..., 2]`` and ``velocity`` ``[..., 3]`` (vx, vy, yaw rate) of the
+    state. Moving at ``(vx, vy)`` and turning at ``omega``, the robot is on the circle
+    of centre ``position + (-vy, vx) / omega`` and radius ``|v| / |omega|``, moving
+    along it: relabelled with its own circle, a step is paid the full reward of every
+    circle reward (distance 0, moving tangentially). Returns ``[..., 3]`` goals
+    ``[radius, cx, cy]`` and a ``[...]`` bool: whether ``goals`` could command the
+    circle (:meth:`CircleGoals.commandable`). Where it could not (driving straight,
+    turning on the spot, a circle crossing the arena's edge or near a held-out one)
+    the row is ``goal``'s, the commanded circle.
+    """
+    omega = velocity[..., 2]
+    turning = omega != 0
+    inverse = 1.0 / omega.where(turning, torch.ones_like(omega))
+    left = torch.stack([-velocity[..., 1], velocity[..., 0]], dim=-1)
+    centre = position + inverse.unsqueeze(-1) * left
+    radius = velocity[..., :2].norm(dim=-1) * inverse.abs()
+    circle = torch.cat([radius.unsqueeze(-1), centre], dim=-1)
+    valid = turning & goals.commandable(circle)
+    return circle.where(valid.unsqueeze(-1), goal.expand_as(circle)), valid
 
 
 # ---------------------------------------------------------------- the goal group
@@ -96,6 +151,9 @@ class GoalConfig:
     """Drawn circles stay this far inside the arena's edge (m)."""
     in_observation: bool = False
     held_out: list[Any] = field(default_factory=list)
+    held_out_margin: float | None = None
+    """No drawn or relabelled goal lies within this of a held-out circle in each of R,
+    cx and cy (m); ``null``: none kept out."""
     """Circles ``[R, cx, cy]`` evaluated once each at the end of training (lists of
     numbers: OmegaConf's nested ``float`` lists refuse an integer)."""
 
@@ -111,6 +169,8 @@ def _check_goal(goal: DictConfig) -> None:
         goal.radius_min,
     )
     require(goal.margin >= 0, "goal.margin", ">= 0", goal.margin)
+    if goal.get("held_out_margin") is not None:
+        require(goal.held_out_margin >= 0, "goal.held_out_margin", ">= 0", goal.held_out_margin)
     for i, circle in enumerate(goal.held_out):
         numbers = isinstance(circle, Sequence) and all(
             isinstance(v, int | float) and not isinstance(v, bool) for v in circle
@@ -165,4 +225,6 @@ def make_goals(goal: DictConfig | None, radius: float, arena_half_width: float) 
         random=goal.kind == "random",
         radius_range=(float(goal.radius_min), float(goal.radius_max)),
         reach=float(reach),
+        excluded=tuple(tuple(float(v) for v in circle) for circle in goal.held_out),
+        margin=float(goal.get("held_out_margin") or 0.0),
     )

@@ -167,6 +167,26 @@ class SoftTangentialReward(CircleReward):
 
 
 @dataclass(frozen=True)
+class SmoothTangentialReward(SoftTangentialReward):
+    """The soft tangential reward scaled by ``max(0, 1 - turn_cost * omega**2)``.
+
+    ``omega`` is the yaw rate reached (rad/s, the velocity's third component). A
+    policy that holds the ring by weaving between large left and right turns loses
+    a share of the reward on every turn, in proportion to what the state pays; the
+    turn the circle itself needs (``v / R``, 0.1 rad/s by default) costs
+    ``turn_cost / 100`` of it.
+    """
+
+    turn_cost: float = 0.5
+
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
+        soft = super().__call__(position, velocity, goal)
+        return soft * (1.0 - self.turn_cost * velocity[..., 2] ** 2).clip(min=0.0)
+
+
+@dataclass(frozen=True)
 class SparseBandReward(CircleReward):
     """1 within ``band`` metres of the circle, else 0 (the report's Sec. 4 sparse case)."""
 
@@ -226,6 +246,16 @@ class SoftTangentialRewardConfig(RewardConfig):
 
 
 @dataclass
+class SmoothTangentialRewardConfig(RewardConfig):
+    """``tangential_soft`` times ``max(0, 1 - turn_cost * omega**2)``: pays for holding
+    the ring with small turns."""
+
+    kind: str = "tangential_smooth"
+    cap: float = 10.0
+    turn_cost: float = 0.5
+
+
+@dataclass
 class SparseBandRewardConfig(RewardConfig):
     """1 within ``band`` metres of the circle, else 0."""
 
@@ -240,6 +270,11 @@ def _check_cap(reward: DictConfig) -> None:
 def _check_inverse(reward: DictConfig) -> None:
     _check_cap(reward)
     require(reward.floor >= 0, "reward.floor", ">= 0", reward.floor)
+
+
+def _check_smooth(reward: DictConfig) -> None:
+    _check_cap(reward)
+    require(reward.turn_cost >= 0, "reward.turn_cost", ">= 0", reward.turn_cost)
 
 
 def _check_sparse_band(reward: DictConfig) -> None:
@@ -263,6 +298,13 @@ REWARDS = OptionGroup(
             SoftTangentialRewardConfig,
             lambda c, radius: SoftTangentialReward(radius=radius, cap=c.cap),
             _check_cap,
+        ),
+        "tangential_smooth": Option(
+            SmoothTangentialRewardConfig,
+            lambda c, radius: SmoothTangentialReward(
+                radius=radius, cap=c.cap, turn_cost=c.turn_cost
+            ),
+            _check_smooth,
         ),
         "sparse_band": Option(
             SparseBandRewardConfig,

@@ -31,9 +31,9 @@ from circle_agent.tasks.turtlebot.env import MultiRobotEnv
 from circle_agent.tasks.turtlebot.goals import (
     GOAL_KEY,
     CircleGoals,
-    circle_achieved_goal,
     held_out_goals,
     make_goals,
+    turning_circle,
 )
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
@@ -338,15 +338,14 @@ class TurtleBotTask(Task):
         )
 
     def goal_functions(self) -> GoalFunctions | None:
-        """With the goal in the observation (``goal.in_observation``): the circle through
-        the position reached (radius clipped to the drawn range), the training reward and
-        the policy observation, all about a given goal."""
+        """With the goal in the observation (``goal.in_observation``): the circle the
+        robot was driving at a state (:func:`~.goals.turning_circle`, valid where
+        training could command it), the training reward and the policy observation,
+        all about a given goal."""
         if not self.observation.goal_conditioned:
             return None
         return GoalFunctions(
-            achieved_goal=functools.partial(
-                circle_achieved_goal, radius_range=self.goals.radius_range
-            ),
+            achieved_goal=functools.partial(turning_circle, goals=self.goals),
             reward=self.reward,
             observe=self.observation,
             goal_key=GOAL_KEY,
@@ -354,12 +353,18 @@ class TurtleBotTask(Task):
         )
 
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str]:
-        """The reward along the x axis while driving along the circle (``+y``)."""
+        """The reward along the x axis while driving along the circle (``+y``, turning at
+        the circle's own yaw rate ``v / R``)."""
         env = self.env_cfg
         distance = torch.linspace(0.0, env.arena_half_width, 1001, dtype=torch.float64)
         position = torch.stack([distance, torch.zeros_like(distance)], dim=-1)
         velocity = torch.stack(
-            [torch.zeros_like(distance), torch.full_like(distance, env.linear_speed)], dim=-1
+            [
+                torch.zeros_like(distance),
+                torch.full_like(distance, env.linear_speed),
+                torch.full_like(distance, env.linear_speed / env.radius),
+            ],
+            dim=-1,
         )
         title = f"reward={self.reward_cfg.kind} " + ", ".join(
             f"{k}={v}" for k, v in self.reward_cfg.items() if k != "kind"
