@@ -385,3 +385,108 @@ def test_held_out_circles_are_never_drawn_nor_relabelled():
         counts[margin] = near(batch["goal"][batch["relabelled"]]), near(drawn)
     assert min(counts["null"]) > 20, counts
     assert counts["1.0"] == (0, 0), counts
+
+
+def test_circle_achieved_goal_keeps_the_centre_and_clips_the_radius():
+    goal = torch.tensor([[3.0, 1.0, -1.0]] * 3)
+    position = torch.tensor([[1.0, -0.5], [3.0, -1.0], [10.0, -1.0]])
+    achieved = circle_achieved_goal(position, goal)
+    assert torch.allclose(achieved[:, 0], torch.tensor([1.0, 2.0, 5.0]))
+    assert torch.equal(achieved[:, 1:], goal[:, 1:])
+
+
+def test_bad_input_names_what_is_wrong():
+    robots = Robots(LENGTHS, total_steps=20)
+    buffer = filled_buffer(robots, 16, her_ratio=0.5)
+    with pytest.raises(KeyError, match="'goal'"):
+        buffer.extend(robots.batch(0, 10).exclude("goal"))
+    with pytest.raises(ValueError, match="num_robots=3"):
+        buffer.extend(robots.batch(0, 10)[:2])
+    with pytest.raises(ValueError, match="exceed"):
+        buffer.extend(robots.batch(0, 20))
+    with pytest.raises(ValueError, match="strategy"):
+        HindsightReplayBuffer(
+            30,
+            3,
+            reward_fn=band_reward,
+            observe=goal_frame,
+            achieved_goal=about_centre,
+            strategy="later",
+        )
+    with pytest.raises(ValueError, match="capacity"):
+        HindsightReplayBuffer(
+            31, 3, reward_fn=band_reward, observe=goal_frame, achieved_goal=about_centre
+        )
+
+
+def torchrl_goals_from_another(strategy: str, capacity: int, rows) -> tuple[float, float]:
+    """torchrl's ``HERReplayBuffer`` (her_ratio 1) fed ``rows(batch)`` of four ``[2, 25]`` batches.
+
+    Each achieved goal names its robot, episode and step. Returns the shares
+    of relabelled goals from another robot, and from another episode of the
+    same robot.
+    """
+    buffer = HERReplayBuffer(
+        lambda td: torch.zeros(td.shape[0], 1),
+        her_ratio=1.0,
+        strategy=strategy,
+        goal_key="goal",
+        achieved_goal_key="achieved",
+        storage=LazyTensorStorage(capacity),
+    )
+    robots = Robots([7, 11], total_steps=100)
+    for first in range(0, 100, 25):
+        batch = robots.batch(first, 25)
+        batch["achieved"] = torch.stack(
+            [batch["robot"], batch["episode"], batch["tau"]], -1
+        ).float()
+        buffer.extend(rows(batch))
+    sample = buffer.sample(4000)
+    goal = sample["goal"]
+    other_robot = goal[:, 0] != sample["robot"]
+    other_episode = ~other_robot & (goal[:, 1] != sample["episode"])
+    return other_robot.float().mean().item(), other_episode.float().mean().item()
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_torchrl_her_on_interleaved_robots_takes_goals_from_other_robots(strategy):
+    # Collector batches [2, 25] flattened robot-major, as the project's replay buffer stores them.
+    torch.manual_seed(7)
+    other_robot, _ = torchrl_goals_from_another(strategy, 1000, lambda batch: batch.reshape(-1))
+    assert other_robot > 0.05
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_torchrl_her_per_robot_crosses_episodes_after_wrapping(strategy):
+    # One buffer for robot 1 alone (episodes of 11 steps), 100 steps written
+    # into 32 slots: only future stays within the episode.
+    torch.manual_seed(8)
+    other_robot, other_episode = torchrl_goals_from_another(strategy, 32, lambda batch: batch[1])
+    assert other_robot == 0.0
+    if strategy == "future":
+        assert other_episode == 0.0
+    else:
+        assert other_episode > 0.1
+
+
+def test_a_her_run_resumes_with_its_buffer_whole(tmp_path):
+    """``checkpoint.replay_buffer=true`` with HER: the resumed run starts from the same
+    per-robot rings (every step of every robot), not an empty buffer."""
+    from circle_agent.run.trainer import Trainer, train
+    from tests.conftest import TINY_RUN, compose_config
+
+    overrides = [*TINY_RUN, "experiment=goal_her", "checkpoint.replay_buffer=true",
+                 "logger=none", "collector=sync"]
+    first = train(compose_config(overrides), tmp_path)
+    robots = 16  # TINY_RUN's env.num_robots
+    extended = compose_config([*overrides, "collector.total_frames=960"])
+    resumed = Trainer(extended, tmp_path, "her", resume=True)
+    try:
+        assert resumed.state.progress.frames == first["frames"] == 640
+        assert resumed.buffer.stored_steps == 640 // robots
+        assert len(resumed.buffer) == 640
+        batch = resumed.buffer.sample(64)
+        assert batch["observation"].shape == (64, resumed.task.observation_size)
+    finally:
+        resumed.collector.shutdown()
+        resumed.hooks.close()  # the evaluator, the bar

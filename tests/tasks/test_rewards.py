@@ -8,6 +8,7 @@ import torch
 
 from circle_agent.tasks.turtlebot.rewards import (
     InverseErrorReward,
+    SmoothTangentialReward,
     SoftTangentialReward,
     SparseBandReward,
     TangentialReward,
@@ -63,8 +64,10 @@ def test_numpy_and_torch_batches_agree():
         InverseErrorReward(radius=3.0, cap=2.0, floor=0.3),
         SparseBandReward(radius=3.0, band=0.25),
         SoftTangentialReward(radius=3.0, cap=10.0),
+        SmoothTangentialReward(radius=3.0, cap=10.0, turn_cost=0.5),
     ],
-    ids=["tangential", "inverse_cap2_floor", "sparse_band", "tangential_soft"],
+    ids=["tangential", "inverse_cap2_floor", "sparse_band", "tangential_soft",
+         "tangential_smooth"],
 )
 @pytest.mark.parametrize("with_goal", [False, True])
 def test_state_reward_in_numpy_is_the_torch_reward_bit_for_bit(reward, with_goal):
@@ -141,3 +144,22 @@ def test_soft_tangential_orders_states_the_capped_one_ties():
     assert float(soft(np.array([3.0, 0.0]), np.array([0.3, 0.0, 0.0]))) == pytest.approx(0.0)
     with pytest.raises(ValueError, match="SoftTangentialReward needs the velocity"):
         soft(np.array([3.0, 0.0]))
+
+
+@pytest.mark.parametrize(
+    ("r", "omega", "expected"),
+    [
+        (3.0, 0.1, 10.0 * (1 - 0.5 * 0.01)),  # the circle's own turn: 0.5% off the cap
+        (3.0, 0.0, 10.0),
+        (3.0, 0.7, 10.0 * (1 - 0.5 * 0.49)),  # weaving: a quarter of the reward gone
+        (3.0, -1.0, 5.0),
+        (3.1, 0.1, 5.0 * (1 - 0.5 * 0.01)),  # 1 / (0.1 + 0.1)
+        (2.0, 0.4, (1 / 1.1) * (1 - 0.5 * 0.16)),
+    ],
+)
+def test_tangential_smooth_pays_less_for_every_turn(r, omega, expected):
+    reward = SmoothTangentialReward(radius=3.0, cap=10.0, turn_cost=0.5)
+    velocity = np.array([0.0, 0.3, omega])  # tangential at (r, 0)
+    assert float(reward(np.array([r, 0.0]), velocity)) == pytest.approx(expected, rel=1e-6)
+    strong = SmoothTangentialReward(radius=3.0, cap=10.0, turn_cost=2.0)
+    assert float(strong(np.array([3.0, 0.0]), np.array([0.0, 0.3, 0.8]))) == 0.0  # clipped at 0
