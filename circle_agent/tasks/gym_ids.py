@@ -19,6 +19,7 @@ from typing import Any
 
 GYM_IDS = {
     "circle_agent/TurtleBotCircle-v0": "circle_agent.tasks.turtlebot.gym_env:TurtleBotCircleEnv",
+    "circle_agent/TurtleBotGoal-v0": "circle_agent.tasks.turtlebot.gym_goal_env:TurtleBotGoalEnv",
 }
 
 

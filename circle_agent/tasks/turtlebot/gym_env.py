@@ -83,7 +83,8 @@ class TurtleBotCircleEnv(gymnasium.Env):
         position, heading = (torch.from_numpy(state[key][0]) for key in ("position", "heading"))
         frame = self._observation(position, heading)
         seen = self._history.reset(frame) if reset else self._history.push(frame)
-        return seen.numpy().astype(np.float64), {"position": state["position"][0]}
+        info = {"position": state["position"][0], "velocity": state["velocity"][0]}
+        return seen.numpy().astype(np.float64), info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
