@@ -387,6 +387,49 @@ def test_held_out_circles_are_never_drawn_nor_relabelled():
     assert counts["1.0"] == (0, 0), counts
 
 
+@pytest.mark.parametrize("strategy", ["future", "random"])
+@pytest.mark.parametrize("capacity_steps", [64, 16], ids=["unwrapped", "wrapped"])
+def test_n_step_returns_are_formed_after_relabelling_within_the_episode(strategy, capacity_steps):
+    torch.manual_seed(14)
+    n, gamma = 4, 0.9
+    robots = Robots(LENGTHS, total_steps=50)
+    buffer = filled_buffer(robots, capacity_steps, her_ratio=0.5, strategy=strategy,
+                           n_steps=n, gamma=gamma)
+    batch = buffer.sample(3000)
+    robot, tau, goal = batch["robot"], batch["tau"], batch["goal"]
+    assert batch["relabelled"].any() and (~batch["relabelled"]).any()
+    # By hand: the steps of the same robot's episode from tau on, at most n, none beyond
+    # the newest step written (49).
+    last_of_episode = (robots.episode[robot] == batch["episode"].unsqueeze(-1)).long()
+    last_of_episode = (last_of_episode * torch.arange(50)).max(-1).values
+    length = torch.minimum(last_of_episode - tau + 1, torch.tensor(n))
+    assert torch.equal(batch["steps_to_next_obs"].squeeze(-1), length)
+    assert (length < n).any() and (length == n).any()
+    expected = torch.zeros(len(tau))
+    for k in range(n):
+        at = (tau + k).clamp(max=49)
+        paid = band_reward(robots.next_position[robot, at], None, goal)
+        expected += (k < length) * gamma**k * paid
+    torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected)
+    end = tau + length - 1
+    final = goal_frame(robots.next_position[robot, end], robots.next_heading[robot, end], goal)
+    torch.testing.assert_close(batch["next", "observation"], final)
+    done = robots.step[robot, end] == torch.tensor(LENGTHS)[robot] - 1
+    assert torch.equal(batch["next", "done"].squeeze(-1), done)
+    # The first observation stays that of the sampled step, about its goal.
+    start = goal_frame(robots.position[robot, tau], robots.heading[robot, tau], goal)
+    torch.testing.assert_close(batch["observation"], start)
+
+
+def test_a_her_run_with_five_step_returns_trains(tmp_path):
+    from circle_agent.run.trainer import train
+    from tests.conftest import TINY_RUN, compose_config
+
+    summary = train(compose_config([*TINY_RUN, "experiment=goal_her", "loss.n_steps=5",
+                                    "logger=none", "collector=sync"]), tmp_path)
+    assert summary["frames"] == 640 and summary["updates"] > 0
+
+
 def test_circle_achieved_goal_keeps_the_centre_and_clips_the_radius():
     goal = torch.tensor([[3.0, 1.0, -1.0]] * 3)
     position = torch.tensor([[1.0, -0.5], [3.0, -1.0], [10.0, -1.0]])

@@ -65,6 +65,7 @@ from torchrl.data import (
 
 from circle_agent.dqn.her_episodes import RobotEpisodes, goal_steps
 from circle_agent.dqn.keys import TRANSITION_KEYS
+from circle_agent.dqn.n_step import STEPS_KEY
 
 RELABELLED_KEY = "relabelled"
 """Set in each sampled row whose goal, reward and observations were relabelled."""
@@ -104,6 +105,13 @@ class HindsightReplayBuffer:
             transitions keep the episode's goal and the raw state (``position``
             and ``heading`` at the root and under ``"next"``).
         extra_keys: more keys to store and hand back (bookkeeping, diagnostics).
+        n_steps, gamma: with ``n_steps`` > 1 a sampled row's transition becomes an
+            n-step one after relabelling: the rewards of its goal (relabelled or
+            stored) summed over the next ``n_steps`` steps of the same robot's episode
+            (fewer where the episode ends, or its newest step is reached), discounted
+            by ``gamma``, with the observation, ``done`` and ``terminated`` of the
+            window's last step and ``steps_to_next_obs`` its length, as the loss reads
+            torchrl's ``MultiStepTransform`` transitions.
 
     Cost (CPU time, 32 robots, 100k transitions, her_ratio 0.8): a draw of 256
     rows about 2 ms, of 8192 rows about 11 ms; torchrl's plain buffer on the
@@ -130,6 +138,8 @@ class HindsightReplayBuffer:
         heading_key: str = "heading",
         motion_key: str = "heading",
         extra_keys: tuple[NestedKey, ...] = (),
+        n_steps: int = 1,
+        gamma: float = 0.99,
     ) -> None:
         if num_robots < 1 or capacity < num_robots or capacity % num_robots:
             raise ValueError(
@@ -146,6 +156,9 @@ class HindsightReplayBuffer:
         self.reward_fn, self.observe, self.achieved_goal = reward_fn, observe, achieved_goal
         self.goal_key, self.position_key, self.heading_key = goal_key, position_key, heading_key
         self.motion_key = motion_key
+        if n_steps < 1:
+            raise ValueError(f"n_steps: {n_steps} is not >= 1")
+        self.n_steps, self.gamma = int(n_steps), float(gamma)
         state = {position_key, heading_key}
         next_state = {("next", key) for key in (position_key, heading_key, motion_key)}
         self.keys = tuple(
@@ -227,7 +240,41 @@ class HindsightReplayBuffer:
         batch.set(SOURCE_KEY, source)
         if len(rows):
             self._relabel(batch, rows, sources)
+        if self.n_steps > 1:
+            self._n_step_returns(batch)
         return batch
+
+    def _n_step_returns(self, batch: TensorDictBase) -> None:
+        """Make each row of ``batch`` the n-step transition of its goal (in place)."""
+        slots = batch["index"]
+        robots, n = self.num_robots, self.n_steps
+        robot = slots % robots
+        step, _, end = self._episodes.locate(robot, slots // robots)
+        length = (end - step + 1).clamp(max=n)  # >= 1: end is at or after the step
+        offset = torch.arange(n)
+        last = (step + length - 1).unsqueeze(-1)
+        window = self._episodes.row(torch.minimum(step.unsqueeze(-1) + offset, last))
+        keys = [("next", key) for key in (self.position_key, self.heading_key, self.motion_key)]
+        keys += [("next", "done"), ("next", "terminated")]
+        steps = self._buffer.storage[(window * robots + robot.unsqueeze(-1)).reshape(-1)]
+        steps = steps.select(*keys).reshape(len(slots), n)
+        goal = batch.get(self.goal_key).unsqueeze(1).expand(-1, n, -1)
+        nxt = steps["next"]
+        reward = self.reward_fn(nxt[self.position_key], nxt[self.motion_key], goal)
+        reward = reward.reshape(len(slots), n)
+        inside = offset < length.unsqueeze(-1)
+        discount = self.gamma ** offset.to(reward.dtype)
+        stored = batch.get(("next", "reward"))
+        total = (reward * discount * inside).sum(-1)
+        batch.set(("next", "reward"), total.reshape(stored.shape).to(stored.dtype))
+        final = nxt[torch.arange(len(slots)), length - 1]
+        observation = self.observe(final[self.position_key], final[self.heading_key],
+                                   batch.get(self.goal_key))
+        stored = batch.get(("next", "observation"))
+        batch.set(("next", "observation"), observation.reshape(stored.shape).to(stored.dtype))
+        for key in ("done", "terminated"):
+            batch.set(("next", key), final[key].reshape(batch.get(("next", key)).shape))
+        batch.set(STEPS_KEY, length.reshape(-1, 1))
 
     def state_dict(self) -> dict[str, Any]:
         """The stored transitions and the robots' episodes."""

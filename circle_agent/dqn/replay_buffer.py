@@ -160,17 +160,21 @@ def _buffer(rb_cfg: DictConfig, sampler: Sampler | None = None) -> TensorDictRep
     )
 
 
-def _uniform(rb_cfg: DictConfig, num_envs: int, goals: Any) -> TensorDictReplayBuffer:
+def _uniform(
+    rb_cfg: DictConfig, num_envs: int, goals: Any, returns: tuple[int, float]
+) -> TensorDictReplayBuffer:
     return _buffer(rb_cfg)
 
 
-def _prioritized(rb_cfg: DictConfig, num_envs: int, goals: Any) -> TensorDictReplayBuffer:
+def _prioritized(
+    rb_cfg: DictConfig, num_envs: int, goals: Any, returns: tuple[int, float]
+) -> TensorDictReplayBuffer:
     from circle_agent.dqn.prioritized_sampler import ProportionalPrioritizedSampler
 
     return _buffer(rb_cfg, ProportionalPrioritizedSampler(rb_cfg.size, rb_cfg.alpha, rb_cfg.beta))
 
 
-def _hindsight(rb_cfg: DictConfig, num_envs: int, goals: Any) -> Any:
+def _hindsight(rb_cfg: DictConfig, num_envs: int, goals: Any, returns: tuple[int, float]) -> Any:
     from circle_agent.dqn.her import HindsightReplayBuffer
 
     if goals is None:
@@ -189,6 +193,8 @@ def _hindsight(rb_cfg: DictConfig, num_envs: int, goals: Any) -> Any:
         strategy=rb_cfg.strategy.name,
         goal_key=goals.goal_key,
         motion_key=goals.motion_key,
+        n_steps=returns[0],
+        gamma=returns[1],
     )
 
 
@@ -203,9 +209,16 @@ REPLAY_BUFFERS = OptionGroup(
 )
 
 
-def make_replay_buffer(rb_cfg: DictConfig, num_envs: int = 1, goals: Any = None) -> Any:
+def make_replay_buffer(
+    rb_cfg: DictConfig,
+    num_envs: int = 1,
+    goals: Any = None,
+    returns: tuple[int, float] = (1, 0.99),
+) -> Any:
     """The ``replay_buffer`` group's buffer. ``num_envs``: the first dimension of the
     collector's batches; ``goals``: a goal-conditioned task's functions (the
     ``achieved_goal``, ``reward``, ``observe``, ``goal_key`` and ``motion_key`` of
-    ``Task.goal_functions()``), which ``replay_buffer=her`` needs."""
-    return REPLAY_BUFFERS.build(rb_cfg, num_envs, goals)
+    ``Task.goal_functions()``), which ``replay_buffer=her`` needs; ``returns``:
+    ``(loss.n_steps, loss.gamma)``, with which the hindsight buffer forms n-step
+    transitions after relabelling (the other buffers store what they are given)."""
+    return REPLAY_BUFFERS.build(rb_cfg, num_envs, goals, returns)

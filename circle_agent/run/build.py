@@ -60,7 +60,8 @@ def build_replay_buffer(cfg: DictConfig, task: Task):
     its goal functions; the hindsight buffer keeps each robot's steps in order)."""
     col = cfg.collector
     rows = task.num_envs * (col.num_workers if col.kind in STACKED_WORKERS else 1)
-    return make_replay_buffer(cfg.replay_buffer, rows, task.goal_functions())
+    returns = (cfg.loss.n_steps, cfg.loss.gamma)
+    return make_replay_buffer(cfg.replay_buffer, rows, task.goal_functions(), returns)
 
 
 def build_n_step(cfg: DictConfig) -> NStepTransitions | None:
@@ -68,10 +69,10 @@ def build_n_step(cfg: DictConfig) -> NStepTransitions | None:
 
     It follows each robot's steps from batch to batch: every collector keeps the same
     robots in the same rows (``STACKED_WORKERS``; ``async`` has one worker). The hindsight
-    buffer relabels one-step transitions and takes none.
+    buffer stores one-step transitions and forms n-step ones after relabelling, so it
+    takes none.
     """
     n_steps = cfg.loss.n_steps
-    if n_steps == 1:
+    if n_steps == 1 or cfg.replay_buffer.kind == "her":
         return None
-    require(cfg.replay_buffer.kind != "her", "loss.n_steps", "1 with replay_buffer=her", n_steps)
     return NStepTransitions(n_steps, cfg.loss.gamma)

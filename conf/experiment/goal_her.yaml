@@ -3,13 +3,13 @@
 # (python -m circle_agent.study her, the dense_her arm; README "Goal-conditioned
 # circles: does hindsight replay help?"): the tangential reward about each commanded
 # circle, the lowest radius errors of the HER arms. Within 200k frames, 8 of 10 seeds
-# circled at least 3 of the 4 held-out goals.
+# circled at least 3 of the 4 held-out goals, with the earlier relabelling (docs/results.md).
 defaults:
   - override /goal: random
   - override /reward: tangential
   - override /replay_buffer: her
 
 loss:
-  n_steps: 1      # hindsight replay relabels one-step transitions (the HER study's arms)
+  n_steps: 1      # the HER study's arms (dense_her_n_step_5: the buffer's 5-step returns)
 collector:
   total_frames: 200000

@@ -6,7 +6,8 @@
 # observation asks whether HER still helps, or costs, where its relabelling has little to
 # do. The arms name their groups, not the presets: dense_her is experiment=goal_her, dense
 # is experiment=goal_dense. Budget: 200k frames, the one measured (README). One-step returns
-# in every arm: hindsight replay relabels one-step transitions, so n-step would confound it.
+# in every arm but dense_her_n_step_5: the default learner's 5-step returns, which the
+# hindsight buffer forms after relabelling, from the relabelled goal's rewards.
 seeds: 10
 reference: sparse_her
 overrides: [collector.total_frames=200000, loss.n_steps=1]
@@ -15,5 +16,6 @@ arms:
   sparse: [goal=random, reward=sparse_band, replay_buffer=uniform]
   dense_her: [goal=random, reward=tangential, replay_buffer=her]
   dense: [goal=random, reward=tangential, replay_buffer=uniform]
+  dense_her_n_step_5: [goal=random, reward=tangential, replay_buffer=her, loss.n_steps=5]
   fixed_her: [goal.in_observation=true, replay_buffer=her, reward=sparse_band]
   fixed: [goal.in_observation=true, reward=sparse_band]

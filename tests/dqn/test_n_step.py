@@ -7,7 +7,6 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from circle_agent.common.options import ConfigError
 from circle_agent.dqn.n_step import STEPS_KEY, NStepTransitions
 from circle_agent.dqn.replay_buffer import TRANSITION_KEYS, make_replay_buffer, store
 from circle_agent.run.build import build_n_step
@@ -85,8 +84,9 @@ def test_a_run_stores_n_step_transitions():
 def test_one_step_builds_nothing_and_bad_settings_name_their_key():
     assert build_n_step(compose_config(["loss.n_steps=1"])) is None
     assert build_n_step(compose_config([])) is not None  # the default: 5-step returns
-    with pytest.raises(ConfigError, match=r"loss\.n_steps"):
-        build_n_step(compose_config(["loss.n_steps=3", "replay_buffer=her", "goal=random"]))
+    # The hindsight buffer forms its n-step transitions itself, after relabelling.
+    her = compose_config(["loss.n_steps=3", "replay_buffer=her", "goal=random"])
+    assert build_n_step(her) is None
     # Multi-worker batches stack their workers' batches in worker order: rows stay robots.
     for collector in ("collector=multi", "collector=ray"):
         assert build_n_step(compose_config(["loss.n_steps=3", collector])) is not None
