@@ -269,8 +269,24 @@ def error_reason(error: BaseException) -> str:
     return lines[0] if lines else type(error).__name__
 
 
+NEWEST_RUN = "latest"
+"""``checkpoint=latest``: the newest run under ``outputs/`` (its ``best.pt``)."""
+RUNS_ROOT = Path("outputs")
+
+
+def newest_run(root: Path = RUNS_ROOT) -> Path:
+    """The run dir under ``root`` whose ``checkpoints/latest.pt`` was written last."""
+    newest = sorted(root.glob(f"**/{CHECKPOINT_DIR}/{LATEST}"), key=lambda p: p.stat().st_mtime)
+    if not newest:
+        raise CheckpointLoadError(f"checkpoint=latest: no run with a checkpoint under {root}/")
+    return newest[-1].parent.parent
+
+
 def resolve_checkpoint(path: str | Path) -> Path:
-    """A checkpoint file from a file path or a run dir (its ``best.pt``)."""
+    """A checkpoint file from a file path, a run dir (its ``best.pt``) or ``latest`` (the
+    newest run under ``outputs/``, its ``best.pt``)."""
+    if str(path) == NEWEST_RUN and not Path(path).exists():
+        path = newest_run()
     path = Path(path).expanduser()
     if path.is_dir():
         for candidate in (path / CHECKPOINT_DIR / BEST, path / BEST):

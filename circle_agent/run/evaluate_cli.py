@@ -4,7 +4,8 @@
     python -m circle_agent.evaluate checkpoint=RUN_DIR goal.radius=2 goal.center=[1,-1]
     python -m circle_agent.evaluate policy=oracle [out=DIR] [env.radius=2 ...]
 
-``PATH`` is a checkpoint file or a run dir (its ``checkpoints/best.pt``).
+``PATH`` is a checkpoint file, a run dir (its ``checkpoints/best.pt``) or ``latest``
+(the newest run under ``outputs/``, its ``checkpoints/best.pt``).
 Overrides use the config's dotted keys: ``goal.radius`` and ``goal.center``
 command the circle the rollout drives and is measured about,
 ``eval.goal_switch='{step: 1000, radius: 1.5, center: [0, 0]}'`` switches to
@@ -117,7 +118,8 @@ _PARSER.add_argument(
     "overrides",
     nargs="*",
     metavar="key=value",
-    help="checkpoint=PATH (a checkpoint file or a run dir: its checkpoints/best.pt), "
+    help="checkpoint=PATH (a checkpoint file, a run dir: its checkpoints/best.pt, or latest: "
+    "the newest run under outputs/), "
     "or policy=oracle [out=DIR] (the task's hand-written controller on the config composed "
     "from conf/), then any config key of the run, e.g. eval.steps=5000",
 )

@@ -74,3 +74,35 @@ def test_best_stays_the_best_evaluations_weights_when_latest_moves_on(tmp_path):
     weight = next(load_policy(best)[0].parameters())
     assert torch.equal(weight + 1.0, next(agent.q_network.parameters()))
     assert not list((tmp_path / CHECKPOINT_DIR).glob(".*.tmp"))
+
+
+def test_checkpoint_latest_is_the_newest_runs_best(tmp_path, monkeypatch):
+    import os
+
+    from circle_agent.run.checkpoint import LATEST, resolve_checkpoint
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(CheckpointLoadError, match="checkpoint=latest: no run"):
+        resolve_checkpoint("latest")
+    for age, name in ((100, "2026-12-20/09-00-00"), (10, "2026-12-19/23-00-00"),
+                      (50, "multirun/2026-12-20/10-00-00/3")):
+        folder = tmp_path / "outputs" / name / CHECKPOINT_DIR
+        folder.mkdir(parents=True)
+        for file in (BEST, LATEST):
+            (folder / file).write_bytes(b"x")
+            os.utime(folder / file, (1e9 - age, 1e9 - age))
+    newest = tmp_path / "outputs" / "2026-12-19/23-00-00" / CHECKPOINT_DIR / BEST
+    assert resolve_checkpoint("latest").resolve() == newest.resolve()
+
+
+def test_every_console_script_names_a_main():
+    import importlib
+    import tomllib
+
+    from tests.conftest import REPO_ROOT
+
+    scripts = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert {"circle-agent-report", "circle-agent-study"} <= set(scripts)
+    for target in scripts.values():
+        module, function = target.split(":")
+        assert callable(getattr(importlib.import_module(module), function)), target
