@@ -527,10 +527,11 @@ def test_a_failing_job_does_not_stop_the_study(tmp_path):
 # ------------------------------------------------------------------ held-out goals
 
 
-def _goal_row(arm: str, seed: int, circled: list[bool], error: float) -> dict:
+def _goal_row(arm: str, seed: int, circled: list[bool], error: float,
+              outside: tuple[str, ...] = ()) -> dict:
     from circle_agent.study.results import _held_out_columns
 
-    names = ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2"]
+    names = ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2", *outside]
     won = dict(zip(names, circled, strict=True))
     held_out = {name: {"circling": won[name], "radius_error": error} for name in names}
     return {
@@ -565,6 +566,37 @@ def test_held_out_goals_are_counted_per_goal_and_per_seed(tmp_path):
     assert held_out["radius_error"]["iqm"] == pytest.approx(0.25)  # the middle two seeds
 
 
+def test_goals_outside_the_training_range_are_reported_apart(tmp_path):
+    from circle_agent.study.markdown import held_out_table
+    from circle_agent.study.results import summarise
+
+    outside = ("outside_R5.5_c0_0",)
+    rows = [
+        _goal_row("a", 0, [True, True, True, False, True], 0.1, outside),
+        _goal_row("a", 1, [True, True, False, False, True], 0.1, outside),
+    ]
+    # Circling the extrapolation goal does not count towards the interpolation ones.
+    assert [row["held_out_circling"] for row in rows] == [3, 2]
+    study = spec.Study("s", tmp_path / "s.yaml", (spec.Arm("a", (), 2),), "a")
+    held_out = summarise(study, tmp_path, rows, {}, reps=200)["arms"]["a"]["held_out"]
+    assert held_out["inside"] == 4 and held_out["all_but_one"]["successes"] == 1
+    assert held_out["goals"]["outside_R5.5_c0_0"]["successes"] == 2
+    header = held_out_table(summarise(study, tmp_path, rows, {}, reps=200)).splitlines()[0]
+    assert "circles `outside_R5.5_c0_0`" in header and "circles 3+ of 4 inside" in header
+
+
+def test_held_out_goals_outside_the_training_draws_are_named_so():
+    from tests.conftest import compose_config, task_for
+
+    names = list(task_for(compose_config(["experiment=goal_her"])).held_out_evaluators())
+    assert names == ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2",
+                     "outside_R5.5_c0_0", "outside_R0.75_c3_3"]
+    fixed = compose_config(
+        ["goal.in_observation=true", "goal.held_out=[[3.0,0.0,0.0],[2.0,0.0,0.0]]"]
+    )
+    assert list(task_for(fixed).held_out_evaluators()) == ["R3_c0_0", "outside_R2_c0_0"]
+
+
 def test_arms_without_held_out_goals_have_no_held_out_summary(tmp_path):
     from circle_agent.study.results import _held_out_columns, summarise
 
@@ -585,6 +617,7 @@ def test_the_held_out_table_of_a_goal_study(tmp_path):
     assert cells[:2] == ["`her`", "3"]
     assert [cell.split()[0] for cell in cells[2:6]] == ["3/3", "2/3", "3/3", "0/3"]
     assert cells[6].startswith("2/3 ")  # 3 of 4 goals: seeds 0 and 1
+    assert "circles 3+ of 4 inside" in table[0]
     assert cells[7].startswith("0.100 [0.100, 0.100]")
 
 

@@ -2,7 +2,9 @@
 
 Frames, updates, episodes and the first success from the run's progress (in
 the task's words: ``first_circling_frames`` for the TurtleBot), the final and
-held-out evaluations, and this process's start-up, time split and memory.
+held-out evaluations (``held_out_circling`` counts the goals inside the training
+range, ``held_out_outside_circling`` those outside it), and this process's start-up,
+time split and memory.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Any
 
 from circle_agent.run.memory import peak_rss_mb, peak_rss_total_mb
 from circle_agent.run.progress import EvaluationHistory, PhaseTimes, Progress
+from circle_agent.tasks.base import OUTSIDE_PREFIX
 from circle_agent.tasks.evaluation import Evaluation
 
 SUMMARY_JSON = "summary.json"
@@ -47,7 +50,12 @@ def run_summary(
     summary["final_score"] = last.metrics.score if last else None
     if held_out:
         summary["held_out"] = held_out
-        summary[f"held_out_{word}"] = sum(bool(m.get(word)) for m in held_out.values())
+        outside = {name for name in held_out if name.startswith(OUTSIDE_PREFIX)}
+        summary[f"held_out_{word}"] = sum(
+            bool(m.get(word)) for name, m in held_out.items() if name not in outside
+        )
+        if outside:  # goals outside the training range, apart
+            summary[f"held_out_outside_{word}"] = sum(bool(held_out[n].get(word)) for n in outside)
     summary["startup_s"] = startup_s
     summary["time_split_s"] = {"startup": startup_s, **times.seconds}
     summary["process_to_first_batch_s"] = first_batch_s

@@ -24,9 +24,11 @@ Columns of ``results.csv``:
   (``reporting.study_tables.ORACLE_RADIUS_ERROR``);
 - ``budget_frames``, ``wall_s``, ``episodes``: the run's budget, its wall time
   and its episodes per robot at the end (the censoring values);
-- ``held_out_circling``: how many of the goals of ``goal.held_out`` the final
-  policy circles (empty without held-out goals); ``held_out_goals``: each goal
-  and whether it circles it (``R1.5_c0_0=1;R2.5_c2_-2=0;...``);
+- ``held_out_circling``: how many of the goals of ``goal.held_out`` inside the
+  training range the final policy circles (empty without held-out goals);
+  ``held_out_goals``: each goal and whether it circles it
+  (``R1.5_c0_0=1;R2.5_c2_-2=0;outside_R5.5_c0_0=0;...``, ``outside_``: a goal
+  outside the training range, extrapolation);
   ``held_out_radius_error``: the mean of the final policy's radius errors about
   the held-out circles (m);
 - ``config_digest``: a hash of the config the job ran with (its
@@ -62,6 +64,7 @@ from circle_agent.study.jobs import (
     stops_at_success,
 )
 from circle_agent.study.spec import Study, StudyError
+from circle_agent.tasks.base import OUTSIDE_PREFIX
 
 COLUMNS = [
     "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
@@ -186,10 +189,15 @@ def _held_out_columns(held_out: dict[str, dict[str, Any]] | None) -> dict[str, A
     circled = {name: bool(metrics["circling"]) for name, metrics in held_out.items()}
     errors = [float(metrics["radius_error"]) for metrics in held_out.values()]
     return {
-        "held_out_circling": sum(circled.values()),
+        "held_out_circling": sum(won for name, won in circled.items() if inside(name)),
         "held_out_goals": ";".join(f"{name}={int(won)}" for name, won in circled.items()),
         "held_out_radius_error": float(np.mean(errors)),
     }
+
+
+def inside(goal: str) -> bool:
+    """Whether a held-out goal's name is of a goal inside the training range (interpolation)."""
+    return not goal.startswith(OUTSIDE_PREFIX)
 
 
 def held_out_circled(row: dict[str, Any]) -> dict[str, bool]:
@@ -213,12 +221,17 @@ def _held_out_summary(rows: list[dict[str, Any]], reps: int) -> dict | None:
         estimate = statistics.success_rate(np.array(successes))
         return {**estimate.as_dict(), "successes": sum(successes)}
 
+    trained = [goal for goal in goals if inside(goal)]
     error = statistics.iqm_estimates(
         {"e": np.array([row["held_out_radius_error"] for row in rows], float)}, reps=reps
     )["e"]
     return {
         "goals": {goal: rate([seed[goal] for seed in circled]) for goal in goals},
-        "all_but_one": rate([sum(seed.values()) >= len(goals) - 1 for seed in circled]),
+        "all_but_one": rate([
+            sum(won for goal, won in seed.items() if inside(goal)) >= len(trained) - 1
+            for seed in circled
+        ]),
+        "inside": len(trained),
         "radius_error": {"iqm": error.value, "ci95": [error.low, error.high], "n": len(rows)},
     }
 

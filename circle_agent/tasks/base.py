@@ -57,6 +57,10 @@ class GoalFunctions:
     motion_key: str
 
 
+OUTSIDE_PREFIX = "outside_"
+"""Names of held-out goals outside the range training draws from start with it
+(extrapolation; the others are interpolation)."""
+
 ActionValues = Callable[[torch.Tensor], torch.Tensor]
 """A policy's action-value function on plain tensors: observation ``[size]`` -> ``[n_actions]``."""
 
@@ -134,8 +138,9 @@ class Task(ABC):
         return None
 
     def held_out_evaluators(self) -> dict[str, Evaluator]:
-        """Evaluators of goals held out of training, by name, run once at the end of a
-        run; none for a task without goals."""
+        """Evaluators of goals held out of training, by name (those outside the training
+        range prefixed ``OUTSIDE_PREFIX``), run once at the end of a run; none for a task
+        without goals."""
         return {}
 
     def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path | None:

@@ -17,4 +17,6 @@ held_out:                # evaluated once each at the end of a run (summary.json
   - [2.5, 2.0, -2.0]
   - [3.5, 0.0, 0.0]
   - [4.5, -2.0, 2.0]
+  - [5.5, 0.0, 0.0]      # outside the draws (extrapolation): wider than radius_max ...
+  - [0.75, 3.0, 3.0]     # ... and tighter than radius_min (omega 0.4 rad/s)
 held_out_margin: 0.25    # m: no drawn or relabelled circle within 0.25 m of one of them in R, cx and cy

@@ -1,7 +1,8 @@
 # Goal-conditioned circles with and without hindsight replay (python -m circle_agent.study her).
 # Training draws a circle per robot per episode (goal=random: R in [1, 5] m, centres inside
 # the arena); success is the final policy on the four held-out circles of goal.held_out
-# (results.csv: held_out_circling, 0-4, and held_out_goals), with the usual first circling
+# (results.csv: held_out_circling, 0-4 of the four inside the training range, and
+# held_out_goals, the two outside_ ones too), with the usual first circling
 # of the 3 m evaluation circle beside it. The fixed 3 m task with the goal in the
 # observation asks whether HER still helps, or costs, where its relabelling has little to
 # do. The arms name their groups, not the presets: dense_her is experiment=goal_her, dense

@@ -84,7 +84,7 @@ def test_held_out_goals_get_their_own_table(tmp_path):
     }
     (row,) = held_out_rows(summary)
     assert row["circles R1.5_c0_0"] == "8/10 [0.49, 0.94]"
-    assert row["circles 1+ of 2"] == "10/10 [0.72, 1.00]"
+    assert row["circles 1+ of 2 inside"] == "10/10 [0.72, 1.00]"
     assert row["held-out radius error (m)"] == "0.100 [0.080, 0.120]"
     out = tmp_path / "out"
     out.mkdir()

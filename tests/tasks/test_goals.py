@@ -187,7 +187,8 @@ def test_held_out_evaluators_measure_about_each_commanded_circle(rollout, tmp_pa
     network = constant_q_network_for(cfg, 11)
     task = task_for(cfg)
     evaluators = task.held_out_evaluators()
-    assert list(evaluators) == ["R3_c0_3", "R1.5_c0_0"]
+    # The fixed task trains on the 3 m circle about the origin alone: both are outside.
+    assert list(evaluators) == ["outside_R3_c0_3", "outside_R1.5_c0_0"]
     evaluations = {}
     for name, evaluator in evaluators.items():
         try:
@@ -197,9 +198,10 @@ def test_held_out_evaluators_measure_about_each_commanded_circle(rollout, tmp_pa
     results = {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
     picture = task.held_out_figure(evaluations, tmp_path / "held_out.png")
     assert matplotlib.image.imread(picture).shape[:2] == (616, 616)  # 5.6 in at 110 dpi
-    assert results["R3_c0_3"]["circling"] and results["R3_c0_3"]["radius_error"] < 0.05
-    assert not results["R1.5_c0_0"]["circling"]
-    assert results["R1.5_c0_0"]["center_offset"] == pytest.approx(3.0, abs=0.1)
+    on_it = results["outside_R3_c0_3"]
+    assert on_it["circling"] and on_it["radius_error"] < 0.05
+    assert not results["outside_R1.5_c0_0"]["circling"]
+    assert results["outside_R1.5_c0_0"]["center_offset"] == pytest.approx(3.0, abs=0.1)
 
 
 def test_held_out_goals_must_lie_inside_the_arena():
@@ -220,7 +222,14 @@ def test_a_run_ends_with_its_policy_on_every_held_out_goal(tmp_path):
          "eval.window_start=100", "logger=none", "train.progress_bar=false"]
     )
     summary = train(cfg, tmp_path)
-    assert sorted(summary["held_out"]) == ["R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2"]
-    assert 0 <= summary["held_out_circling"] <= 4
+    assert sorted(summary["held_out"]) == [
+        "R1.5_c0_0", "R2.5_c2_-2", "R3.5_c0_0", "R4.5_c-2_2",
+        "outside_R0.75_c3_3", "outside_R5.5_c0_0",
+    ]
+    inside = sum(summary["held_out"][name]["circling"] for name in sorted(summary["held_out"])[:4])
+    assert summary["held_out_circling"] == inside
+    assert summary["held_out_outside_circling"] == sum(
+        summary["held_out"][name]["circling"] for name in sorted(summary["held_out"])[4:]
+    )
     assert all("radius_error" in metrics for metrics in summary["held_out"].values())
     assert (tmp_path / "figures" / "held_out.png").stat().st_size > 0

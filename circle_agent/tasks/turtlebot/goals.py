@@ -60,6 +60,15 @@ class CircleGoals:
         """Another fixed goal with the same draw ranges."""
         return dataclasses.replace(self, radius=radius, center=tuple(center))
 
+    def trained_on(self, circle: np.ndarray) -> bool:
+        """Whether ``circle`` ``[3]`` lies in the range training draws from (margins about
+        the held-out circles aside): the fixed goal alone, or with ``random`` a radius in
+        ``radius_range`` and ``|cx| + R``, ``|cy| + R`` within ``reach``."""
+        if not self.random:
+            return bool(np.allclose(circle, self.goal))
+        unbounded = dataclasses.replace(self, excluded=())
+        return bool(unbounded.commandable(torch.as_tensor(circle, dtype=torch.float32)))
+
     def commandable(self, circle: torch.Tensor) -> torch.Tensor:
         """Whether training could command each circle ``[..., 3]``: its radius within
         ``radius_range``, ``|cx| + R`` and ``|cy| + R`` within ``reach``, and not within

@@ -22,7 +22,13 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import CatFrames, DMControlWrapper, DoubleToFloat, TransformedEnv
 
 from circle_agent.common.options import require
-from circle_agent.tasks.base import ActionValues, Evaluator, GoalFunctions, Task
+from circle_agent.tasks.base import (
+    OUTSIDE_PREFIX,
+    ActionValues,
+    Evaluator,
+    GoalFunctions,
+    Task,
+)
 from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.transforms import finish_env
 from circle_agent.tasks.turtlebot import domain
@@ -308,12 +314,16 @@ class TurtleBotTask(Task):
 
     def held_out_evaluators(self) -> dict[str, Evaluator]:
         """``goal.held_out``: for each circle, the evaluator of this task commanding it
-        (``"R1.5_c0_0"``: radius 1.5 m about (0, 0)), from the same start state."""
+        (``"R1.5_c0_0"``: radius 1.5 m about (0, 0); ``"outside_R5.5_c0_0"`` for a circle
+        training never draws, :meth:`~.goals.CircleGoals.trained_on`), from the same start
+        state."""
         evaluators = {}
         for radius, cx, cy in self.held_out:
             commanded = copy.copy(self)
             commanded.goals = self.goals.switched(float(radius), (float(cx), float(cy)))
-            evaluators[f"R{radius:g}_c{cx:g}_{cy:g}"] = commanded.make_evaluator()
+            inside = self.goals.trained_on(np.array([radius, cx, cy], dtype=np.float32))
+            name = f"{'' if inside else OUTSIDE_PREFIX}R{radius:g}_c{cx:g}_{cy:g}"
+            evaluators[name] = commanded.make_evaluator()
         return evaluators
 
     def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path:
