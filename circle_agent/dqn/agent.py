@@ -25,6 +25,7 @@ from circle_agent.dqn.network import action_spec
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
+    from torch.optim.swa_utils import AveragedModel
     from torchrl.data import TensorDictReplayBuffer
     from torchrl.modules import QValueActor
     from torchrl.objectives import DQNLoss
@@ -86,6 +87,10 @@ class OptimConfig:
     """Decay ``lr`` linearly to this over ``lr_decay_frames`` (null: a constant ``lr``)."""
     lr_decay_frames: int | None = None
     """Frames of the decay (null: the run's whole budget, ``collector.total_frames``)."""
+    ema: float | None = None
+    """The policy that is evaluated, saved as ``best.pt``'s and exported: an exponential
+    moving average of the online network's parameters, each gradient step mixing in this
+    share of them (e.g. 0.001: about the last 1,000 steps); null: the online network."""
 
 
 def scheduled_lr(optim: DictConfig, frames: int, budget: int) -> float:
@@ -117,6 +122,19 @@ def _check_optim(optim: DictConfig) -> None:
     if optim.lr_decay_frames is not None:
         require(optim.lr_decay_frames >= 1, "optim.lr_decay_frames", ">= 1 or null",
                 optim.lr_decay_frames)
+    if optim.get("ema") is not None:
+        require(0 < optim.ema <= 1, "optim.ema", "in (0, 1] or null", optim.ema)
+
+
+def averaged_network(q_network: QValueActor, ema: float, steps_per_update: int) -> AveragedModel:
+    """torch's ``AveragedModel`` of ``q_network``: an exponential moving average of its
+    parameters, brought up to date once per ``steps_per_update`` gradient steps with the
+    weight those steps give the newest parameters, ``1 - (1 - ema) ** steps_per_update``
+    (its first update copies them). Its ``module`` is the averaged Q network."""
+    from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+    decay = (1.0 - ema) ** steps_per_update
+    return AveragedModel(q_network, multi_avg_fn=get_ema_multi_avg_fn(decay), use_buffers=True)
 
 
 def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
@@ -191,6 +209,14 @@ class Agent:
     fused: Callable[..., torch.Tensor] | None = None
     """The whole step written out (``fused_update.FusedUpdate``, ``loss.fast=true``);
     ``None``: autograd, ``clip_grad_norm_``, the optimizer and the target updater."""
+    averaged: AveragedModel | None = None
+    """The moving average of the online network (``optim.ema``), updated after each
+    :meth:`learn`; ``None``: the online network is the policy."""
+
+    @property
+    def policy_network(self) -> QValueActor:
+        """The Q network whose greedy policy is evaluated, saved and exported."""
+        return self.q_network if self.averaged is None else self.averaged.module
 
     def follow_lr_schedule(self, frames: int) -> float | None:
         """Set the optimiser's learning rate for ``frames`` collected frames and return
@@ -216,14 +242,18 @@ class Agent:
         """
         from circle_agent.dqn.replay_buffer import replay_batches, replay_sample, update_priorities
 
+        losses = None
         if self.fused is not None:
             samples = replay_sample(buffer, count)
             if samples is not None:
-                return list(self.fused.steps(samples, count, on_non_finite))
-        losses = []
-        for batch in replay_batches(buffer, count):
-            losses.append(self.update(batch, on_non_finite))
-            update_priorities(buffer, batch)
+                losses = list(self.fused.steps(samples, count, on_non_finite))
+        if losses is None:
+            losses = []
+            for batch in replay_batches(buffer, count):
+                losses.append(self.update(batch, on_non_finite))
+                update_priorities(buffer, batch)
+        if self.averaged is not None:
+            self.averaged.update_parameters(self.q_network)
         return losses
 
     def update(
@@ -284,6 +314,9 @@ def make_agent(
     if (loss_cfg.fast and not optim_cfg.compile
             and unsupported(loss, optimizer, target_updater) is None):
         fused = FusedUpdate(loss, optimizer, target_updater, optim_cfg.max_grad_norm)
+    averaged = None
+    if optim_cfg.get("ema") is not None:
+        averaged = averaged_network(q_network, optim_cfg.ema, optim_cfg.updates_per_batch)
     return Agent(
         q_network=q_network,
         loss=loss,
@@ -293,6 +326,7 @@ def make_agent(
         loss_fn=compiled_loss(loss) if optim_cfg.compile else None,
         lr_schedule=schedule,
         fused=fused,
+        averaged=averaged,
     )
 
 

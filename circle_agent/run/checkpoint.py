@@ -101,6 +101,8 @@ def training_checkpoint(
         config=config,
         rng=GlobalRNGState(),
     )
+    if agent.averaged is not None:  # optim.ema: the policy's moving average
+        components[AVERAGED] = agent.averaged
     if replay_buffer is not None:
         components["replay_buffer"] = replay_buffer
     return Checkpoint(format="archive", **components)
@@ -269,6 +271,8 @@ def error_reason(error: BaseException) -> str:
     return lines[0] if lines else type(error).__name__
 
 
+AVERAGED = "averaged_q_network"
+"""The checkpoint component of the moving average of the Q network (``optim.ema``)."""
 NEWEST_RUN = "latest"
 """``checkpoint=latest``: the newest run under ``outputs/`` (its ``best.pt``)."""
 RUNS_ROOT = Path("outputs")

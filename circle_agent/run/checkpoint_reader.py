@@ -13,8 +13,10 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
+from circle_agent.dqn.agent import averaged_network
 from circle_agent.dqn.network import make_q_network
 from circle_agent.run.checkpoint import (
+    AVERAGED,
     CheckpointLoadError,
     error_reason,
     load_components,
@@ -47,7 +49,8 @@ def read_progress(path: str | Path) -> dict[str, Any]:
 
 
 def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValueActor, DictConfig]:
-    """The greedy policy of a checkpoint (a run dir means its ``best.pt``) and its config.
+    """The greedy policy of a checkpoint (a run dir means its ``best.pt``) and its config:
+    its Q network, or with ``optim.ema`` that network's moving average, the one evaluated.
 
     ``cfg`` (default: the checkpoint's own) decides the network's shape; a
     checkpoint that does not fit it raises :class:`CheckpointLoadError`
@@ -68,5 +71,11 @@ def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValue
     cfg = read_config(path) if cfg is None else cfg
     task = make_task(cfg)
     q_network = make_q_network(cfg.network, task.observation_size, task.n_actions)
-    load_components(path, q_network=q_network)
-    return q_network.eval(), cfg
+    ema = cfg.optim.get("ema")
+    if ema is None:
+        load_components(path, q_network=q_network)
+        return q_network.eval(), cfg
+    # optim.ema: the policy is the online network's moving average.
+    averaged = averaged_network(q_network, ema, cfg.optim.updates_per_batch)
+    load_components(path, **{AVERAGED: averaged})
+    return averaged.module.eval(), cfg

@@ -151,7 +151,8 @@ class Trainer:
 
     def _hooks(self, cfg: DictConfig, run_name: str, resume: bool) -> Hooks:
         """The run's hooks, in the order the loop calls them (built after the collector)."""
-        state, task, q_network = self.state, self.task, self.agent.q_network
+        # The network whose greedy policy is evaluated and drawn (optim.ema: the average).
+        state, task, q_network = self.state, self.task, self.agent.policy_network
         resumed_frames = state.progress.frames if resume else None
         figures = RunFigures(task, cfg.figures, self.run_dir, resumed_frames)
         self.checkpoints = checkpoints = CheckpointHook(

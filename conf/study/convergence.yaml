@@ -12,4 +12,3 @@ arms:
   smooth: [reward=tangential_smooth]                       # turn_cost 0.5
   smooth_1.5: [reward=tangential_smooth, reward.turn_cost=1.5]
   smooth_lr_decay: [reward=tangential_smooth, optim.lr_end=0.0001]   # lr 0.005 -> 0.0001
-  smooth_1.5_lr_decay: [reward=tangential_smooth, reward.turn_cost=1.5, optim.lr_end=0.0001]

@@ -207,3 +207,47 @@ def test_a_differences_first_layer_sees_the_step_between_stacked_positions():
         differences_map(4 + 1, 100.0)
     with pytest.raises(ValueError, match=r"network\.difference_gain"):
         agent_for(compose_config(["network.difference_gain=100"]))  # position and heading
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_ema_averages_the_online_network_after_each_learn(fast):
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    cfg = compose_config([f"loss.fast={fast}", "optim.ema=0.1", "optim.updates_per_batch=4",
+                          "loss.n_steps=1"])
+    agent = agent_for(cfg)
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(512), batch_size=32)
+    buffer.extend(random_batch(512, 4, 21))
+
+    def online() -> list[torch.Tensor]:
+        return [p.detach().clone() for p in agent.q_network.parameters()]
+
+    agent.learn(buffer, 4)
+    first = online()
+    averaged = list(agent.policy_network.parameters())
+    assert all(torch.equal(a, o) for a, o in zip(averaged, first, strict=True))  # a copy
+    agent.learn(buffer, 4)
+    weight = 1 - 0.9**4  # four steps of 0.1
+    for a, f, o in zip(agent.policy_network.parameters(), first, online(), strict=True):
+        torch.testing.assert_close(a, f + weight * (o - f))
+    assert agent.policy_network is not agent.q_network
+    plain = agent_for(compose_config([]))  # ema null: the online network is the policy
+    assert plain.averaged is None and plain.policy_network is plain.q_network
+
+
+def test_an_ema_run_evaluates_saves_and_exports_the_average(tmp_path):
+    from circle_agent import load_policy
+    from circle_agent.run.trainer import Trainer
+    from tests.conftest import TINY_RUN
+
+    cfg = compose_config([*TINY_RUN, "logger=none", "collector=sync", "optim.ema=0.01"])
+    trainer = Trainer(cfg, tmp_path, "ema")
+    assert trainer.evaluations.q_network is trainer.agent.averaged.module
+    trainer.run()
+    policy, _ = load_policy(tmp_path)  # best.pt
+    latest, _ = load_policy(tmp_path / "checkpoints" / "latest.pt")
+    obs = TensorDict({"observation": torch.randn(64, 4)}, batch_size=[64])
+    values = latest(obs.clone())["action_value"]
+    torch.testing.assert_close(values, trainer.agent.policy_network(obs.clone())["action_value"])
+    assert not torch.allclose(values, trainer.agent.q_network(obs.clone())["action_value"])
+    assert policy(obs.clone())["action"].shape == (64,)
