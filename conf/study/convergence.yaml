@@ -11,4 +11,4 @@ arms:
   # tangential_soft times max(0, 1 - turn_cost * omega^2): the ring held with small turns
   smooth: [reward=tangential_smooth]                       # turn_cost 0.5
   smooth_1.5: [reward=tangential_smooth, reward.turn_cost=1.5]
-  smooth_lr_decay: [reward=tangential_smooth, optim.lr_end=0.0001]   # lr 0.005 -> 0.0001
+  smooth_ema: [reward=tangential_smooth, optim.ema=0.002]  # the policy: the Q network's average
