@@ -9,7 +9,11 @@
 Overrides use the config's dotted keys: ``goal.radius`` and ``goal.center``
 command the circle the rollout drives and is measured about,
 ``eval.goal_switch='{step: 1000, radius: 1.5, center: [0, 0]}'`` switches to
-another one mid-rollout. ``policy=oracle`` evaluates the task's hand-written
+another one mid-rollout. ``robustness=true`` drives the policy, and the task's
+oracle beside it, under each perturbation of the task at several strengths
+(``run/robustness.py``), prints that table and writes ``robustness.json`` and
+``robustness.png``.
+``policy=oracle`` evaluates the task's hand-written
 controller instead (``Task.oracle``) on the config composed from ``conf/``
 with the overrides (Hydra's ``group=option`` too), through the same
 evaluation code; its files go to ``out`` (default ``outputs/oracle``). The
@@ -54,10 +58,12 @@ def parse_overrides(
         key, sep, value = arg.partition("=")
         if not sep:
             raise ConfigError(f"{arg!r}: expected key=value (e.g. checkpoint=PATH)")
-        if key in ("checkpoint", "policy", "out", *extra):
+        if key in ("checkpoint", "policy", "out", "robustness", *extra):
             own[key] = value
         else:
             overrides.append(arg)
+    if own.get("robustness", "false") not in ("true", "false"):
+        raise ConfigError(f"robustness: expected true or false (got {own['robustness']!r})")
     policy = own.get("policy", "checkpoint")
     if policy not in ("checkpoint", "oracle"):
         raise ConfigError(f"policy: expected checkpoint or oracle (got {policy!r})")
@@ -112,6 +118,7 @@ _PARSER = command_parser(
         "python -m circle_agent.evaluate checkpoint=RUN_DIR/checkpoints/latest.pt eval.steps=5000",
         "MUJOCO_GL=osmesa python -m circle_agent.evaluate checkpoint=RUN_DIR eval.video=true",
         "python -m circle_agent.evaluate policy=oracle out=outputs/oracle   # the reference",
+        "python -m circle_agent.evaluate checkpoint=RUN_DIR robustness=true  # perturbations",
     ],
 )
 _PARSER.add_argument(
@@ -144,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     if loaded is None:
         return 2
     policy, cfg, task, out, name = loaded
+    if parse_overrides(args.overrides)[0].get("robustness") == "true":
+        return _robustness(policy, task, out)
     evaluator = task.make_evaluator()
     try:
         result = evaluator(policy, q_value_net(policy))
@@ -166,4 +175,16 @@ def main(argv: list[str] | None = None) -> int:
     written = sorted(p.name for p in out.glob("eval*") if p.is_file())
     print(f"wrote {', '.join(written)} in {out}", file=sys.stderr)
     print(json.dumps(metrics))
+    return 0
+
+
+def _robustness(policy, task, out: Path) -> int:
+    """``robustness=true``: the perturbation table printed, its JSON and figure written."""
+    from circle_agent.run.robustness import robustness_figure, robustness_rows, robustness_table
+
+    rows = robustness_rows(task, policy)
+    (out / "robustness.json").write_text(json.dumps(rows, indent=2) + "\n")
+    figure = robustness_figure(rows, out / "robustness.png")
+    print(robustness_table(rows))
+    print(f"wrote robustness.json, {figure.name} in {out}", file=sys.stderr)
     return 0

@@ -14,7 +14,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 from omegaconf import MISSING, DictConfig
@@ -142,6 +142,15 @@ class Task(ABC):
         range prefixed ``OUTSIDE_PREFIX``), run once at the end of a run; none for a task
         without goals."""
         return {}
+
+    def perturbations(self) -> dict[str, list[tuple[str, Any]]]:
+        """Named perturbations of the evaluation, each as ``(strength, perturbation)``
+        pairs (the robustness table); none for a task without them."""
+        return {}
+
+    def perturbed_evaluator(self, perturbation: Any) -> Evaluator:
+        """The evaluator of the greedy rollout under one of :meth:`perturbations`."""
+        raise NotImplementedError(f"{type(self).__name__} has no perturbations")
 
     def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path | None:
         """The picture of the held-out evaluations together, or ``None`` (no such picture)."""

@@ -21,6 +21,7 @@ import torch
 
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY
 from circle_agent.tasks.turtlebot.observation import FrameHistory, PolicyObservation
+from circle_agent.tasks.turtlebot.perturbations import Perturbation, PerturbedSteps
 from circle_agent.tasks.turtlebot.robots import Robots
 
 
@@ -46,6 +47,9 @@ class GreedyRollout:
     ``robot_kwargs`` are those of :class:`~.robots.Robots` for the evaluation
     episodes; ``omegas`` is the action grid. ``goal_switch`` ``(step, goal)``
     commands the circle ``goal`` ``[radius, cx, cy]`` from that step on.
+    ``perturbation`` (:mod:`.perturbations`) changes what the policy senses, what the
+    robot is commanded and the robot itself; its noise is drawn from ``seed``, the
+    same draws in every rollout. The recorded path is the true one.
     """
 
     def __init__(
@@ -54,18 +58,24 @@ class GreedyRollout:
         omegas: torch.Tensor,
         observation: PolicyObservation,
         goal_switch: tuple[int, np.ndarray] | None = None,
+        perturbation: Perturbation | None = None,
+        seed: int = 0,
     ) -> None:
+        if perturbation is not None:
+            robot_kwargs = perturbation.robot_kwargs(robot_kwargs)
+        self._perturbation, self._seed = perturbation, seed
         self._robots = Robots(1, **robot_kwargs)
         self._omegas = omegas.numpy()
         self._observation = observation
         self._history = FrameHistory(observation.history, observation.finish)
         self._switch = goal_switch
 
-    def _frame(self, observation: dict) -> torch.Tensor:
+    def _frame(self, observation: dict, perturbed: PerturbedSteps | None) -> torch.Tensor:
         # In NumPy, the same float32 numbers as in torch, for a third of the cost per step.
-        return torch.from_numpy(
-            self._observation(*(observation[key][0] for key in ("position", "heading", GOAL_KEY)))
-        )
+        position, heading, goal = (observation[key][0] for key in ("position", "heading", GOAL_KEY))
+        if perturbed is not None:
+            position, heading = perturbed.sensed(position, heading)
+        return torch.from_numpy(self._observation(position, heading, goal))
 
     def __call__(
         self, action_values: Callable[[torch.Tensor], torch.Tensor], steps: int
@@ -82,16 +92,17 @@ class GreedyRollout:
         positions[0], headings[0] = observation["position"][0], observation["heading"][0]
         goals[0] = robots.goals[0]
         length, left_arena = steps, False
+        perturbed = None if self._perturbation is None else self._perturbation.start(self._seed)
         with torch.inference_mode():
-            seen = self._history.reset(self._frame(observation))
+            seen = self._history.reset(self._frame(observation, perturbed))
             for t in range(steps):
                 if self._switch is not None and t == self._switch[0]:
                     robots.goals[0] = self._switch[1]
-                    seen = self._history.reset(self._frame(robots.observation()))
-                action = int(action_values(seen).argmax())
-                robots.step(self._omegas[action])
+                    seen = self._history.reset(self._frame(robots.observation(), perturbed))
+                omega = self._omegas[int(action_values(seen).argmax())]
+                robots.step(omega if perturbed is None else perturbed.commanded(omega))
                 observation = robots.observation()
-                seen = self._history.push(self._frame(observation))
+                seen = self._history.push(self._frame(observation, perturbed))
                 positions[t + 1] = observation["position"][0]
                 headings[t + 1] = observation["heading"][0]
                 velocities[t] = observation["velocity"][0]

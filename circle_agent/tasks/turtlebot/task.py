@@ -52,6 +52,7 @@ from circle_agent.tasks.turtlebot.observation import (
     PolicyObservationTransform,
 )
 from circle_agent.tasks.turtlebot.oracle import CircleOracle
+from circle_agent.tasks.turtlebot.perturbations import SWEEP, Perturbation
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
 
 _WARNED: set[str] = set()
@@ -326,6 +327,15 @@ class TurtleBotTask(Task):
             evaluators[name] = commanded.make_evaluator()
         return evaluators
 
+    def perturbations(self) -> dict[str, list[tuple[str, Perturbation]]]:
+        """:data:`~.perturbations.SWEEP`: what a real robot adds, each at several strengths."""
+        return SWEEP
+
+    def perturbed_evaluator(self, perturbation: Perturbation) -> Evaluator:
+        """The evaluation rollout under ``perturbation``, its noise drawn from seed 0: the
+        same draws for every policy."""
+        return MujocoEvaluator(self, perturbation)
+
     def held_out_figure(self, evaluations: dict[str, Evaluation], path: Path) -> Path:
         """Each held-out evaluation's path beside the circle it was commanded."""
         from circle_agent.common.plots import plot_commanded_circles  # matplotlib
@@ -386,14 +396,15 @@ class MujocoEvaluator(Evaluator):
     """``eval.rollout=mujoco``: :class:`GreedyRollout` steps the physics directly,
     several times faster than the TorchRL evaluation env, on the same trajectory."""
 
-    def __init__(self, task: TurtleBotTask) -> None:
+    def __init__(self, task: TurtleBotTask, perturbation: Perturbation | None = None) -> None:
         self.task = task
         switch = task.eval_cfg.get("goal_switch")
         if switch is not None:
             goal = np.array([switch.radius, *switch.center], dtype=np.float32)
             switch = (int(switch.step), goal)
         self._rollout = GreedyRollout(
-            task.robot_kwargs(evaluation=True), task.action_values, task.observation, switch
+            task.robot_kwargs(evaluation=True), task.action_values, task.observation, switch,
+            perturbation,
         )
 
     def __call__(self, policy: TensorDictModuleBase, action_values: ActionValues) -> Evaluation:
