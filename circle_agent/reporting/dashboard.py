@@ -215,6 +215,8 @@ def _stats(values: list[float]) -> str:
 
 def write_report(path: Path) -> Path:
     """Build ``path/report/report.html``; returns its path."""
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: does not exist")
     problems: list[str] = []
     jobs = find_jobs(path, problems)
     if not jobs:

@@ -128,10 +128,15 @@ class EvalConfig:
 def _check_eval(ev: DictConfig) -> None:
     require(ev.interval > 0, "eval.interval", "> 0", ev.interval)
     require(ev.steps >= 1, "eval.steps", ">= 1", ev.steps)
+    require(ev.window_start >= 0, "eval.window_start", ">= 0", ev.window_start)
+    if ev.window_start >= ev.steps and ev.window_start == EvalConfig.window_start:
+        # A shorter evaluation with the default window: the steps are what was changed.
+        require(False, "eval.steps", f"> eval.window_start = {ev.window_start}, the step "
+                "the metrics start at (lower eval.window_start too)", ev.steps)
     require(
-        0 <= ev.window_start < ev.steps,
+        ev.window_start < ev.steps,
         "eval.window_start",
-        f">= 0 and < eval.steps = {ev.steps}",
+        f"< eval.steps = {ev.steps}",
         ev.window_start,
     )
     require(

@@ -84,6 +84,10 @@ def test_report_cli_and_bad_path(sweep, tmp_path):
     assert result.returncode == 0 and result.stdout.strip().endswith("report.html")
     bad = run_module("circle_agent.report", [str(tmp_path)], REPO_ROOT)
     assert bad.returncode == 2 and str(tmp_path) in bad.stderr
+    assert "no readable run dir" in bad.stderr
+    missing = run_module("circle_agent.report", [str(tmp_path / "no_such_dir")], REPO_ROOT)
+    assert missing.returncode == 2
+    assert missing.stderr.strip().splitlines()[-1].endswith("no_such_dir: does not exist")
 
 
 def test_report_finds_the_jobs_of_several_sweeps(tmp_path):
