@@ -17,6 +17,7 @@ import json
 import shutil
 import statistics
 import sys
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +36,19 @@ CURVES = {
     "eval/return": "return of the greedy rollout",
     "train/episode_return": "training episode return",
 }
-TABLE = ["return", "radius_error", "center_offset", "laps", "circling"]
+TABLE = {
+    "return": "return",
+    "radius_error": "radius error (m)",
+    "center_offset": "centre offset (m)",
+    "laps": "laps",
+    "circling": "circling",
+}
+"""The final evaluation's metrics in the table, and their column names (with units)."""
+THRESHOLD = 0.25
+"""The circling test's radius error (m) when a job's config does not say
+(``eval.circling_max_radius_error``)."""
+RUN_FIGURES = ("returns", "epsilon", "policy_map_final", "reward_profile")
+"""The run's own figures (``figures/<name>.png``) shown for each job where they exist."""
 DAMAGED = (OSError, ValueError, TypeError, KeyError, yaml.YAMLError, OmegaConfBaseException)
 """What reading a damaged or half-written file raises (``UnicodeDecodeError`` and
 ``json.JSONDecodeError`` are ``ValueError``\\ s)."""
@@ -137,8 +150,12 @@ def group_jobs(jobs: list[Job]) -> dict[str, list[Job]]:
     return groups
 
 
-def plot_curves(groups: dict[str, list[Job]], name: str, label: str, path: Path) -> Path | None:
-    """Mean over the seeds of each group and the min-max band, on a common step grid."""
+def plot_curves(
+    groups: dict[str, list[Job]], name: str, label: str, path: Path, threshold: float | None = None
+) -> Path | None:
+    """Mean over the seeds of each group and the min-max band, on a common step grid; each
+    group's median first circling as a dotted vertical line, and ``threshold`` (the
+    circling test's radius error) as a dashed horizontal one."""
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=110)
     drawn = False
     for group, jobs in groups.items():
@@ -148,12 +165,24 @@ def plot_curves(groups: dict[str, list[Job]], name: str, label: str, path: Path)
         end = min(s[-1, 0] for s in series)
         steps = np.linspace(min(s[0, 0] for s in series), end, 100)
         values = np.stack([np.interp(steps, s[:, 0], s[:, 1]) for s in series])
-        (line,) = ax.plot(steps, values.mean(0), lw=1.5, label=f"{group} ({len(series)} seeds)")
-        ax.fill_between(steps, values.min(0), values.max(0), color=line.get_color(), alpha=0.2)
+        seeds = "1 seed" if len(series) == 1 else f"{len(series)} seeds"
+        label_text = textwrap.shorten(group, 70, placeholder=" ...")
+        (line,) = ax.plot(steps, values.mean(0), lw=1.5, label=f"{label_text} ({seeds})")
+        if len(series) > 1:
+            ax.fill_between(steps, values.min(0), values.max(0), color=line.get_color(), alpha=0.2)
+        first = [j.summary["first_circling_frames"] for j in jobs
+                 if j.summary.get("first_circling_frames") is not None]
+        if first:
+            ax.axvline(statistics.median(first), color=line.get_color(), ls=":", lw=1.2,
+                       label=f"first circling, {int(statistics.median(first)):,} frames")
         drawn = True
     if not drawn:
         plt.close(fig)
         return None
+    if threshold is not None:
+        ax.axhline(threshold, color="black", ls="--", lw=0.9,
+                   label=f"circling threshold, {threshold:g} m")
+        ax.set_yscale("log")
     ax.set_xlabel("frames")
     ax.set_ylabel(label)
     ax.grid(alpha=0.3)
@@ -166,20 +195,23 @@ def group_table(groups: dict[str, list[Job]]) -> list[dict[str, str]]:
     rows = []
     for group, jobs in groups.items():
         row = {"group": group, "seeds": str(len(jobs))}
-        for metric in TABLE:
+        for metric, column in TABLE.items():
             values = [
                 float(job.summary["final_eval"][metric])
                 for job in jobs
                 if job.summary.get("final_eval") and metric in job.summary["final_eval"]
             ]
-            row[metric] = _stats(values)
+            if metric == "circling":  # how many seeds circle, not a median
+                row[column] = f"{int(sum(values))}/{len(values)}" if values else "-"
+            else:
+                row[column] = _stats(values)
         first = [
             job.summary.get("first_circling_frames")
             for job in jobs
             if job.summary.get("first_circling_frames") is not None
         ]
-        row["first circling (frames)"] = f"{len(first)}/{len(jobs)} " + (
-            _stats(first) if first else ""
+        row["first circling (frames)"] = f"{len(first)}/{len(jobs)}" + (
+            f" at {_stats(first, integers=True)}" if first else ""
         )
         episodes = [e for e in (episodes_to_first_circling(job) for job in jobs) if e is not None]
         row["first circling (episodes per robot)"] = _stats(episodes)
@@ -207,10 +239,30 @@ def policy_spread(job: Job) -> float | None:
         return None
 
 
-def _stats(values: list[float]) -> str:
+def _stats(values: list[float], integers: bool = False) -> str:
+    """``median [min, max]`` (one value alone: itself); integers with thousands separators."""
     if not values:
         return "-"
-    return f"{statistics.median(values):.3g} [{min(values):.3g}, {max(values):.3g}]"
+
+    def number(value: float) -> str:
+        if integers or abs(value) >= 1000:
+            return f"{round(value):,}"
+        return f"{value:.3g}"
+
+    if len(values) == 1:
+        return number(values[0])
+    return f"{number(statistics.median(values))} [{number(min(values))}, {number(max(values))}]"
+
+
+def threshold_of(jobs: list[Job]) -> float:
+    """The circling test's radius error of the jobs' configs (the first that says)."""
+    for job in jobs:
+        try:
+            config = OmegaConf.load(job.path / ".hydra" / "config.yaml")
+            return float(config.eval.circling_max_radius_error)
+        except (*DAMAGED, AttributeError):
+            continue
+    return THRESHOLD
 
 
 def write_report(path: Path) -> Path:
@@ -225,17 +277,20 @@ def write_report(path: Path) -> Path:
     out = path / REPORT_DIR
     out.mkdir(parents=True, exist_ok=True)
     groups = group_jobs(jobs)
+    threshold = threshold_of(jobs)
     curves = [
-        plot_curves(groups, name, label, out / f"curve_{name.replace('/', '_')}.png")
+        plot_curves(groups, name, label, out / f"curve_{name.replace('/', '_')}.png",
+                    threshold if name == "eval/radius_error" else None)
         for name, label in CURVES.items()
     ]
     trajectories = []
     for index, job in enumerate(jobs):
-        source = job.path / "figures" / "trajectory.png"
-        if source.exists():
-            target = out / f"trajectory_{index}.png"
-            shutil.copyfile(source, target)
-            trajectories.append((job, target))
+        for figure in ("trajectory", *RUN_FIGURES):
+            source = job.path / "figures" / f"{figure}.png"
+            if source.exists():
+                target = out / f"{figure}_{index}.png"
+                shutil.copyfile(source, target)
+                trajectories.append((job, target, figure.replace("_", " ")))
     rows = group_table(groups)  # reads the jobs' figures/ files, noting damaged ones
     problems += [problem for job in jobs for problem in job.problems]
     for problem in problems:
@@ -248,6 +303,10 @@ def write_report(path: Path) -> Path:
     return html_path
 
 
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
 def _html(path, rows, groups, curves, trajectories, jobs, problems) -> str:
     columns = list(rows[0])
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
@@ -257,9 +316,9 @@ def _html(path, rows, groups, curves, trajectories, jobs, problems) -> str:
     )
     curve_html = "".join(f'<img src="{c.name}" alt="{c.stem}">' for c in curves)
     trajectory_html = "".join(
-        f'<figure><img src="{t.name}" alt="trajectory"><figcaption>'
-        f"{html.escape(job.group)}, seed {html.escape(job.seed)}</figcaption></figure>"
-        for job, t in trajectories
+        f'<figure><img src="{t.name}" alt="{what}"><figcaption>'
+        f"{html.escape(job.group)}, seed {html.escape(job.seed)}: {what}</figcaption></figure>"
+        for job, t, what in trajectories
     )
     shared = html.escape(" ".join(sorted(jobs[0].shared)) or "none")
     links = "".join(
@@ -276,18 +335,21 @@ body {{ font-family: sans-serif; margin: 2em; max-width: 1400px; }}
 table {{ border-collapse: collapse; font-size: 0.9em; }}
 th, td {{ border: 1px solid #ccc; padding: 4px 8px; text-align: left; }}
 img {{ max-width: 640px; margin: 4px; }} figure {{ display: inline-block; margin: 4px; }}
-figure img {{ max-width: 360px; }}
+figure img {{ max-width: 520px; }}
 </style></head>
 <body>
 <h1>circle_agent report</h1>
-<p>{len(jobs)} jobs in {len(groups)} groups under <code>{html.escape(str(path))}</code>.
-Values: median [min, max] over the seeds of a group, final evaluation.</p>
+<p>{_count(len(jobs), "job")} in {_count(len(groups), "group")} under
+<code>{html.escape(str(path))}</code>. Values: the final evaluation, as median [min, max]
+over the seeds of a group (one seed: its value). Circling: a radius error of at most
+{threshold_of(jobs):g} m and at least one lap.</p>
 <p>Overrides shared by all jobs: <code>{shared}</code></p>
 <h2>Final evaluation</h2>
 <table id="groups"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>
 <h2>Learning curves (mean, min-max band)</h2>
 {curve_html}
-<h2>Greedy trajectories after training</h2>
+<h2>Each run's figures: its greedy trajectory after training, returns, epsilon, final
+policy map, reward</h2>
 {trajectory_html}
 <h2>Offline wandb runs</h2>
 <ul>{links or "<li>none (logger=csv or none)</li>"}</ul>

@@ -40,24 +40,19 @@ def test_report_groups_jobs_by_overrides_but_seed(sweep):
     rows = group_table({g: [j for j in jobs if j.group == g] for g in {j.group for j in jobs}})
     assert sorted(row["group"] for row in rows) == ["reward=inverse_cap10", "reward=tangential"]
     assert all(row["seeds"] == "2" for row in rows)
-    assert all(re.match(r"[-\d.e+]+ \[", row["radius_error"]) for row in rows)
+    assert all(re.match(r"[-\d.e+]+ \[", row["radius error (m)"]) for row in rows)
+    assert all(re.match(r"\d/2$", row["circling"]) for row in rows)  # seeds circling
     # Policy-map spread from each job's figures/policy_map_final.npy; a constant omega gives 0.
     assert all(re.match(r"[\d.e+-]+ \[", row["policy map spread (std omega)"]) for row in rows)
 
 
-def test_report_html_has_the_table_and_all_its_images(sweep, tmp_path):
-    report = write_report(sweep)
-    text = report.read_text()
-    images = re.findall(r'<img src="([^"]+)"', text)
-    assert len(images) >= 4 + 2  # four trajectories, at least two learning curves
-    for name in images:
-        assert (report.parent / name).is_file(), name
-    assert text.count("wandb sync ") == 4
+def chromium(tmp_path, *args: str) -> subprocess.CompletedProcess:
+    """Headless Chromium on ``args`` (skipped without it, unless CI requires it)."""
     if CHROMIUM is None:
         if os.environ.get("CIRCLE_AGENT_REQUIRE_CHROMIUM"):
             pytest.fail("chromium is required (.ci/run installs it)")
         pytest.skip("chromium not installed")
-    dom = subprocess.run(
+    return subprocess.run(
         [
             CHROMIUM,
             "--headless",
@@ -68,15 +63,48 @@ def test_report_html_has_the_table_and_all_its_images(sweep, tmp_path):
             "--disable-component-update",
             "--disable-sync",
             f"--user-data-dir={tmp_path / 'chromium'}",
-            "--dump-dom",
-            report.as_uri(),
+            *args,
         ],
         capture_output=True,
         text=True,
         timeout=120,
-    ).stdout
+    )
+
+
+def test_report_html_has_the_table_and_all_its_images(sweep, tmp_path):
+    report = write_report(sweep)
+    text = report.read_text()
+    images = re.findall(r'<img src="([^"]+)"', text)
+    assert len(images) >= 4 + 2  # four trajectories, at least two learning curves
+    for name in images:
+        assert (report.parent / name).is_file(), name
+    assert text.count("wandb sync ") == 4
+    dom = chromium(tmp_path, "--dump-dom", report.as_uri()).stdout
     assert f'data-images="{len(images)}/{len(images)}"' in dom  # every image loaded
     assert '<table id="groups">' in dom and dom.count("<tr>") == 3
+
+
+def test_the_one_run_report_shows_units_the_threshold_and_the_runs_figures(sweep, tmp_path):
+    import matplotlib.image
+
+    run = next(job.path for job in find_jobs(sweep) if job.seed == "0")
+    report = write_report(run)
+    text = report.read_text()
+    words = " ".join(text.split())
+    assert "1 job in 1 group" in words and "at most 0.25 m and at least one lap" in words
+    assert "<th>radius error (m)</th>" in text and "<th>centre offset (m)</th>" in text
+    # One seed: values, not ranges; frames with thousands separators.
+    row = re.search(r"<tbody><tr>(.*?)</tr>", text).group(1)
+    assert "[" not in row
+    assert re.search(r"<td>1/1 at \d{1,3}(,\d{3})*</td>|<td>0/1</td>", row)
+    for figure in ("trajectory", "returns", "epsilon", "policy map final", "reward profile"):
+        assert f": {figure}</figcaption>" in text, figure
+    images = re.findall(r'<img src="([^"]+)"', text)
+    dom = chromium(tmp_path, "--dump-dom", report.as_uri()).stdout
+    assert f'data-images="{len(images)}/{len(images)}"' in dom
+    shot = tmp_path / "report.png"
+    chromium(tmp_path, "--window-size=1400,2600", f"--screenshot={shot}", report.as_uri())
+    assert matplotlib.image.imread(shot).shape[:2] == (2600, 1400)
 
 
 def test_report_cli_and_bad_path(sweep, tmp_path):
