@@ -105,6 +105,52 @@ def explain(message: str) -> str:
     return message
 
 
+HYDRA_FLAGS = {
+    "--help", "-h", "--hydra-help", "--version", "--cfg", "-c", "--resolve", "--package",
+    "-p", "--run", "-r", "--multirun", "-m", "--shell-completion", "-sc", "--config-path",
+    "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--experimental-rerun", "--info",
+    "-i",
+}
+"""The command-line flags Hydra's apps take; everything else is ``key=value``."""
+
+LIBRARY_FLAGS = {
+    "total_timesteps": "collector.total_frames",
+    "learning_rate": "optim.lr",
+    "buffer_size": "replay_buffer.size",
+    "learning_starts": "collector.init_random_frames",
+    "num_envs": "env.num_robots",
+    "n_envs": "env.num_robots",
+    "target_update_interval": "loss.hard_update_interval",
+    "exploration_final_eps": "exploration.eps_end",
+}
+"""What the flags of other DQN programs (SB3, CleanRL) are called here."""
+
+
+def refuse_unknown_flags(program: str, args: list[str], keys: Callable[[], list[str]]) -> None:
+    """Exit 2 with one line for a ``--flag`` Hydra does not take (``--total-timesteps
+    2048``), naming the nearest of ``keys()`` (the app's dotted config keys) as a
+    ``key=value`` to write instead."""
+    for index, arg in enumerate(args):
+        flag, _, value = arg.partition("=")
+        if not flag.startswith("-") or flag in HYDRA_FLAGS or flag.lstrip("-").isdigit():
+            continue
+        if not value and index + 1 < len(args) and "=" not in args[index + 1]:
+            value = args[index + 1]
+        name = flag.lstrip("-").replace("-", "_")
+        known = keys()
+        # --optim-lr, --lr and --learning-rate all mean optim.lr.
+        names = {key.rpartition(".")[2]: key for key in known}
+        names.update({key.replace(".", "_"): key for key in known})
+        hint, key = "", LIBRARY_FLAGS.get(name)
+        if key is None and (close := difflib.get_close_matches(name, list(names), n=1)):
+            key = names[close[0]]
+        if key is not None:
+            hint = f" (did you mean {key}={value or '...'}?)"
+        print(f"error: {flag}: not an option of {program}; config keys go as key=value"
+              f"{hint}; see {program} --help", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def task_started() -> None:
     """Call first thing in a Hydra task function: stderr goes live again."""
     real = _held.pop("stderr", None)

@@ -26,7 +26,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from circle_agent.run.checkpoint import CheckpointLoadError
-from circle_agent.run.cli import hydra_entry_point, task_started
+from circle_agent.run.cli import hydra_entry_point, refuse_unknown_flags, task_started
 from circle_agent.run.closing import closing_summary
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
 
@@ -156,5 +156,22 @@ _hydra_entry_point = hydra_entry_point(hydra_main)
 def main() -> None:
     """The console entry point: a held run dir and Hydra's start-up errors are one line
     (exit 2)."""
+    refuse_unknown_flags("python -m circle_agent.train", sys.argv[1:], _config_keys)
     refuse_a_held_run_dir(sys.argv[1:])
     _hydra_entry_point()
+
+
+def _config_keys() -> list[str]:
+    """Every dotted key of the default training config."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        cfg = OmegaConf.to_container(compose("config"), resolve=False)
+
+    def walk(node: object, prefix: str) -> list[str]:
+        if not isinstance(node, dict):
+            return [prefix]
+        return [key for name, child in node.items() for key in walk(child, f"{prefix}{name}.")]
+
+    return [key.rstrip(".") for key in walk(cfg, "")]

@@ -191,6 +191,20 @@ def test_a_run_says_only_what_a_user_acts_on_and_keeps_it(tmp_path):
     assert closing[0].startswith("run dir: ") and closing[0] in (run_dir / "train.log").read_text()
 
 
+@pytest.mark.parametrize(
+    ("args", "hint"),
+    [(["--total-timesteps", "2048"], "collector.total_frames=2048"),
+     (["--optim-lr=0.01"], "optim.lr=0.01"), (["--zzz"], "config keys go as key=value")],
+)
+def test_a_flag_for_a_key_is_one_line_with_the_key_value_to_write(tmp_path, args, hint):
+    result = run_module("circle_agent.train", args, tmp_path, timeout=120)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, lines
+    flag = args[0].split("=")[0]
+    assert lines[0].startswith(f"error: {flag}: not an option") and hint in lines[0]
+    assert not (tmp_path / "outputs").exists()
+
+
 def test_a_rejected_run_leaves_no_run_dir(tmp_path):
     result = run_module("circle_agent.train", ["env.n_actions=1"], tmp_path, timeout=120)
     assert result.returncode == 2 and "env.n_actions" in result.stderr
@@ -207,7 +221,7 @@ def test_a_rejected_run_leaves_no_run_dir(tmp_path):
         (
             "optim.lrr=1e-3",
             "error: optim.lrr: no such key in optim (did you mean optim.lr?); the keys in optim: "
-            "compile, lr, lr_decay_frames, lr_end, max_grad_norm, updates_per_batch, weight_decay",
+            "compile, ema, lr, lr_decay_frames, lr_end, max_grad_norm, updates_per_batch, weight_decay",
         ),
         ("train.stop_whenn=never", "(did you mean train.stop_when?)"),
         ("optimm.lr=1", "error: optimm: no such key (did you mean optim?); the keys: checkpoint"),
