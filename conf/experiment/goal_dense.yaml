@@ -6,6 +6,8 @@ defaults:
   - override /reward: tangential
   - override /replay_buffer: uniform
 
+optim:
+  ema: null       # as the HER study's arms ran
 loss:
   n_steps: 1      # one-step returns as in goal_her: the two differ in replay alone
 collector:

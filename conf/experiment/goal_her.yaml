@@ -9,6 +9,8 @@ defaults:
   - override /reward: tangential
   - override /replay_buffer: her
 
+optim:
+  ema: null       # as the HER study's arms ran
 loss:
   n_steps: 1      # the HER study's arms (dense_her_n_step_5: the buffer's 5-step returns)
 collector:

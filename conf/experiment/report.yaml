@@ -24,4 +24,5 @@ replay_buffer:
   batch_size: 64
 optim:
   lr: 0.01
+  ema: null       # the report's own network is its policy, not a moving average
   updates_per_batch: 8

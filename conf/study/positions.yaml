@@ -5,7 +5,8 @@
 # Runs stop at their first circling evaluation.
 seeds: 10
 reference: xy_heading
-overrides: [train.stop_when=circling]
+# reward=tangential optim.ema=null: the default these rows were measured on (until 2026-12-21)
+overrides: [train.stop_when=circling, reward=tangential, optim.ema=null]
 arms:
   xy_heading: []
   xy: [env.obs=xy]
@@ -17,6 +18,7 @@ arms:
   xy_history_4_differences: [env.obs=xy_history, env.history=4, network.difference_gain=100]
   # The position and its step from the previous one over v * dt (env.obs=xy_displacement).
   xy_displacement: [env.obs=xy_displacement]
-  report_xy: {overrides: [experiment=report], seeds: 5}
-  report_xy_history_2: {overrides: [experiment=report, env.obs=xy_history, env.history=2], seeds: 5}
-  report_xy_history_4: {overrides: [experiment=report, env.obs=xy_history, env.history=4], seeds: 5}
+  # The report's own reward, which the shared reward=tangential would replace.
+  report_xy: {overrides: [experiment=report, reward=inverse_cap2_floor], seeds: 5}
+  report_xy_history_2: {overrides: [experiment=report, reward=inverse_cap2_floor, env.obs=xy_history, env.history=2], seeds: 5}
+  report_xy_history_4: {overrides: [experiment=report, reward=inverse_cap2_floor, env.obs=xy_history, env.history=4], seeds: 5}

@@ -220,8 +220,9 @@ def test_a_rejected_run_leaves_no_run_dir(tmp_path):
     [
         (
             "optim.lrr=1e-3",
-            "error: optim.lrr: no such key in optim (did you mean optim.lr?); the keys in optim: "
-            "compile, ema, lr, lr_decay_frames, lr_end, max_grad_norm, updates_per_batch, weight_decay",
+            "error: optim.lrr: no such key in optim (did you mean optim.lr?); the keys in "
+            "optim: compile, ema, lr, lr_decay_frames, lr_end, max_grad_norm, updates_per_batch, "
+            "weight_decay",
         ),
         ("train.stop_whenn=never", "(did you mean train.stop_when?)"),
         ("optimm.lr=1", "error: optimm: no such key (did you mean optim?); the keys: checkpoint"),
