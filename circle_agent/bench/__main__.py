@@ -80,6 +80,7 @@ from circle_agent.dqn.exploration import make_exploration_policy
 from circle_agent.run.build import build_agent, build_exploration
 from circle_agent.run.cli import condense
 from circle_agent.run.config import ConfigError, validate
+from circle_agent.run.help import plain
 from circle_agent.run.workarounds import pandas_probe_skipped
 from circle_agent.tasks.registry import load_domain, make_task
 
@@ -139,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     """Parse the options, time every row and print the table; returns the exit code."""
     args = sys.argv[1:] if argv is None else argv
     if {"-h", "--help"} & set(args):
-        print(__doc__)
+        print(plain(__doc__))
         return 0
     options = {"repeats": 3, "steps": 2000, "train_frames": 20_480}
     overrides = []

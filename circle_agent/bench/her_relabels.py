@@ -14,8 +14,9 @@ omegas, then draws ``draws`` rows with every row picked for relabelling
   circle (1 by construction).
 
 One JSON line per strategy.
-Usage: ``python -m circle_agent.bench.her_relabels [steps=N] [draws=N] [key=value ...]``,
-e.g. ``python -m circle_agent.bench.her_relabels steps=500 env.num_robots=32``.
+usage: ``python -m circle_agent.bench.her_relabels [steps=N] [draws=N] [key=value ...]``
+
+example: ``python -m circle_agent.bench.her_relabels steps=500 env.num_robots=32``
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import torch
 
 from circle_agent.bench.loop_rows import compose_default
 from circle_agent.run.build import build_replay_buffer
+from circle_agent.run.help import plain
 from circle_agent.tasks.registry import REWARDS, make_task
 
 STRATEGIES = ("future", "final", "episode", "random")
@@ -47,10 +49,20 @@ def shares(buffer, band, draws: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    own = dict(arg.split("=", 1) for arg in args if arg.split("=")[0] in ("steps", "draws"))
-    overrides = [arg for arg in args if arg.split("=")[0] not in ("steps", "draws")]
-    steps, draws = int(own.get("steps", 500)), int(own.get("draws", 20000))
-    cfg = compose_default(["experiment=goal_her", "seed=0", *overrides])
+    if {"-h", "--help"} & set(args):
+        print(plain(__doc__))
+        return 0
+    own = {key: value for key, _, value in (arg.partition("=") for arg in args)
+           if key in ("steps", "draws")}
+    overrides = [arg for arg in args if arg.partition("=")[0] not in ("steps", "draws")]
+    try:
+        steps, draws = int(own.get("steps", 500)), int(own.get("draws", 20000))
+        if steps < 50 or draws < 1:
+            raise ValueError("steps: at least 50, draws: at least 1")
+        cfg = compose_default(["experiment=goal_her", "seed=0", *overrides])
+    except Exception as error:  # a bad number, or Hydra's override errors
+        print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)
+        return 2
     task = make_task(cfg)
     torch.manual_seed(cfg.seed)
     rollout = task.make_env(seed=cfg.seed).rollout(steps, break_when_any_done=False)

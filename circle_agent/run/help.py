@@ -25,6 +25,11 @@ class _OneLineErrors(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def plain(docstring: str | None) -> str:
+    """A module docstring as ``--help`` text: reST's double backquotes dropped."""
+    return (docstring or "").replace("``", "").replace(":func:", "").replace(":class:", "")
+
+
 def command_parser(prog: str, description: str, examples: list[str]) -> argparse.ArgumentParser:
     """An ``ArgumentParser`` whose help shows ``description`` and ``examples`` verbatim."""
     epilog = "examples:\n" + "\n".join(f"  {line}" for line in examples)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from circle_agent.run.help import plain
 from circle_agent.study.jobs import DAMAGED, stops_at_success
 from circle_agent.study.runner import ArmPlan, Interrupted, run_study
 from circle_agent.study.spec import Options, Study, StudyError, available_studies, load_study
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if args and args[0] in ("-h", "--help"):
         print("usage: python -m circle_agent.study STUDY [study.KEY=VALUE] [OVERRIDE ...]\n")
-        print(__doc__)
+        print(plain(__doc__))
         print(f"studies: {available_studies()}\n\nexamples:")
         print("  python -m circle_agent.study ablation")
         print("  python -m circle_agent.study ablation study.seeds=2 collector.total_frames=2000")

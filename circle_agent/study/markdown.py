@@ -27,6 +27,7 @@ from circle_agent.reporting.study_tables import (
     held_out_rows,
     summary_rows,
 )
+from circle_agent.run.help import plain
 
 
 def _code(text: str) -> str:
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if not args or args[0] in ("-h", "--help"):
         usage = "usage: python -m circle_agent.study.markdown STUDY_DIR [oracle=METRES]"
-        print(f"{usage}\n\n{__doc__.strip()}", file=sys.stdout if args else sys.stderr)
+        print(f"{usage}\n\n{plain(__doc__).strip()}", file=sys.stdout if args else sys.stderr)
         return 0 if args else 2
     study_dir, oracle = Path(args[0]), ORACLE_RADIUS_ERROR
     for arg in args[1:]:

@@ -15,6 +15,7 @@ COMMANDS = {
     "circle_agent.maze": ["maze: 1d, 2d", "iterations"],
     "circle_agent.study": ["study.seeds", "ablation", "exploration"],
     "circle_agent.study.markdown": ["STUDY_DIR", "oracle=METRES"],
+    "circle_agent.bench.her_relabels": ["steps=N", "draws=N"],
 }
 
 
@@ -29,6 +30,7 @@ def test_every_command_answers_help(module):
         assert option in text, option
     # Only the groups the app uses: never the schema folders of conf/.
     assert "schema/" not in text
+    assert "``" not in text and ":func:" not in text  # plain text, not reST
 
 
 def test_evaluate_refuses_an_unknown_flag_in_one_line():
