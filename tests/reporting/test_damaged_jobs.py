@@ -48,7 +48,7 @@ def test_the_report_names_a_damaged_file_and_shows_the_other_jobs(
     warnings = [line for line in captured.err.splitlines() if line.startswith("warning: ")]
     assert len(warnings) == 1 and str(bad) in warnings[0]
     page = (sweep / "report" / "report.html").read_text()
-    assert f"{jobs_left} jobs in 1 groups" in page and str(bad) in page
+    assert f"{jobs_left} jobs in 1 group " in " ".join(page.split()) and str(bad) in page
     # The final radius errors of the jobs read: median [min, max].
     assert ("0.2 [0.1, 0.6]" if jobs_left == 3 else "0.35 [0.1, 0.6]") in page
 
