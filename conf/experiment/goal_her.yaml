@@ -2,8 +2,8 @@
 # Goal-conditioned circles with hindsight replay: the best HER arm of the HER study
 # (python -m circle_agent.study her, the dense_her arm; README "Goal-conditioned
 # circles: does hindsight replay help?"): the tangential reward about each commanded
-# circle, the lowest radius errors of the HER arms. Within 200k frames, 8 of 10 seeds
-# circled at least 3 of the 4 held-out goals, with the earlier relabelling (docs/results.md).
+# circle, the lowest radius errors of the HER arms. Within 200k frames, 10 of 10 seeds
+# circled at least 3 of the 4 held-out goals inside the training range (docs/results.md).
 defaults:
   - override /goal: random
   - override /reward: tangential
