@@ -587,6 +587,20 @@ def test_goals_outside_the_training_range_are_reported_apart(tmp_path):
     assert "circles `outside_R5.5_c0_0`" in header and "circles 3+ of 4 inside" in header
 
 
+def test_a_study_whose_held_out_goals_all_lie_outside_has_no_inside_column(tmp_path):
+    from circle_agent.reporting.study_tables import held_out_rows
+    from circle_agent.study.results import _held_out_columns, summarise
+
+    names = ["outside_R2_c0_0", "outside_R4_c0_0"]
+    row = {**_goal_row("fixed", 0, [True] * 4, 0.1), **_held_out_columns(
+        {name: {"circling": True, "radius_error": 0.1} for name in names})}
+    study = spec.Study("s", tmp_path / "s.yaml", (spec.Arm("fixed", (), 1),), "fixed")
+    (table,) = held_out_rows(summarise(study, tmp_path, [row], {}, reps=200))
+    assert row["held_out_circling"] == 0
+    assert not any("inside" in column for column in table)
+    assert table["circles outside_R2_c0_0"].startswith("1/1")
+
+
 def test_held_out_goals_outside_the_training_draws_are_named_so():
     from tests.conftest import compose_config, task_for
 

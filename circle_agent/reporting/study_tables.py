@@ -113,7 +113,8 @@ def held_out_rows(summary: dict[str, Any], code: Callable[[str], str] = _plain) 
         row = {"arm": code(name), "seeds": str(n)}
         row.update({f"circles {code(goal)}": rate(entry, n) for goal, entry in goals.items()})
         inside = held_out.get("inside", len(goals))  # goals inside the training range
-        row[f"circles {inside - 1}+ of {inside} inside"] = rate(held_out["all_but_one"], n)
+        if inside:  # a fixed task's held-out circles all lie outside it
+            row[f"circles {inside - 1}+ of {inside} inside"] = rate(held_out["all_but_one"], n)
         row["held-out radius error (m)"] = interval(held_out["radius_error"], ".3f")
         rows.append(row)
     return rows
