@@ -10,7 +10,6 @@ from torchrl.data import HERReplayBuffer, LazyTensorStorage
 
 from circle_agent.dqn.her import HindsightReplayBuffer
 from circle_agent.dqn.her_episodes import RobotEpisodes
-from circle_agent.tasks.turtlebot.goals import circle_achieved_goal
 
 BAND = 0.25
 
@@ -19,6 +18,14 @@ def band_reward(next_position, next_heading, goal):
     """1 within ``BAND`` of the goal circle, else 0."""
     radius = (next_position - goal[..., 1:3]).norm(dim=-1)
     return ((radius - goal[..., 0]).abs() < BAND).float()
+
+
+def circle_achieved_goal(position, goal, radius_range=(1.0, 5.0)):
+    """The circle about the commanded centre through ``position``, the radius clipped to
+    ``radius_range``: in these synthetic runs it names the step that reached it."""
+    centre = goal[..., 1:3]
+    radius = (position - centre).norm(dim=-1, keepdim=True).clamp(*radius_range)
+    return torch.cat([radius, centre.expand(*radius.shape[:-1], 2)], dim=-1)
 
 
 def about_centre(position, motion, goal):

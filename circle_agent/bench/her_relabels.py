@@ -14,6 +14,7 @@ omegas, then draws ``draws`` rows with every row picked for relabelling
   circle (1 by construction).
 
 One JSON line per strategy.
+
 usage: ``python -m circle_agent.bench.her_relabels [steps=N] [draws=N] [key=value ...]``
 
 example: ``python -m circle_agent.bench.her_relabels steps=500 env.num_robots=32``

@@ -230,8 +230,8 @@ class HindsightReplayBuffer:
         drawn = (torch.rand(batch.shape[0]) < self.her_ratio).nonzero().squeeze(-1)
         sources = self.goal_sources(batch["index"][drawn])
         robots = self.num_robots
-        valid = self._achievable[sources % robots, sources // robots] if len(drawn) else None
-        rows, sources = (drawn, sources) if valid is None else (drawn[valid], sources[valid])
+        valid = self._achievable[sources % robots, sources // robots]
+        rows, sources = drawn[valid], sources[valid]
         relabel = torch.zeros(batch.shape[0], dtype=torch.bool)
         relabel[rows] = True
         source = torch.full((batch.shape[0],), -1, dtype=torch.long)

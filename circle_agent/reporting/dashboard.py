@@ -296,7 +296,9 @@ def write_report(path: Path) -> Path:
     for problem in problems:
         print(f"warning: {problem}", file=sys.stderr)
     html_path = out / "report.html"
-    page = _html(path, rows, groups, [c for c in curves if c], trajectories, jobs, problems)
+    page = _html(
+        path, rows, groups, [c for c in curves if c], trajectories, jobs, problems, threshold
+    )
     heading = "<h2>Final evaluation</h2>"
     page = page.replace(heading, study_section(path, out) + heading)
     html_path.write_text(page)
@@ -307,7 +309,7 @@ def _count(n: int, word: str) -> str:
     return f"{n} {word}" + ("" if n == 1 else "s")
 
 
-def _html(path, rows, groups, curves, trajectories, jobs, problems) -> str:
+def _html(path, rows, groups, curves, trajectories, jobs, problems, threshold) -> str:
     columns = list(rows[0])
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "".join(
@@ -342,7 +344,7 @@ figure img {{ max-width: 520px; }}
 <p>{_count(len(jobs), "job")} in {_count(len(groups), "group")} under
 <code>{html.escape(str(path))}</code>. Values: the final evaluation, as median [min, max]
 over the seeds of a group (one seed: its value). Circling: a radius error of at most
-{threshold_of(jobs):g} m and at least one lap.</p>
+{threshold:g} m and at least one lap.</p>
 <p>Overrides shared by all jobs: <code>{shared}</code></p>
 <h2>Final evaluation</h2>
 <table id="groups"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>

@@ -105,14 +105,6 @@ def explain(message: str) -> str:
     return message
 
 
-HYDRA_FLAGS = {
-    "--help", "-h", "--hydra-help", "--version", "--cfg", "-c", "--resolve", "--package",
-    "-p", "--run", "-r", "--multirun", "-m", "--shell-completion", "-sc", "--config-path",
-    "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--experimental-rerun", "--info",
-    "-i",
-}
-"""The command-line flags Hydra's apps take; everything else is ``key=value``."""
-
 LIBRARY_FLAGS = {
     "total_timesteps": "collector.total_frames",
     "learning_rate": "optim.lr",
@@ -129,10 +121,13 @@ LIBRARY_FLAGS = {
 def refuse_unknown_flags(program: str, args: list[str], keys: Callable[[], list[str]]) -> None:
     """Exit 2 with one line for a ``--flag`` Hydra does not take (``--total-timesteps
     2048``), naming the nearest of ``keys()`` (the app's dotted config keys) as a
-    ``key=value`` to write instead."""
+    ``key=value`` to write instead. Hydra's own flags are those of its argument parser."""
+    from hydra._internal.utils import get_args_parser
+
+    hydra_flags = {flag for action in get_args_parser()._actions for flag in action.option_strings}
     for index, arg in enumerate(args):
         flag, _, value = arg.partition("=")
-        if not flag.startswith("-") or flag in HYDRA_FLAGS or flag.lstrip("-").isdigit():
+        if not flag.startswith("-") or flag in hydra_flags or flag.lstrip("-").isdigit():
             continue
         if not value and index + 1 < len(args) and "=" not in args[index + 1]:
             value = args[index + 1]

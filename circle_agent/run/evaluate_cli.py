@@ -147,11 +147,12 @@ def checked(work: Callable[[], T]) -> T | None:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point (``circle-agent-eval``); returns the exit code."""
     args = _PARSER.parse_args(sys.argv[1:] if argv is None else argv)
-    loaded = checked(lambda: load(*parse_overrides(args.overrides)))
+    parsed = checked(lambda: parse_overrides(args.overrides))
+    loaded = None if parsed is None else checked(lambda: load(*parsed))
     if loaded is None:
         return 2
     policy, cfg, task, out, name = loaded
-    if parse_overrides(args.overrides)[0].get("robustness") == "true":
+    if parsed[0].get("robustness") == "true":
         return _robustness(policy, task, out)
     evaluator = task.make_evaluator()
     try:

@@ -23,10 +23,7 @@ NO_PERTURBATION = ("none", "-")
 
 
 def _metrics(evaluator: Any, network: Any) -> dict[str, Any]:
-    try:
-        metrics = evaluator(network, q_value_net(network)).metrics
-    finally:
-        evaluator.close()
+    metrics = evaluator(network, q_value_net(network)).metrics
     return {
         "circling": bool(metrics.circling),
         "radius_error": float(metrics.radius_error),
@@ -52,10 +49,17 @@ def robustness_rows(task: Task, policy: Any) -> list[dict[str, Any]]:
 
     rows = []
     for name, label, perturbation in levels:
-        row = {"perturbation": name, "strength": label,
-               "policy": _metrics(evaluator(perturbation), policy)}
-        row["oracle"] = None if oracle is None else _metrics(evaluator(perturbation), oracle)
-        rows.append(row)
+        # One evaluator drives both: each rollout resets the robot and the noise draws.
+        level = evaluator(perturbation)
+        try:
+            rows.append({
+                "perturbation": name,
+                "strength": label,
+                "policy": _metrics(level, policy),
+                "oracle": None if oracle is None else _metrics(level, oracle),
+            })
+        finally:
+            level.close()
     return rows
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 from circle_agent.run.memory import peak_rss_mb, peak_rss_total_mb
 from circle_agent.run.progress import EvaluationHistory, PhaseTimes, Progress
-from circle_agent.tasks.base import OUTSIDE_PREFIX
+from circle_agent.tasks.base import inside_training_range
 from circle_agent.tasks.evaluation import Evaluation
 
 SUMMARY_JSON = "summary.json"
@@ -50,12 +50,12 @@ def run_summary(
     summary["final_score"] = last.metrics.score if last else None
     if held_out:
         summary["held_out"] = held_out
-        outside = {name for name in held_out if name.startswith(OUTSIDE_PREFIX)}
-        summary[f"held_out_{word}"] = sum(
-            bool(m.get(word)) for name, m in held_out.items() if name not in outside
-        )
-        if outside:  # goals outside the training range, apart
-            summary[f"held_out_outside_{word}"] = sum(bool(held_out[n].get(word)) for n in outside)
+        won = {name: bool(m.get(word)) for name, m in held_out.items()}
+        summary[f"held_out_{word}"] = sum(w for n, w in won.items() if inside_training_range(n))
+        if not all(map(inside_training_range, won)):  # goals outside the range, apart
+            summary[f"held_out_outside_{word}"] = sum(
+                w for n, w in won.items() if not inside_training_range(n)
+            )
     summary["startup_s"] = startup_s
     summary["time_split_s"] = {"startup": startup_s, **times.seconds}
     summary["process_to_first_batch_s"] = first_batch_s

@@ -64,7 +64,7 @@ from circle_agent.study.jobs import (
     stops_at_success,
 )
 from circle_agent.study.spec import Study, StudyError
-from circle_agent.tasks.base import OUTSIDE_PREFIX
+from circle_agent.tasks.base import inside_training_range as inside
 
 COLUMNS = [
     "arm", "seed", "circled", "frames_to_circling", "wall_s_to_circling",
@@ -193,11 +193,6 @@ def _held_out_columns(held_out: dict[str, dict[str, Any]] | None) -> dict[str, A
         "held_out_goals": ";".join(f"{name}={int(won)}" for name, won in circled.items()),
         "held_out_radius_error": float(np.mean(errors)),
     }
-
-
-def inside(goal: str) -> bool:
-    """Whether a held-out goal's name is of a goal inside the training range (interpolation)."""
-    return not goal.startswith(OUTSIDE_PREFIX)
 
 
 def held_out_circled(row: dict[str, Any]) -> dict[str, bool]:

@@ -61,6 +61,11 @@ OUTSIDE_PREFIX = "outside_"
 """Names of held-out goals outside the range training draws from start with it
 (extrapolation; the others are interpolation)."""
 
+
+def inside_training_range(goal: str) -> bool:
+    """Whether the held-out goal named ``goal`` lies inside the training range."""
+    return not goal.startswith(OUTSIDE_PREFIX)
+
 ActionValues = Callable[[torch.Tensor], torch.Tensor]
 """A policy's action-value function on plain tensors: observation ``[size]`` -> ``[n_actions]``."""
 

@@ -103,20 +103,6 @@ class CircleGoals:
         raise ValueError("goal.held_out_margin: no circle left to draw outside the margins")
 
 
-def circle_achieved_goal(
-    position: torch.Tensor, goal: torch.Tensor, radius_range: tuple[float, float] = (1.0, 5.0)
-) -> torch.Tensor:
-    """The circle about the commanded centre through ``position``: ``[radius, cx, cy]``.
-
-    ``goal``: ``[..., 3]`` (radius, cx, cy); the radius ``|position - centre|``
-    is clipped to ``radius_range``, the range goals are drawn from. Broadcasts.
-    The Gymnasium goal face reports it as the achieved goal.
-    """
-    centre = goal[..., 1:3]
-    radius = (position - centre).norm(dim=-1, keepdim=True).clamp(*radius_range)
-    return torch.cat([radius, centre.expand(*radius.shape[:-1], 2)], dim=-1)
-
-
 def turning_circle(
     position: torch.Tensor, velocity: torch.Tensor, goal: torch.Tensor, goals: CircleGoals
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -160,11 +146,11 @@ class GoalConfig:
     """Drawn circles stay this far inside the arena's edge (m)."""
     in_observation: bool = False
     held_out: list[Any] = field(default_factory=list)
+    """Circles ``[R, cx, cy]`` evaluated once each at the end of training (lists of
+    numbers: OmegaConf's nested ``float`` lists refuse an integer)."""
     held_out_margin: float | None = None
     """No drawn or relabelled goal lies within this of a held-out circle in each of R,
     cx and cy (m); ``null``: none kept out."""
-    """Circles ``[R, cx, cy]`` evaluated once each at the end of training (lists of
-    numbers: OmegaConf's nested ``float`` lists refuse an integer)."""
 
 
 def _check_goal(goal: DictConfig) -> None:
