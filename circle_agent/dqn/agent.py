@@ -143,13 +143,15 @@ def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
     With ``loss.n_steps`` > 1 the stored transitions are n-step ones (``n_step.py``):
     the estimator discounts each bootstrap by ``gamma ** steps_to_next_obs``.
     ``loss.fast`` (default) gives ``TensorDQNLoss``, the same loss computed on
-    plain tensors.
+    plain tensors, where it can run the Q network (Linear and parameter-free layers in
+    sequence; ``DQNLoss`` otherwise, e.g. for ``network.dueling`` or ``network.layer_norm``).
     """
     from torchrl.objectives import DQNLoss
 
     from circle_agent.dqn.loss import TensorDQNLoss
 
-    loss_class = TensorDQNLoss if loss_cfg.fast else DQNLoss
+    fast = loss_cfg.fast and TensorDQNLoss.unsupported(q_network) is None
+    loss_class = TensorDQNLoss if fast else DQNLoss
     loss = loss_class(
         value_network=q_network,
         loss_function=loss_cfg.loss_function.name,

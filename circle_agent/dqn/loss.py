@@ -44,11 +44,22 @@ class TensorDQNLoss(DQNLoss):
         if self.action_space != "categorical":
             raise ValueError(f"TensorDQNLoss needs a categorical action, got {self.action_space}")
         self._qnet: nn.Sequential = q_value_net(value_network)
-        for index, layer in enumerate(self._qnet):
+        reason = self.unsupported(value_network)
+        if reason is not None:
+            raise ValueError(f"TensorDQNLoss: {reason}")
+        (self._observation_key,) = value_network.module[0].in_keys
+
+    @staticmethod
+    def unsupported(value_network: QValueActor) -> str | None:
+        """Why this loss cannot run ``value_network``'s Q network (``None``: it can)."""
+        qnet = q_value_net(value_network)
+        if not isinstance(qnet, nn.Sequential):
+            return f"the Q network ({type(qnet).__name__}) is not an nn.Sequential"
+        for index, layer in enumerate(qnet):
             has_params = any(True for _ in layer.parameters())
             if has_params and type(layer) is not nn.Linear:
-                raise ValueError(f"TensorDQNLoss: layer {index} ({layer}) is not nn.Linear")
-        (self._observation_key,) = value_network.module[0].in_keys
+                return f"layer {index} ({layer}) is not nn.Linear"
+        return None
 
     def _target_qnet(self, observation: torch.Tensor) -> torch.Tensor:
         """The Q network's layers applied with the target parameters."""

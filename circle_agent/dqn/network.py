@@ -45,6 +45,11 @@ class NetworkConfig:
     positions (:func:`differences_map`), then trains as usual; null: ``nn.Linear``'s
     initialisation. 100 is ``position_scale / (linear_speed * control_timestep)`` of
     the default task (3 / 0.03): a step of the robot then reads as its heading."""
+    dueling: bool | None = None
+    """true: the hidden layers feed two heads, a state value ``V`` and the advantages
+    ``A``, and ``Q = V + A - mean(A)`` (:class:`DuelingMLP`); null or false: one head."""
+    layer_norm: bool | None = None
+    """true: a LayerNorm after each hidden layer's linear map, before its activation."""
 
 
 def _check_network(network: DictConfig) -> None:
@@ -82,20 +87,46 @@ def action_spec(n_actions: int) -> Categorical:
     return Categorical(n_actions, shape=(), dtype=torch.int64)
 
 
+class DuelingMLP(nn.Module):
+    """``Q(s, a) = V(s) + A(s, a) - mean_a A(s, a)`` (Wang et al., 2016, "Dueling Network
+    Architectures"), both heads linear on one shared torchrl ``MLP`` trunk.
+
+    torchrl ships the dueling head only with a convolutional trunk (``DuelingCnnDQNet``),
+    so the head on an MLP trunk is written here."""
+
+    def __init__(self, trunk: nn.Module, width: int, n_actions: int) -> None:
+        super().__init__()
+        self.trunk = trunk
+        self.value = nn.Linear(width, 1)
+        self.advantage = nn.Linear(width, n_actions)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        features = self.trunk(observation)
+        advantage = self.advantage(features)
+        return self.value(features) + advantage - advantage.mean(-1, keepdim=True)
+
+
 def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -> QValueActor:
-    """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax; with
+    """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax (with
+    ``network.dueling``, the value and advantage heads of :class:`DuelingMLP`); with
     ``network.difference_gain`` the first layer starts as ``nn.Linear``'s random
     layer applied to :func:`differences_map` of the input (one matrix, trained as usual)."""
     from torchrl.modules import MLP
 
-    mlp = MLP(
-        in_features=observation_size,
-        out_features=n_actions,
-        num_cells=list(network.num_cells),
-        activation_class=ACTIVATIONS[network.activation.name],
-    )
+    cells = list(network.num_cells)
+    norm = {}
+    if network.layer_norm:
+        norm = dict(norm_class=nn.LayerNorm, norm_kwargs=[{"normalized_shape": w} for w in cells])
+    activation = ACTIVATIONS[network.activation.name]
+    if network.dueling:
+        trunk = MLP(in_features=observation_size, out_features=cells[-1], num_cells=cells[:-1],
+                    activation_class=activation, activate_last_layer=True, **norm)
+        mlp: nn.Module = DuelingMLP(trunk, cells[-1], n_actions)
+    else:
+        mlp = MLP(in_features=observation_size, out_features=n_actions, num_cells=cells,
+                  activation_class=activation, **norm)
     if network.difference_gain is not None:
-        first = mlp[0]
+        first = (mlp.trunk if network.dueling else mlp)[0]
         with torch.no_grad():  # nn.Linear's init on the differences, then trained as usual
             first.weight.copy_(first.weight @ differences_map(observation_size,
                                                               network.difference_gain))

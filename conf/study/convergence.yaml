@@ -13,3 +13,6 @@ arms:
   smooth: [reward=tangential_smooth]                       # turn_cost 0.5
   smooth_1.5: [reward=tangential_smooth, reward.turn_cost=1.5]
   smooth_ema: [reward=tangential_smooth, optim.ema=0.002]  # the policy: the Q network's average
+  # smooth_ema's learner with a dueling head (Q = V + A - mean A) or LayerNorm in the MLP
+  smooth_ema_dueling: [reward=tangential_smooth, optim.ema=0.002, network.dueling=true]
+  smooth_ema_layer_norm: [reward=tangential_smooth, optim.ema=0.002, network.layer_norm=true]

@@ -251,3 +251,33 @@ def test_an_ema_run_evaluates_saves_and_exports_the_average(tmp_path):
     torch.testing.assert_close(values, trainer.agent.policy_network(obs.clone())["action_value"])
     assert not torch.allclose(values, trainer.agent.q_network(obs.clone())["action_value"])
     assert policy(obs.clone())["action"].shape == (64,)
+
+
+def test_a_dueling_network_adds_the_value_to_the_centred_advantages():
+    q_network = q_network_for(compose_config(["network.dueling=true"]))
+    dueling = q_network.module[0].module
+    observation = torch.randn(5, 4)
+    features = dueling.trunk(observation)
+    value, advantage = dueling.value(features), dueling.advantage(features)
+    q = dueling(observation)
+    assert q.shape == (5, 21)
+    torch.testing.assert_close(q.mean(-1, keepdim=True), value)
+    # The greedy action is the advantage's argmax; Q minus V is the centred advantage.
+    torch.testing.assert_close(q - value, advantage - advantage.mean(-1, keepdim=True))
+
+
+@pytest.mark.parametrize("network", ["network.dueling=true", "network.layer_norm=true"])
+def test_a_network_the_tensor_loss_cannot_run_learns_through_torchrls_dqn_loss(network):
+    from torchrl.objectives import DQNLoss
+
+    from circle_agent.dqn.loss import TensorDQNLoss
+
+    agent = agent_for(compose_config([network, "optim.lr=0.01"]))
+    assert type(agent.loss) is DQNLoss and not isinstance(agent.loss, TensorDQNLoss)
+    layer_norms = [m for m in agent.q_network.modules() if isinstance(m, torch.nn.LayerNorm)]
+    assert len(layer_norms) == (2 if "layer_norm" in network else 0)
+    batch = random_batch(128, 4, 21)
+    first = agent.update(batch)
+    for _ in range(50):
+        last = agent.update(batch)
+    assert last < first
