@@ -89,7 +89,7 @@ def q_network_for(cfg: DictConfig):
     from circle_agent.dqn.network import make_q_network
 
     task = task_for(cfg)
-    return make_q_network(cfg.network, task.observation_size, task.n_actions)
+    return make_q_network(cfg.network, task.observation_size, task.n_actions, task.position_frames)
 
 
 def constant_q_network_for(cfg: DictConfig, action: int):
@@ -99,15 +99,16 @@ def constant_q_network_for(cfg: DictConfig, action: int):
 
 
 def agent_for(cfg: DictConfig):
-    from circle_agent.run.build import build_agent
+    from circle_agent.run.build import build_learner
 
-    return build_agent(cfg, task_for(cfg))
+    return build_learner(cfg, task_for(cfg)).agent
 
 
 def exploration_for(cfg: DictConfig):
-    from circle_agent.run.build import build_exploration
+    from circle_agent.dqn.exploration import make_exploration
 
-    return build_exploration(cfg, task_for(cfg))
+    task = task_for(cfg)
+    return make_exploration(cfg.exploration, task.n_actions, task.action_values, seed=cfg.seed)
 
 
 def collector_for(cfg: DictConfig, policy, **kwargs):
@@ -160,7 +161,7 @@ def acts_with_the_learners_weights(collector_overrides: list[str]) -> bool:
     import torch
     from torchrl.envs import ExplorationType, set_exploration_type
 
-    from circle_agent.dqn.exploration import make_exploration_policy
+    from circle_agent.dqn.egreedy_policy import make_exploration_policy
 
     cfg = compose_config(
         [

@@ -337,14 +337,14 @@ def test_a_resume_closes_only_episodes_that_have_steps():
 def real_buffer(strategy: str, reward: str, steps: int = 200, overrides: tuple = ()):
     """A hindsight buffer of the task's own functions filled by 8 robots of
     ``goal=random`` driving random omegas for ``steps`` steps (25-step episodes)."""
-    from circle_agent.run.build import build_replay_buffer
+    from circle_agent.run.build import build_learner
     from tests.conftest import compose_config, task_for
 
     cfg = compose_config(["experiment=goal_her", f"reward={reward}", "env.num_robots=8",
                           "env.max_steps=25", "replay_buffer.her_ratio=1.0",
                           f"replay_buffer.strategy={strategy}", *overrides])
     task = task_for(cfg)
-    buffer = build_replay_buffer(cfg, task)
+    buffer = build_learner(cfg, task).buffer
     env = task.make_env(seed=3)
     torch.manual_seed(3)
     rollout = env.rollout(steps, break_when_any_done=False)

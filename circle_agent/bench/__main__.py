@@ -76,8 +76,7 @@ from circle_agent.bench.timing import (
     timed,
 )
 from circle_agent.bench.update_rows import plain_update_step, project_update_step, replay_buffer_mb
-from circle_agent.dqn.exploration import make_exploration_policy
-from circle_agent.run.build import build_agent, build_exploration
+from circle_agent.run.build import build_learner
 from circle_agent.run.cli import condense
 from circle_agent.run.config import ConfigError, validate
 from circle_agent.run.help import plain
@@ -179,8 +178,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
     in_process = compose_default([*overrides, "collector=sync"])
     batches = max(4000 // cfg.collector.frames_per_batch, 10)
     task = make_task(cfg)
-    agent = build_agent(cfg, task)
-    policy = make_exploration_policy(agent.q_network, build_exploration(cfg, task))
+    policy = build_learner(cfg, task).policy
     wrapper = DMControlWrapper(load_domain("turtlebot", max_steps=None))
     pipeline = {
         "raw_dm_control_sps": (

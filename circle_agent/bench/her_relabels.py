@@ -28,7 +28,7 @@ import sys
 import torch
 
 from circle_agent.bench.loop_rows import compose_default
-from circle_agent.run.build import build_replay_buffer
+from circle_agent.run.build import build_learner
 from circle_agent.run.help import plain
 from circle_agent.tasks.registry import REWARDS, make_task
 
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     band = REWARDS.build(compose_default(["reward=sparse_band"]).reward, cfg.env.radius)
     for strategy in STRATEGIES:
         cfg.replay_buffer.her_ratio, cfg.replay_buffer.strategy = 1.0, strategy
-        buffer = build_replay_buffer(cfg, task)
+        buffer = build_learner(cfg, task).buffer
         for first in range(0, steps, 50):
             buffer.extend(rollout[:, first:first + 50])
         torch.manual_seed(cfg.seed)

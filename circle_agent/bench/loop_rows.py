@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 from circle_agent.dqn.network import make_constant_q_network, q_value_net
-from circle_agent.run.build import build_agent
+from circle_agent.run.build import build_learner
 from circle_agent.run.config import CONF_DIR
 from circle_agent.run.trainer import train
 from circle_agent.tasks.registry import make_task
@@ -24,7 +24,7 @@ def evaluation_rate(cfg: DictConfig, rollout: str) -> Callable[[], int]:
     evaluator = task.make_evaluator()
     # Always the omega closest to 0.1 rad/s: the robot circles, never leaves the arena.
     action = int((task.action_values - 0.1).abs().argmin())
-    network = make_constant_q_network(build_agent(eval_cfg, task).q_network, action)
+    network = make_constant_q_network(build_learner(eval_cfg, task).agent.q_network, action)
 
     def run() -> int:
         return len(evaluator(network, q_value_net(network)).trajectory) - 1

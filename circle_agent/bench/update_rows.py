@@ -12,7 +12,7 @@ from omegaconf import DictConfig
 from tensordict import TensorDict
 
 from circle_agent.dqn.replay_buffer import make_replay_buffer
-from circle_agent.run.build import build_agent
+from circle_agent.run.build import build_learner
 from circle_agent.tasks.registry import make_task
 
 
@@ -64,7 +64,7 @@ def project_update_step(cfg: DictConfig, reference: bool = False) -> Callable[[]
     cfg = cfg.copy()
     cfg.loss.fast = cfg.loss.fast and not reference
     task = make_task(cfg)
-    agent = build_agent(cfg, task)
+    agent = build_learner(cfg, task).agent
     buffer = make_replay_buffer(cfg.replay_buffer)
     buffer.extend(random_transitions(50_000, task.observation_size, task.n_actions))
     count = cfg.optim.updates_per_batch

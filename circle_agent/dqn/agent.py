@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 from torch import nn
 
 from circle_agent.common.options import Option, OptionGroup, require
-from circle_agent.dqn.network import action_spec
+from circle_agent.dqn.network import action_spec, q_value_net
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
@@ -150,7 +150,7 @@ def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
 
     from circle_agent.dqn.loss import TensorDQNLoss
 
-    fast = loss_cfg.fast and TensorDQNLoss.unsupported(q_network) is None
+    fast = loss_cfg.fast and TensorDQNLoss.unsupported(q_value_net(q_network)) is None
     loss_class = TensorDQNLoss if fast else DQNLoss
     loss = loss_class(
         value_network=q_network,
@@ -206,8 +206,8 @@ class Agent:
     max_grad_norm: float | None = None
     loss_fn: Callable[[TensorDictBase], torch.Tensor] | None = None
     """The scalar loss of a batch; default: ``loss(batch)["loss"]``, eager."""
-    lr_schedule: Callable[[int], float] | None = None
-    """The learning rate after a number of collected frames (:func:`scheduled_lr`)."""
+    lr_schedule: Callable[[int, int], float] | None = None
+    """The learning rate after a number of collected frames of a budget (:func:`scheduled_lr`)."""
     fused: Callable[..., torch.Tensor] | None = None
     """The whole step written out (``fused_update.FusedUpdate``, ``loss.fast=true``);
     ``None``: autograd, ``clip_grad_norm_``, the optimizer and the target updater."""
@@ -220,12 +220,12 @@ class Agent:
         """The Q network whose greedy policy is evaluated, saved and exported."""
         return self.q_network if self.averaged is None else self.averaged.module
 
-    def follow_lr_schedule(self, frames: int) -> float | None:
-        """Set the optimiser's learning rate for ``frames`` collected frames and return
-        it; ``None`` (nothing set) without a schedule."""
+    def follow_lr_schedule(self, frames: int, budget: int) -> float | None:
+        """Set the optimiser's learning rate for ``frames`` collected frames of a run of
+        ``budget`` frames and return it; ``None`` (nothing set) without a schedule."""
         if self.lr_schedule is None:
             return None
-        lr = self.lr_schedule(frames)
+        lr = self.lr_schedule(frames, budget)
         for group in self.optimizer.param_groups:
             group["lr"] = lr
         return lr
@@ -298,11 +298,9 @@ def compiled_loss(loss: DQNLoss) -> Callable[[TensorDictBase], torch.Tensor]:
     return torch.compile(scalar_loss, dynamic=False)
 
 
-def make_agent(
-    loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueActor, budget: int
-) -> Agent:
-    """The agent that trains ``q_network`` over ``budget`` frames: loss, target updater,
-    optimiser and its learning-rate schedule (``optim.lr_end``); with ``loss.fast`` and
+def make_agent(loss_cfg: DictConfig, optim_cfg: DictConfig, q_network: QValueActor) -> Agent:
+    """The agent that trains ``q_network``: loss, target updater, optimiser and its
+    learning-rate schedule (``optim.lr_end``, over the run's budget); with ``loss.fast`` and
     without ``optim.compile``, the fused step over them where it applies."""
     from circle_agent.dqn.fused_update import FusedUpdate, unsupported
 
@@ -311,21 +309,22 @@ def make_agent(
     optimizer = make_optimizer(optim_cfg, loss)
     schedule = None
     if optim_cfg.lr_end is not None:
-        schedule = functools.partial(scheduled_lr, optim_cfg, budget=budget)
+        schedule = functools.partial(scheduled_lr, optim_cfg)
+    averaged = None
+    if optim_cfg.get("ema") is not None:
+        averaged = averaged_network(q_network, optim_cfg.ema, optim_cfg.updates_per_batch)
+    loss_fn = compiled_loss(loss) if optim_cfg.compile else None
     fused = None
     if (loss_cfg.fast and not optim_cfg.compile
             and unsupported(loss, optimizer, target_updater) is None):
         fused = FusedUpdate(loss, optimizer, target_updater, optim_cfg.max_grad_norm)
-    averaged = None
-    if optim_cfg.get("ema") is not None:
-        averaged = averaged_network(q_network, optim_cfg.ema, optim_cfg.updates_per_batch)
     return Agent(
         q_network=q_network,
         loss=loss,
         target_updater=target_updater,
         optimizer=optimizer,
         max_grad_norm=optim_cfg.max_grad_norm,
-        loss_fn=compiled_loss(loss) if optim_cfg.compile else None,
+        loss_fn=loss_fn,
         lr_schedule=schedule,
         fused=fused,
         averaged=averaged,

@@ -60,3 +60,18 @@ class EGreedyQPolicy(TensorDictModuleBase):
                 spec = spec[self.exploration.action_key]
             spec = self._random_actions[shape] = spec.expand(shape)
         return spec
+
+
+def make_exploration_policy(
+    q_network: QValueActor, exploration: TensorDictModuleBase
+) -> TensorDictModuleBase:
+    """Greedy actor followed by the exploration module: the collector's policy.
+
+    Epsilon-greedy over frames gets :class:`EGreedyQPolicy`, the same composition in one
+    module; any other exploration module follows the actor in a ``TensorDictSequential``.
+    """
+    from tensordict.nn import TensorDictSequential
+
+    if isinstance(exploration, EGreedyModule) and type(q_network) is QValueActor:
+        return EGreedyQPolicy(q_network, exploration)
+    return TensorDictSequential(q_network, exploration)

@@ -37,8 +37,7 @@ from circle_agent.dqn.keys import EPSILON_KEY
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
-    from tensordict.nn import TensorDictModuleBase, TensorDictSequential
-    from torchrl.modules import QValueActor
+    from tensordict.nn import TensorDictModuleBase
 
     from circle_agent.dqn.exploration_modules import (
         EpisodeEGreedyModule,
@@ -232,21 +231,3 @@ def follow_collected_epsilon(exploration: TensorDictModuleBase, data: TensorDict
     epsilon = data.get(EPSILON_KEY, None)
     if epsilon is not None:
         exploration.eps.copy_(epsilon[..., -1, :].mean())
-
-
-def make_exploration_policy(
-    q_network: QValueActor, exploration: TensorDictModuleBase
-) -> TensorDictSequential:
-    """Greedy actor followed by the exploration module: the collector's policy.
-
-    Epsilon-greedy over frames gets :class:`~circle_agent.dqn.egreedy_policy.EGreedyQPolicy`,
-    the same composition in one module.
-    """
-    from tensordict.nn import TensorDictSequential
-    from torchrl.modules import EGreedyModule, QValueActor
-
-    from circle_agent.dqn.egreedy_policy import EGreedyQPolicy
-
-    if isinstance(exploration, EGreedyModule) and type(q_network) is QValueActor:
-        return EGreedyQPolicy(q_network, exploration)
-    return TensorDictSequential(q_network, exploration)

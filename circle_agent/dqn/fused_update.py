@@ -36,7 +36,8 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 from torchrl.objectives.utils import TargetNetUpdater
 from torchrl.objectives.value import TD0Estimator
 
-from circle_agent.dqn.network import QNET_PREFIX, q_value_net
+from circle_agent.dqn.loss import TensorDQNLoss
+from circle_agent.dqn.network import QNET_PREFIX
 
 CLIP_EPS = 1e-6
 """What ``torch.nn.utils.clip_grad_norm_`` adds to the norm before dividing."""
@@ -88,8 +89,8 @@ def _activation_backward(grad: torch.Tensor, out: torch.Tensor, kind: str) -> to
 
 def unsupported(loss: nn.Module, optimizer: torch.optim.Optimizer, updater: object) -> str | None:
     """Why :class:`FusedUpdate` cannot take this step (``None``: it can)."""
-    if not isinstance(loss, DQNLoss) or loss.action_space != "categorical":
-        return "the loss is not a categorical DQNLoss"
+    if not isinstance(loss, TensorDQNLoss):
+        return "the loss is not TensorDQNLoss (loss.fast=true on Linear layers)"
     estimator = loss.value_estimator
     if type(estimator) is not TD0Estimator or estimator.average_rewards:
         return "the value estimator is not TD(0)"
@@ -102,7 +103,7 @@ def unsupported(loss: nn.Module, optimizer: torch.optim.Optimizer, updater: obje
         return "Adam's amsgrad, maximize or decoupled weight decay is set"
     if not isinstance(updater, (SoftUpdate, HardUpdate)):
         return "the target updater is neither SoftUpdate nor HardUpdate"
-    qnet = q_value_net(loss.value_network)
+    qnet = loss.qnet
     if not isinstance(qnet, nn.Sequential):
         return "the Q network is not an nn.Sequential"
     for index, layer in enumerate(qnet):
@@ -178,7 +179,7 @@ class FusedUpdate:
         self.optimizer = optimizer
         self.target_updater = target_updater
         self.max_grad_norm = max_grad_norm
-        self._qnet: nn.Sequential = q_value_net(loss.value_network)
+        self._qnet: nn.Sequential = loss.qnet
         (self._observation_key,) = loss.value_network.module[0].in_keys
         self._keys = list(loss.value_network_params.keys(True, True))
         self._params = [loss.value_network_params.get(key) for key in self._keys]

@@ -44,15 +44,19 @@ class TensorDQNLoss(DQNLoss):
         if self.action_space != "categorical":
             raise ValueError(f"TensorDQNLoss needs a categorical action, got {self.action_space}")
         self._qnet: nn.Sequential = q_value_net(value_network)
-        reason = self.unsupported(value_network)
+        reason = self.unsupported(self._qnet)
         if reason is not None:
             raise ValueError(f"TensorDQNLoss: {reason}")
         (self._observation_key,) = value_network.module[0].in_keys
 
+    @property
+    def qnet(self) -> nn.Sequential:
+        """The Q network's ``observation -> Q values`` layers (the online parameters)."""
+        return self._qnet
+
     @staticmethod
-    def unsupported(value_network: QValueActor) -> str | None:
-        """Why this loss cannot run ``value_network``'s Q network (``None``: it can)."""
-        qnet = q_value_net(value_network)
+    def unsupported(qnet: nn.Module) -> str | None:
+        """Why this loss cannot run the Q network ``qnet`` (``None``: it can)."""
         if not isinstance(qnet, nn.Sequential):
             return f"the Q network ({type(qnet).__name__}) is not an nn.Sequential"
         for index, layer in enumerate(qnet):

@@ -20,6 +20,7 @@ bootstraps from ``next_observation`` unless the episode terminated there.
 
 from __future__ import annotations
 
+from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
 STEPS_KEY = "steps_to_next_obs"
@@ -43,3 +44,16 @@ class NStepTransitions:
             return None
         # MultiStepTransform keeps the one-step reward and its own discount beside the sum.
         return out.exclude(("next", "original_reward"), "gamma", "nonterminal")
+
+
+def make_n_step(loss: DictConfig, replay_buffer: DictConfig) -> NStepTransitions | None:
+    """What turns collector batches into ``loss.n_steps``-step transitions, or ``None``
+    for one-step returns.
+
+    It follows each robot's steps from batch to batch: every collector keeps the same
+    robots in the same rows. The hindsight buffer (``replay_buffer=her``) stores
+    one-step transitions and forms n-step ones after relabelling, so it takes none.
+    """
+    if loss.n_steps == 1 or replay_buffer.kind == "her":
+        return None
+    return NStepTransitions(loss.n_steps, loss.gamma)

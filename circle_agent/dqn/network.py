@@ -106,12 +106,16 @@ class DuelingMLP(nn.Module):
         return self.value(features) + advantage - advantage.mean(-1, keepdim=True)
 
 
-def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -> QValueActor:
+def make_q_network(
+    network: DictConfig, observation_size: int, n_actions: int, position_frames: int | None = None
+) -> QValueActor:
     """Greedy Q-value actor: MLP ``observation -> num_cells -> n_actions`` + argmax (with
     ``network.dueling``, the value and advantage heads of :class:`DuelingMLP`); with
     ``network.difference_gain`` the first layer starts as ``nn.Linear``'s random
-    layer applied to :func:`differences_map` of the input (one matrix, trained as usual)."""
+    layer applied to :func:`differences_map` of the input (one matrix, trained as usual),
+    which needs an observation of ``position_frames`` >= 2 stacked positions."""
     from torchrl.modules import MLP
+
 
     cells = list(network.num_cells)
     norm = {}
@@ -126,6 +130,11 @@ def make_q_network(network: DictConfig, observation_size: int, n_actions: int) -
         mlp = MLP(in_features=observation_size, out_features=n_actions, num_cells=cells,
                   activation_class=activation, **norm)
     if network.difference_gain is not None:
+        if (position_frames or 0) < 2:
+            raise ConfigError(
+                f"network.difference_gain={network.difference_gain}: must be null unless the "
+                "observation is stacked positions (env.obs=xy_history, env.history >= 2)"
+            )
         first = (mlp.trunk if network.dueling else mlp)[0]
         with torch.no_grad():  # nn.Linear's init on the differences, then trained as usual
             first.weight.copy_(first.weight @ differences_map(observation_size,

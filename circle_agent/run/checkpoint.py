@@ -33,7 +33,7 @@ from omegaconf import DictConfig
 from circle_agent.common.options import Option, OptionGroup, require
 from circle_agent.dqn.agent import Agent
 from circle_agent.run.hooks import Hook
-from circle_agent.run.progress import next_multiple
+from circle_agent.run.progress import EvaluationHistory, Progress, next_multiple
 from circle_agent.run.storage import StorageError, publish, write_text
 
 if TYPE_CHECKING:  # torchrl is imported when a checkpoint is made or read
@@ -181,6 +181,20 @@ class RunCheckpoints:
         paths = [*self.step_files(), self.directory / LATEST]
         return sorted((p for p in paths if p.is_file()), key=_frames_of, reverse=True)
 
+    def restore(
+        self, checkpoint: Checkpoint, saved: dict[str, Any]
+    ) -> tuple[Path, Progress, EvaluationHistory]:
+        """Load the newest readable checkpoint into the run's components (all but its
+        config); the file, and the progress and evaluation history it held (``saved``
+        is the dict the checkpoint's ``progress`` component loads into)."""
+        components = [name for name in checkpoint.components if name != "config"]
+        path = self.load_newest(checkpoint, components)
+        progress = Progress(**saved)
+        progress.last_logged_frames = max(progress.last_logged_frames, self.last_logged())
+        history = EvaluationHistory()
+        history.load_state_dict(progress.history)
+        return path, progress, history
+
     def load_newest(self, checkpoint: Checkpoint, components: list[str]) -> Path:
         """Load the newest checkpoint that reads cleanly; warn about each that does not."""
         for path in self.resume_candidates():
@@ -199,15 +213,15 @@ class CheckpointHook(Hook):
     writes), and ``latest.pt``/``best.pt`` with their pictures for each evaluation.
 
     ``checkpoint`` holds the run's components; ``state.sync()`` brings its progress up to
-    date before every save.
+    date before every save. ``frames``: the run's frames when it starts (or resumes).
     """
 
     def __init__(
-        self, folder: RunCheckpoints, checkpoint: Checkpoint, state: RunState, interval: int
+        self, folder: RunCheckpoints, checkpoint: Checkpoint, interval: int, frames: int = 0
     ) -> None:
-        self.folder, self.checkpoint, self.state = folder, checkpoint, state
+        self.folder, self.checkpoint = folder, checkpoint
         self.interval = interval
-        self.next = next_multiple(state.progress.frames, interval)
+        self.next = next_multiple(frames, interval)
 
     def due(self, state: RunState) -> bool:
         """Whether a step checkpoint is due at this batch."""
@@ -224,17 +238,19 @@ class CheckpointHook(Hook):
     def after_batch(self, state: RunState) -> None:
         if self.claim(state):
             with state.times("checkpoints"):
-                self.save_step()
+                self.save_step(state)
 
-    def save_step(self) -> Path:
+    def save_step(self, state: RunState) -> Path:
         """``step-<frames>.pt`` of the run as it stands."""
-        self.state.sync()
-        return self.folder.save_step(self.checkpoint, self.state.progress.frames)
+        state.sync()
+        return self.folder.save_step(self.checkpoint, state.progress.frames)
 
-    def save_evaluated(self, is_best: bool, draw: Callable[[Path], object]) -> None:
+    def save_evaluated(
+        self, state: RunState, is_best: bool, draw: Callable[[Path], object]
+    ) -> None:
         """``latest.pt`` and its picture (``draw(path)``), both also as ``best.pt``'s if the
         evaluation just counted is the best so far."""
-        state, folder = self.state, self.folder
+        folder = self.folder
         state.sync()
         picture = folder.picture(LATEST)
         with state.times("checkpoints"):

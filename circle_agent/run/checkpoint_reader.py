@@ -70,7 +70,9 @@ def load_policy(path: str | Path, cfg: DictConfig | None = None) -> tuple[QValue
     path = resolve_checkpoint(path)
     cfg = read_config(path) if cfg is None else cfg
     task = make_task(cfg)
-    q_network = make_q_network(cfg.network, task.observation_size, task.n_actions)
+    q_network = make_q_network(
+        cfg.network, task.observation_size, task.n_actions, task.position_frames
+    )
     ema = cfg.optim.get("ema")
     if ema is None:
         load_components(path, q_network=q_network)

@@ -22,7 +22,6 @@ from circle_agent.run.progress import eval_metrics, next_multiple
 if TYPE_CHECKING:
     from circle_agent.reporting.run_figures import RunFigures
     from circle_agent.run.checkpoint import CheckpointHook
-    from circle_agent.run.hooks import StopOnSuccess
     from circle_agent.run.loggers import RunLog
     from circle_agent.run.progress import RunState
     from circle_agent.tasks.base import Task
@@ -43,12 +42,12 @@ class Evaluations(Hook):
         checkpoints: CheckpointHook,
         log: RunLog,
         figures: RunFigures,
-        stop: StopOnSuccess,
+        stop_on_success: bool = False,
     ) -> None:
         self.task, self.q_network = task, q_network
         self.interval, self.overlap = interval, overlap
         self.state, self.checkpoints, self.log = state, checkpoints, log
-        self.figures, self.stop = figures, stop
+        self.figures, self.stop_on_success = figures, stop_on_success
         self.evaluator = task.make_evaluator()
         self.next = next_multiple(state.progress.frames, interval)
         self.pending: ForkedEvaluation | None = None
@@ -60,7 +59,7 @@ class Evaluations(Hook):
         if pending is not None and (due or frames >= pending.due or self.checkpoints.due(state)):
             self.take_in()
         # A success just taken in ends the run at this batch (train.stop_when): no new one.
-        if not due or self.stop.stop_requested(state):
+        if not due or (self.stop_on_success and state.succeeded):
             return
         self.next = next_multiple(frames, self.interval)
         if self.overlap is None or state.final:
@@ -85,7 +84,7 @@ class Evaluations(Hook):
         def draw(picture):
             self.task.evaluation_figure(evaluation, picture, q_network, title)
 
-        self.checkpoints.save_evaluated(is_best, draw)
+        self.checkpoints.save_evaluated(state, is_best, draw)
         return evaluation, wall_time_s
 
     def _fork(self, state: RunState) -> None:
@@ -98,7 +97,7 @@ class Evaluations(Hook):
             done = self.evaluate()
             if with_checkpoint:
                 progress.last_logged_frames = max(progress.last_logged_frames, progress.frames)
-                self.checkpoints.save_step()
+                self.checkpoints.save_step(self.state)
             return done
 
         self.pending = ForkedEvaluation(

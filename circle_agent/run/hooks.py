@@ -112,7 +112,7 @@ class LearningRateSchedule(Hook):
         self.agent = agent
 
     def before_updates(self, state: RunState) -> None:
-        lr = self.agent.follow_lr_schedule(state.progress.frames)
+        lr = self.agent.follow_lr_schedule(state.progress.frames, state.budget)
         if lr is not None:
             state.stats.add("train/lr", torch.tensor([lr]))
 
@@ -185,4 +185,4 @@ class StopOnSuccess(Hook):
         self.enabled = enabled
 
     def stop_requested(self, state: RunState) -> bool:
-        return self.enabled and state.last_eval is not None and state.last_eval.success
+        return self.enabled and state.succeeded

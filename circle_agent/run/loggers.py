@@ -180,6 +180,12 @@ class RunLog(Hook):
         self._evaluated: dict[str, float] | None = None
         self._held: list[tuple[int, dict[str, float]]] | None = None
 
+    def attach(self, logger: Logger | None) -> None:
+        """Write to ``logger`` from now on; the run's progress keeps its wandb run id (a
+        resumed run continues that wandb run)."""
+        self.logger = logger
+        self.state.progress.logger_run_id = run_id(logger)
+
     def evaluated(self, metrics: dict[str, float]) -> None:
         """This batch had an evaluation: its line is written now, ``metrics`` first."""
         self._evaluated = metrics

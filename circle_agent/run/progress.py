@@ -175,6 +175,11 @@ class RunState:
     """Frames of the batch the loop is at."""
 
     @property
+    def succeeded(self) -> bool:
+        """Whether the last evaluation counted succeeded (``False`` before the first)."""
+        return self.last_eval is not None and self.last_eval.success
+
+    @property
     def final(self) -> bool:
         """Whether this batch is the budget's last."""
         return self.progress.frames >= self.budget

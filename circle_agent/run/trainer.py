@@ -28,16 +28,10 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
 from circle_agent.dqn.collector import collected_frames, make_collector, sync_weights
-from circle_agent.dqn.exploration import follow_collected_epsilon, make_exploration_policy
+from circle_agent.dqn.exploration import follow_collected_epsilon
 from circle_agent.dqn.replay_buffer import store
 from circle_agent.reporting.run_figures import RunFigures
-from circle_agent.run.build import (
-    build_agent,
-    build_exploration,
-    build_n_step,
-    build_replay_buffer,
-    seed_everything,
-)
+from circle_agent.run.build import build_learner, seed_everything
 from circle_agent.run.checkpoint import (
     CHECKPOINT_DIR,
     CheckpointHook,
@@ -55,13 +49,12 @@ from circle_agent.run.hooks import (
     StopOnSuccess,
 )
 from circle_agent.run.lock import RunDirLock
-from circle_agent.run.loggers import RunLog, make_logger, run_id
+from circle_agent.run.loggers import RunLog, make_logger
 from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import EvaluationHistory, Progress, RunState, StopRequest
 from circle_agent.run.storage import write_text
 from circle_agent.run.summary import SUMMARY_JSON, run_summary
-from circle_agent.tasks.registry import make_task
 
 
 class NonFiniteError(RuntimeError):
@@ -84,12 +77,9 @@ class Trainer:
         self.num_threads = cfg.train.num_threads
         torch.set_num_threads(self.num_threads)
         seed_everything(cfg.seed)
-        self.task = task = make_task(cfg)
-        self.agent = build_agent(cfg, task)
-        self.exploration = build_exploration(cfg, task)
-        self.policy = make_exploration_policy(self.agent.q_network, self.exploration)
-        self.buffer = build_replay_buffer(cfg, task)
-        self.n_step = build_n_step(cfg)
+        learner = build_learner(cfg)
+        self.task, self.agent, self.exploration = learner.task, learner.agent, learner.exploration
+        self.policy, self.buffer, self.n_step = learner.policy, learner.buffer, learner.n_step
         self.learning_starts = cfg.collector.init_random_frames
         self.updates_per_batch = cfg.optim.updates_per_batch
         saved: dict[str, Any] = {}
@@ -103,8 +93,14 @@ class Trainer:
         self.folder = RunCheckpoints(self.run_dir, keep=cfg.checkpoint.keep)
         progress, history = Progress(), EvaluationHistory()
         self.resumed_from: Path | None = None
-        if resume:
-            progress, history = self._restore(saved)
+        if resume:  # the newest readable checkpoint: the run continues from its frames
+            self.resumed_from, progress, history = self.folder.restore(self.checkpoint, saved)
+        self.checkpoints = CheckpointHook(
+            self.folder, self.checkpoint, cfg.checkpoint.interval, progress.frames
+        )
+        self.figures = RunFigures(
+            self.task, cfg.figures, self.run_dir, progress.frames if resume else None
+        )
         budget = collected_frames(cfg.collector)
         if progress.frames >= budget:
             raise ValueError(
@@ -112,20 +108,20 @@ class Trainer:
                 f"the {cfg.collector.total_frames}-frame budget"
             )
         self.state = RunState(
-            progress, history, budget, task.num_envs, saved, started - progress.wall_time_s
+            progress, history, budget, self.task.num_envs, saved, started - progress.wall_time_s
         )
         # Started first: a worker process (collector=async) builds its env while this
         # process builds the rest (the logger's import of wandb takes seconds).
         self.collector = make_collector(
             cfg.collector,
-            task.make_env,
+            self.task.make_env,
             self.policy,
             cfg.seed,
             total_frames=budget - progress.frames,
             start_frames=progress.frames,
         )
         try:
-            self.hooks = self._hooks(cfg, run_name, resume)
+            self.hooks = self._hooks(cfg, run_name)
         except BaseException:
             self.collector.shutdown()  # its worker would wait for batches nobody takes
             raise
@@ -139,52 +135,47 @@ class Trainer:
         self._first_of_process = not Trainer._started
         Trainer._started = True
 
-    def _restore(self, saved: dict[str, Any]) -> tuple[Progress, EvaluationHistory]:
-        """Load the newest readable checkpoint; the run continues from its frames."""
-        components = [name for name in self.checkpoint.components if name != "config"]
-        self.resumed_from = self.folder.load_newest(self.checkpoint, components)
-        progress = Progress(**saved)
-        progress.last_logged_frames = max(progress.last_logged_frames, self.folder.last_logged())
-        history = EvaluationHistory()
-        history.load_state_dict(progress.history)
-        return progress, history
-
-    def _hooks(self, cfg: DictConfig, run_name: str, resume: bool) -> Hooks:
-        """The run's hooks, in the order the loop calls them (built after the collector)."""
+    def _hooks(self, cfg: DictConfig, run_name: str) -> Hooks:
+        """The run's hooks, in the order the loop calls them (built after the collector;
+        the logger last, once everything it could fail on is built)."""
         # The network whose greedy policy is evaluated and drawn (optim.ema: the average).
         state, task, q_network = self.state, self.task, self.agent.policy_network
-        resumed_frames = state.progress.frames if resume else None
-        figures = RunFigures(task, cfg.figures, self.run_dir, resumed_frames)
-        self.checkpoints = checkpoints = CheckpointHook(
-            self.folder, self.checkpoint, state, cfg.checkpoint.interval
-        )
-        stop = StopOnSuccess(cfg.train.stop_when.name != "never")
-        epsilon = self.epsilon
-        # The evaluator is built before the logger, whose run id the checkpoints keep.
-        log = RunLog(None, self.run_dir, self.folder, state, epsilon)
+        log = RunLog(None, self.run_dir, self.folder, state, self.epsilon)
+        stops_on_success = cfg.train.stop_when.name != "never"
+        figures = self.figures
         self.evaluations = Evaluations(
             task,
             q_network,
             cfg.eval.interval,
             overlap_frames(cfg),
             state,
-            checkpoints,
+            self.checkpoints,
             log,
             figures,
-            stop,
+            stops_on_success,
         )
-        log.logger = make_logger(
-            cfg.logger,
-            self.run_dir,
-            run_name,
-            run_id=state.progress.logger_run_id,
-            config=to_container(cfg),
+        hooks = Hooks(
+            [
+                self.evaluations,
+                log,
+                self.checkpoints,
+                FigureHook(figures, q_network, self.epsilon, task.num_envs, log.images, log.video),
+                ProgressBar(state.budget, state.progress.frames, cfg.train.progress_bar,
+                            self.epsilon),
+                StopOnSuccess(stops_on_success),
+                LearningRateSchedule(self.agent),
+            ]
         )
-        state.progress.logger_run_id = run_id(log.logger)
-        bar = ProgressBar(state.budget, state.progress.frames, cfg.train.progress_bar, epsilon)
-        figure_hook = FigureHook(figures, q_network, epsilon, task.num_envs, log.images, log.video)
-        schedule = LearningRateSchedule(self.agent)
-        return Hooks([self.evaluations, log, checkpoints, figure_hook, bar, stop, schedule])
+        log.attach(
+            make_logger(
+                cfg.logger,
+                self.run_dir,
+                run_name,
+                run_id=state.progress.logger_run_id,
+                config=to_container(cfg),
+            )
+        )
+        return hooks
 
     def epsilon(self) -> float:
         return float(self.exploration.eps)
@@ -268,7 +259,7 @@ class Trainer:
     def save_checkpoint(self) -> Path:
         """``step-<frames>.pt`` of the run as it stands, an evaluation still out taken in."""
         self.evaluations.take_in()
-        return self.checkpoints.save_step()
+        return self.checkpoints.save_step(self.state)
 
     def _on_non_finite(self, what: str) -> None:
         """Save the last good state (the bad step was not applied) and stop."""

@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs import ExplorationType, set_exploration_type
 
-from circle_agent.dqn.exploration import make_exploration_policy
+from circle_agent.dqn.egreedy_policy import make_exploration_policy
 from tests.conftest import agent_for, compose_config, exploration_for, q_network_for
 
 

@@ -7,8 +7,7 @@ import torch
 from tensordict.nn import TensorDictSequential
 from torchrl.envs import ExplorationType, set_exploration_type
 
-from circle_agent.dqn.egreedy_policy import EGreedyQPolicy
-from circle_agent.dqn.exploration import make_exploration_policy
+from circle_agent.dqn.egreedy_policy import EGreedyQPolicy, make_exploration_policy
 from tests.conftest import compose_config, env_for, exploration_for, q_network_for
 
 

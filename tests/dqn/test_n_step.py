@@ -7,9 +7,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from circle_agent.dqn.n_step import STEPS_KEY, NStepTransitions
+from circle_agent.dqn.n_step import STEPS_KEY, NStepTransitions, make_n_step
 from circle_agent.dqn.replay_buffer import TRANSITION_KEYS, make_replay_buffer, store
-from circle_agent.run.build import build_n_step
 from tests.conftest import compose_config
 
 
@@ -36,6 +35,10 @@ def batch(first_obs: float, rewards: list[float], terminal_at: list[int]) -> Ten
 
 def column(data: TensorDict, key) -> list[float]:
     return data[key].reshape(-1).tolist()
+
+
+def _n_step(cfg):
+    return make_n_step(cfg.loss, cfg.replay_buffer)
 
 
 def test_returns_stop_at_a_termination_and_span_the_batches():
@@ -67,7 +70,7 @@ def test_short_batches_wait_until_a_window_is_complete():
 
 def test_a_run_stores_n_step_transitions():
     cfg = compose_config(["loss.n_steps=3", "env.num_robots=4"])
-    n_step = build_n_step(cfg)
+    n_step = _n_step(cfg)
     buffer = make_replay_buffer(cfg.replay_buffer)
     rewards = [[1.0] * 8 for _ in range(4)]
     data = torch.stack([batch(10.0 * row, rewards[row], []) for row in range(4)], 1).squeeze(0)
@@ -82,11 +85,11 @@ def test_a_run_stores_n_step_transitions():
 
 
 def test_one_step_builds_nothing_and_bad_settings_name_their_key():
-    assert build_n_step(compose_config(["loss.n_steps=1"])) is None
-    assert build_n_step(compose_config([])) is not None  # the default: 5-step returns
+    assert _n_step(compose_config(["loss.n_steps=1"])) is None
+    assert _n_step(compose_config([])) is not None  # the default: 5-step returns
     # The hindsight buffer forms its n-step transitions itself, after relabelling.
     her = compose_config(["loss.n_steps=3", "replay_buffer=her", "goal=random"])
-    assert build_n_step(her) is None
+    assert _n_step(her) is None
     # Multi-worker batches stack their workers' batches in worker order: rows stay robots.
     for collector in ("collector=multi", "collector=ray"):
-        assert build_n_step(compose_config(["loss.n_steps=3", collector])) is not None
+        assert _n_step(compose_config(["loss.n_steps=3", collector])) is not None

@@ -131,7 +131,7 @@ def test_async_worker_collects_each_batch_with_one_set_of_weights():
     """Weights changed while the worker collects a batch reach the next batch only."""
     from torchrl.envs import ExplorationType, set_exploration_type
 
-    from circle_agent.dqn.exploration import make_exploration_policy
+    from circle_agent.dqn.egreedy_policy import make_exploration_policy
 
     cfg = compose_config(
         [
@@ -173,7 +173,7 @@ def test_workers_start_with_the_configured_method(method):
     """collector.start_method picks how the worker starts; the process's own setting stays."""
     import multiprocessing
 
-    from circle_agent.dqn.exploration import make_exploration_policy
+    from circle_agent.dqn.egreedy_policy import make_exploration_policy
 
     before = multiprocessing.get_start_method(allow_none=True)
     cfg = compose_config(["collector=async", f"collector.start_method={method}"])
@@ -253,7 +253,7 @@ def test_async_worker_dies_with_a_killed_training_process():
     script = (
         "from tests.conftest import collector_for, compose_config, exploration_for\n"
         "from tests.conftest import q_network_for\n"
-        "from circle_agent.dqn.exploration import make_exploration_policy\n"
+        "from circle_agent.dqn.egreedy_policy import make_exploration_policy\n"
         "cfg = compose_config(['collector=async'])\n"
         "policy = make_exploration_policy(q_network_for(cfg), exploration_for(cfg))\n"
         "collector = collector_for(cfg, policy)\n"
@@ -288,7 +288,7 @@ def _running(pid: int) -> bool:
 @pytest.mark.parametrize("collector", ["async", "multi"])
 def test_worker_collectors_keep_the_training_process_threads(collector):
     """train.num_threads stays the learner's: the workers do not take one of them."""
-    from circle_agent.dqn.exploration import make_exploration_policy
+    from circle_agent.dqn.egreedy_policy import make_exploration_policy
 
     cfg = compose_config([f"collector={collector}"])
     before = torch.get_num_threads()

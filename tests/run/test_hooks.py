@@ -132,14 +132,14 @@ class FakeFolder:
 def test_checkpoints_every_interval_never_at_the_budget_and_a_claimed_one_is_not_written(tmp_path):
     state = make_state(budget=10_240)
     folder = FakeFolder(tmp_path)
-    hook = CheckpointHook(folder, state.saved, state, interval=3000)
+    hook = CheckpointHook(folder, state.saved, interval=3000)
     fake_loop(state, Hooks([hook]))
     assert [frames for _, frames, _ in folder.saved] == [3072, 6144, 9216]
     # Each save saw the progress as it stood: state.sync() ran first.
     assert [saved["frames"] for *_, saved in folder.saved] == [3072, 6144, 9216]
 
     state, folder = make_state(budget=10_240), FakeFolder(tmp_path)
-    hook = CheckpointHook(folder, state.saved, state, interval=3000)
+    hook = CheckpointHook(folder, state.saved, interval=3000)
 
     class ClaimsTheFirst(Hook):
         def after_batch(self, state):
@@ -265,12 +265,12 @@ class NoFigures:
 def evaluation_hooks(tmp_path, errors, overlap=None, stop=False, budget=8192):
     state = make_state(budget=budget)
     folder = FakeFolder(tmp_path)
-    checkpoints = CheckpointHook(folder, state.saved, state, interval=2500)
+    checkpoints = CheckpointHook(folder, state.saved, interval=2500)
     log = RunLog(None, tmp_path, folder, state, epsilon=lambda: 0.1)
     task = FakeTask(errors, state)
     stopper = StopOnSuccess(stop)
     evaluations = Evaluations(
-        task, torch.nn.Identity(), 2000, overlap, state, checkpoints, log, NoFigures(), stopper
+        task, torch.nn.Identity(), 2000, overlap, state, checkpoints, log, NoFigures(), stop
     )
     hooks = Hooks([evaluations, log, checkpoints, stopper])
     return state, hooks, task, folder
@@ -341,13 +341,13 @@ def test_the_lr_schedule_sets_the_rate_for_the_frames_before_the_updates():
         def __init__(self):
             self.asked = []
 
-        def follow_lr_schedule(self, frames):
-            self.asked.append(frames)
+        def follow_lr_schedule(self, frames, budget):
+            self.asked.append((frames, budget))
             return 1.0 / frames
 
     agent, state = Agent(), make_state(budget=1536)
     fake_loop(state, Hooks([LearningRateSchedule(agent)]))
-    assert agent.asked == [512, 1024, 1536]
+    assert agent.asked == [(512, 1536), (1024, 1536), (1536, 1536)]
     assert state.stats.pop_means()["train/lr"] == pytest.approx((1 / 512 + 1 / 1024 + 1 / 1536) / 3)
 
 

@@ -12,7 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from circle_agent.dqn.collector import collected_frames
-from circle_agent.dqn.exploration import make_exploration_policy
+from circle_agent.dqn.egreedy_policy import make_exploration_policy
 from circle_agent.run.checkpoint import RunCheckpoints
 from circle_agent.run.checkpoint_reader import read_config
 from circle_agent.run.lock import LOCK_FILE

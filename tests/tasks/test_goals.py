@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from circle_agent.common.options import ConfigError
-from circle_agent.run.build import build_replay_buffer
+from circle_agent.run.build import build_learner
 from circle_agent.tasks.registry import REWARDS
 from circle_agent.tasks.turtlebot.goals import CircleGoals
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
@@ -163,12 +163,12 @@ def test_hindsight_functions_give_back_the_envs_own_rewards_and_observations():
 def test_her_needs_the_goal_in_the_observation():
     with pytest.raises(ConfigError, match="goal in the observation"):
         cfg = compose_config(["replay_buffer=her"])
-        build_replay_buffer(cfg, task_for(cfg))
+        build_learner(cfg, task_for(cfg))
     for collector, workers in (("collector=multi", 2), ("collector=ray", 3)):
         cfg = compose_config(
             ["replay_buffer=her", "goal=random", collector, f"collector.num_workers={workers}"]
         )
-        buffer = build_replay_buffer(cfg, task_for(cfg))
+        buffer = build_learner(cfg, task_for(cfg)).buffer
         assert buffer.num_robots == workers * cfg.env.num_robots  # stacked worker batches
 
 
