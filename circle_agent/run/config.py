@@ -31,7 +31,14 @@ from circle_agent.run.checkpoint import CHECKPOINTS, CheckpointConfig
 from circle_agent.run.loggers import LOGGERS, LoggerConfig
 from circle_agent.tasks.base import EnvConfig
 from circle_agent.tasks.evaluation import EVAL, EvalConfig
-from circle_agent.tasks.registry import GOALS, REWARDS, TASKS, GoalConfig, RewardConfig
+from circle_agent.tasks.registry import (
+    GOALS,
+    REWARDS,
+    TASKS,
+    GoalConfig,
+    RewardConfig,
+    refuse_unread_groups,
+)
 
 __all__ = ["CONF_DIR", "GROUPS", "Config", "ConfigError", "from_container", "validate"]
 
@@ -133,8 +140,13 @@ OmegaConf.register_new_resolver("run_dir_or", _run_dir_or, replace=True)
 OmegaConf.register_new_resolver("output_subdir", _output_subdir, replace=True)
 
 
-def validate(cfg: DictConfig) -> DictConfig:
-    """Check the values a schema cannot; raise :class:`ConfigError` naming the field."""
+def validate(cfg: DictConfig, overrides: list[str] | None = None) -> DictConfig:
+    """Check the values a schema cannot; raise :class:`ConfigError` naming the field.
+
+    ``overrides`` (the command line's): one of a group the task is not built from
+    (``reward`` or ``goal`` for the maze) is refused by name.
+    """
+    refuse_unread_groups(cfg.env, overrides or [])
     for group in GROUPS:
         if group is EVAL and cfg.eval.video:
             task = TASKS.option(cfg.env).build

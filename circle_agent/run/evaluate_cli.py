@@ -89,7 +89,7 @@ def _compose(overrides: list[str]) -> DictConfig:
 def load(own: dict[str, str], overrides: list[str]):
     """(policy, cfg, task, dir for the files) of a checkpoint or of the task's oracle."""
     if own.get("policy") == "oracle":
-        cfg = validate(_compose(overrides))
+        cfg = validate(_compose(overrides), overrides)
         task = make_task(cfg)
         try:
             oracle = task.oracle()
@@ -100,7 +100,7 @@ def load(own: dict[str, str], overrides: list[str]):
         return q_value_actor(oracle, task.n_actions), cfg, task, out, "oracle"
     path = resolve_checkpoint(own["checkpoint"])
     cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
-    validate(cfg)
+    validate(cfg, overrides)
     policy, cfg = load_policy(path, cfg)
     out = Path(own["out"]) if "out" in own else path.parent
     out.mkdir(parents=True, exist_ok=True)

@@ -101,7 +101,7 @@ def hydra_main(cfg: DictConfig) -> float | None:
         if resuming:
             resume = prepare_resume(cfg, list(hydra_cfg.overrides.task))
             cfg, run_dir = resume.cfg, resume.run_dir
-        validate(cfg)
+        validate(cfg, list(hydra_cfg.overrides.task))
     except (ConfigError, ResumeError, CheckpointLoadError) as error:
         _discard_resume_files(hydra_cfg)
         if not resuming:

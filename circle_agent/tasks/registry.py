@@ -13,7 +13,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from circle_agent.common.options import Option, OptionGroup
+from circle_agent.common.options import ConfigError, Option, OptionGroup
 from circle_agent.tasks.base import Task
 from circle_agent.tasks.maze.config import MazeEnvConfig, check_maze_env
 from circle_agent.tasks.turtlebot.config import TurtleBotEnvConfig, check_turtlebot_env
@@ -41,6 +41,9 @@ class LazyTask:
 
     module: str
     name: str
+    reads: tuple[str, ...] = ("reward", "goal")
+    """The root config groups besides ``env`` and ``eval`` the task is built from
+    (:data:`TASK_GROUPS`); an override of any other is refused for it."""
 
     def load(self) -> type[Task]:
         return getattr(importlib.import_module(self.module), self.name)
@@ -54,7 +57,24 @@ class LazyTask:
 
 
 TurtleBotTask = LazyTask("circle_agent.tasks.turtlebot.task", "TurtleBotTask")
-MazeTask = LazyTask("circle_agent.tasks.maze.task", "MazeTask")
+MazeTask = LazyTask("circle_agent.tasks.maze.task", "MazeTask", reads=())
+
+TASK_GROUPS = ("reward", "goal")
+"""The root config groups a task may read besides ``env`` and ``eval``."""
+
+
+def refuse_unread_groups(env: DictConfig, overrides: list[str]) -> None:
+    """Raise :class:`ConfigError` for an override (``reward=...``, ``goal.radius=...``)
+    of a group that ``env``'s task is not built from, naming the override."""
+    reads = TASKS.option(env).build.reads
+    for override in overrides:
+        key = override.lstrip("+~").partition("=")[0]
+        group = key.partition(".")[0].partition("@")[0]
+        if group in TASK_GROUPS and group not in reads:
+            raise ConfigError(
+                f"{override}: env {env.name} has no {group} option (it has its own); "
+                f"leave {group} out"
+            )
 
 TASKS = OptionGroup(
     "env",

@@ -157,3 +157,14 @@ def test_the_other_entry_points_configs_compose(config, overrides):
     assert cfg.logger.kind == "wandb"  # pictures go to an offline wandb run by default
     if config == "maze":
         assert cfg.maze.layout in ("1d", "2d") and cfg.gamma == 0.9
+
+
+def test_a_task_refuses_an_override_of_a_group_it_is_not_built_from():
+    maze = compose_config(["env=maze1d"])
+    with pytest.raises(ConfigError, match=r"^reward=tangential_soft: env maze has no reward"):
+        validate(maze, ["env=maze1d", "reward=tangential_soft"])
+    with pytest.raises(ConfigError, match=r"^goal.radius=2: env maze has no goal"):
+        validate(maze, ["goal.radius=2"])
+    validate(maze, ["env=maze1d", "seed=3"])  # its own groups pass
+    turtlebot = compose_config(["reward=tangential_soft", "goal=random"])
+    validate(turtlebot, ["reward=tangential_soft", "goal=random"])

@@ -78,6 +78,35 @@ def test_default_config_reaches_circling_within_the_budget(circling_run):
     assert summary["first_circling_episodes"] <= summary["episodes"] / cfg.env.num_robots
 
 
+RECORDED_SEEDS = {
+    1: (60_160, 0.1730327),
+    2: (50_176, 0.1730345),
+    3: (55_040, 0.1575823),
+    4: (65_024, 0.1292008),
+}
+"""Seeds 1-4 of the default on the AMD EPYC: the frames of the first circling evaluation
+and its radius error (m), as seed 0's in :data:`RECORDED`: a change meant to leave the
+arithmetic alone gives them bit for bit."""
+
+
+@pytest.mark.skipif(cpu_model() != RECORDED_CPU, reason="recorded on the AMD EPYC")
+@pytest.mark.parametrize("seed", sorted(RECORDED_SEEDS))
+def test_seeds_one_to_four_circle_at_their_recorded_frames(seed, tmp_path):
+    cfg = compose_config(
+        [
+            f"seed={seed}",
+            f"collector.total_frames={FRAME_BUDGET}",
+            "train.stop_when=circling",
+            "train.progress_bar=false",
+            "logger=none",
+        ]
+    )
+    summary = train(cfg, tmp_path)
+    frames, radius_error = RECORDED_SEEDS[seed]
+    assert summary["first_circling_frames"] == frames
+    assert summary["final_eval"]["radius_error"] == pytest.approx(radius_error, abs=1e-7)
+
+
 CONTROLLER_PROCESS = """
 import sys
 from circle_agent.deploy import CircleController
