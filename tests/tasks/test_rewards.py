@@ -8,6 +8,7 @@ import torch
 
 from circle_agent.tasks.turtlebot.rewards import (
     InverseErrorReward,
+    LorentzTangentialReward,
     SmoothTangentialReward,
     SoftTangentialReward,
     SparseBandReward,
@@ -65,9 +66,10 @@ def test_numpy_and_torch_batches_agree():
         SparseBandReward(radius=3.0, band=0.25),
         SoftTangentialReward(radius=3.0, cap=10.0),
         SmoothTangentialReward(radius=3.0, cap=10.0, turn_cost=0.5),
+        LorentzTangentialReward(radius=3.0, cap=10.0, width=0.1),
     ],
     ids=["tangential", "inverse_cap2_floor", "sparse_band", "tangential_soft",
-         "tangential_smooth"],
+         "tangential_smooth", "tangential_lorentz"],
 )
 @pytest.mark.parametrize("with_goal", [False, True])
 def test_state_reward_in_numpy_is_the_torch_reward_bit_for_bit(reward, with_goal):
@@ -163,3 +165,15 @@ def test_tangential_smooth_pays_less_for_every_turn(r, omega, expected):
     assert float(reward(np.array([r, 0.0]), velocity)) == pytest.approx(expected, rel=1e-6)
     strong = SmoothTangentialReward(radius=3.0, cap=10.0, turn_cost=2.0)
     assert float(strong(np.array([3.0, 0.0]), np.array([0.0, 0.3, 0.8]))) == 0.0  # clipped at 0
+
+
+@pytest.mark.parametrize(
+    ("r", "expected"),
+    [(3.0, 10.0), (3.1, 5.0), (2.9, 5.0), (3.01, 10.0 / 1.01), (4.0, 10.0 / 101.0)],
+)
+def test_tangential_lorentz_pays_half_the_cap_width_metres_off(r, expected):
+    reward = LorentzTangentialReward(radius=3.0, cap=10.0, width=0.1)
+    tangential = np.array([0.0, 0.3, 0.1])  # at (r, 0), driving around the centre
+    assert float(reward(np.array([r, 0.0]), tangential)) == pytest.approx(expected, rel=1e-6)
+    radial = np.array([0.3, 0.0, 0.0])
+    assert float(reward(np.array([r, 0.0]), radial)) == 0.0  # straight at the centre

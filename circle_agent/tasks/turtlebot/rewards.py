@@ -148,7 +148,24 @@ def error_and_alignment(
 
 
 @dataclass(frozen=True)
-class SoftTangentialReward(CircleReward):
+class AlongTheRingReward(CircleReward):
+    """A reward ``pay(e, |sin a|)`` of the distance ``e`` from the ring and the alignment
+    of the velocity with it (:func:`error_and_alignment`)."""
+
+    reads_motion: ClassVar[bool] = True
+
+    def __call__(
+        self, position: Array, velocity: Array | None = None, goal: Array | None = None
+    ) -> Array:
+        error, alignment = error_and_alignment(self, position, velocity, goal)
+        return self.pay(error, alignment)
+
+    def pay(self, error: Array, alignment: Array) -> Array:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class SoftTangentialReward(AlongTheRingReward):
     """``|sin a| / (e + 1 / cap)``: the tangential reward with a soft cap.
 
     Far from the ring (``e >> 1 / cap``) it is the tangential ``1 / e``; on the ring it
@@ -157,12 +174,8 @@ class SoftTangentialReward(CircleReward):
     """
 
     cap: float = 10.0
-    reads_motion: ClassVar[bool] = True
 
-    def __call__(
-        self, position: Array, velocity: Array | None = None, goal: Array | None = None
-    ) -> Array:
-        error, alignment = error_and_alignment(self, position, velocity, goal)
+    def pay(self, error: Array, alignment: Array) -> Array:
         return alignment / (error + 1.0 / self.cap)
 
 
@@ -184,6 +197,20 @@ class SmoothTangentialReward(SoftTangentialReward):
     ) -> Array:
         soft = super().__call__(position, velocity, goal)
         return soft * (1.0 - self.turn_cost * velocity[..., 2] ** 2).clip(min=0.0)
+
+
+@dataclass(frozen=True)
+class LorentzTangentialReward(AlongTheRingReward):
+    """``cap * |sin a| / (1 + (e / width)**2)``: bounded by ``cap`` on the ring, half of
+    it ``width`` metres off, falling as ``1 / e**2`` far away; a ring reward with no cap
+    to flatten it, whose rise is steepest at ``e = width / sqrt(3)``."""
+
+    cap: float = 10.0
+    width: float = 0.1
+
+    def pay(self, error: Array, alignment: Array) -> Array:
+        scaled = error / self.width
+        return self.cap * alignment / (1.0 + scaled * scaled)
 
 
 @dataclass(frozen=True)
@@ -256,6 +283,15 @@ class SmoothTangentialRewardConfig(RewardConfig):
 
 
 @dataclass
+class LorentzTangentialRewardConfig(RewardConfig):
+    """``cap * |sin a| / (1 + (|R - r| / width)**2)``: half the cap ``width`` metres off."""
+
+    kind: str = "tangential_lorentz"
+    cap: float = 10.0
+    width: float = 0.1
+
+
+@dataclass
 class SparseBandRewardConfig(RewardConfig):
     """1 within ``band`` metres of the circle, else 0."""
 
@@ -275,6 +311,11 @@ def _check_inverse(reward: DictConfig) -> None:
 def _check_smooth(reward: DictConfig) -> None:
     _check_cap(reward)
     require(reward.turn_cost >= 0, "reward.turn_cost", ">= 0", reward.turn_cost)
+
+
+def _check_lorentz(reward: DictConfig) -> None:
+    _check_cap(reward)
+    require(reward.width > 0, "reward.width", "> 0", reward.width)
 
 
 def _check_sparse_band(reward: DictConfig) -> None:
@@ -305,6 +346,11 @@ REWARDS = OptionGroup(
                 radius=radius, cap=c.cap, turn_cost=c.turn_cost
             ),
             _check_smooth,
+        ),
+        "tangential_lorentz": Option(
+            LorentzTangentialRewardConfig,
+            lambda c, radius: LorentzTangentialReward(radius=radius, cap=c.cap, width=c.width),
+            _check_lorentz,
         ),
         "sparse_band": Option(
             SparseBandRewardConfig,
