@@ -8,6 +8,7 @@ nav:
   - Reproducing the report: report.md
   - Studies: studies.md
   - Results: results.md
+  - History: history.md
   - Goals and hindsight: goals.md
   - The talks: talks.md
   - Architecture: architecture.md
