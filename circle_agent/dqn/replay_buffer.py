@@ -182,6 +182,11 @@ def _hindsight(rb_cfg: DictConfig, num_envs: int, goals: Any, returns: tuple[int
             "replay_buffer=her needs the goal in the observation "
             "(goal=random or goal.in_observation=true)"
         )
+    if goals.sensed_perturbed:
+        raise ConfigError(
+            "replay_buffer=her relabels from the collected positions, which env.randomize "
+            "perturbs: leave env.randomize.position_noise, heading_noise and drift null"
+        )
     return HindsightReplayBuffer(
         rb_cfg.size - rb_cfg.size % num_envs,
         num_envs,

@@ -45,7 +45,7 @@ class GoalFunctions:
     next_motion, goal)``: the step's reward, the env's own; ``observe(position,
     heading, goal)``: the policy's observation; ``goal_key`` and
     ``motion_key``: where the collected data keep the goal and the motion the
-    reward reads.
+    reward reads; ``sensed_perturbed``: see below.
     """
 
     achieved_goal: Callable[
@@ -55,6 +55,9 @@ class GoalFunctions:
     observe: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
     goal_key: str
     motion_key: str
+    sensed_perturbed: bool = False
+    """Whether the collected positions are perturbed ones (domain randomisation of what the
+    policy senses), which a relabelling would read as the robot's."""
 
 
 OUTSIDE_PREFIX = "outside_"

@@ -20,3 +20,11 @@ obs: xy_heading          # xy (the report) | xy_heading (adds cos, sin of headin
                          # | xy_displacement (position, step from the last one over v*dt)
 history: 4               # positions the policy sees with obs=xy_history (torchrl CatFrames)
 position_scale: ${.radius}  # the policy sees x / position_scale, y / position_scale (m)
+randomize:               # domain randomisation of the training robots (null: off), drawn per
+  position_noise: null   # robot and episode up to: the sensed position's noise std (m),
+  heading_noise: null    # the sensed heading's (rad), a drift of the sensed position
+  drift: null            # (m per 1000 steps), a delay (control steps), a speed factor
+  delay: null            # 1 +- speed_error, a turn factor 1 +- slip, and per-step omega
+  speed_error: null      # noise slip_noise (rad/s); evaluations are never perturbed
+  slip: null
+  slip_noise: null

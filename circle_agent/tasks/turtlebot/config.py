@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from enum import Enum
 
 from omegaconf import DictConfig
@@ -20,6 +20,39 @@ class Observation(Enum):
     xy_heading = "xy_heading"
     xy_history = "xy_history"
     xy_displacement = "xy_displacement"
+
+
+@dataclass
+class RandomizeConfig:
+    """Domain randomisation of the training robots (``perturbations.Randomization``): each
+    robot draws its perturbation anew with every episode, each strength uniformly up to
+    the one given here; null (the default) leaves that perturbation out. The evaluations
+    drive the unperturbed task."""
+
+    position_noise: float | None = None
+    """Largest standard deviation of the noise on the sensed position (m, per axis, per step)."""
+    heading_noise: float | None = None
+    """Largest standard deviation of the noise on the sensed heading (rad, per step)."""
+    drift: float | None = None
+    """Largest growth rate of a bias on the sensed position (m per 1,000 steps; its
+    direction drawn per episode)."""
+    delay: int | None = None
+    """Most control steps between the policy's choice and the command (constant per episode)."""
+    speed_error: float | None = None
+    """The robot drives at ``1 + u`` times ``env.linear_speed``, ``u`` drawn in
+    ``[-speed_error, speed_error]``."""
+    slip: float | None = None
+    """The robot turns at ``1 + u`` times the commanded omega, ``u`` in ``[-slip, slip]``."""
+    slip_noise: float | None = None
+    """Largest standard deviation of per-step Gaussian noise on the omega reached (rad/s)."""
+
+    @staticmethod
+    def strengths(randomize: DictConfig | None) -> dict[str, float]:
+        """The strengths that are set (non-null and non-zero), by name; empty: none."""
+        if randomize is None:
+            return {}
+        return {f.name: randomize[f.name] for f in fields(RandomizeConfig)
+                if randomize.get(f.name) not in (None, 0)}
 
 
 @dataclass
@@ -42,6 +75,7 @@ class TurtleBotEnvConfig(EnvConfig):
     obs: Observation = Observation.xy_heading
     history: int = 4
     position_scale: float = 3.0
+    randomize: RandomizeConfig = field(default_factory=RandomizeConfig)
 
 
 def check_turtlebot_env(env: DictConfig) -> None:
@@ -71,6 +105,12 @@ def check_turtlebot_env(env: DictConfig) -> None:
     check_episodes(env)
     require(env.history >= 1, "env.history", ">= 1", env.history)
     require(env.position_scale > 0, "env.position_scale", "> 0", env.position_scale)
+    randomized = RandomizeConfig.strengths(env.randomize)
+    for name, value in randomized.items():
+        require(value >= 0, f"env.randomize.{name}", ">= 0 or null", value)
+    if randomized:
+        require(env.num_robots >= 2, "env.num_robots",
+                ">= 2 with env.randomize (the batched training env draws it)", env.num_robots)
     require(
         0 <= env.start_radius < env.arena_half_width,
         "env.start_radius",

@@ -158,6 +158,8 @@ class MultiRobotCircleTask(base.Task):
         self.reward = reward if reward is not None else default_reward(radius)
         self.goal_source = goals if goals is not None else CircleGoals(self.radius)
         self.goals = np.tile(self.goal_source.goal, (self.num_robots, 1))
+        self.speed_scale: np.ndarray | None = None
+        """Each robot's factor on ``linear_speed`` (``env.randomize.speed_error``); ``None``: 1."""
         super().__init__(random=random)
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
@@ -192,7 +194,10 @@ class MultiRobotCircleTask(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         low, high = self.omega_range
         omega = np.clip(np.asarray(action, dtype=np.float64).reshape(self.num_robots), low, high)
-        physics.set_wheel_speeds(*wheel_speeds(self.linear_speed, omega))
+        speed = self.linear_speed
+        if self.speed_scale is not None:
+            speed = speed * self.speed_scale
+        physics.set_wheel_speeds(*wheel_speeds(speed, omega))
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         headings = physics.robot_headings()

@@ -7,16 +7,20 @@ batch size ``[N]``, one physics step advances every robot, and each robot is
 reset on its own (TorchRL's ``_reset`` mask) when it leaves the arena or its
 episode is truncated. Specs and keys match what ``DMControlWrapper`` gives for
 the single-robot task, so the transforms of ``make_env`` apply unchanged.
+With ``randomize`` (``env.randomize``) the robots' commands, speeds and sensed poses
+are perturbed per robot and episode (``perturbations.Randomization``).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY, GOAL_SIZE
+from circle_agent.tasks.turtlebot.perturbations import Randomization
 from circle_agent.tasks.turtlebot.robots import Robots
 
 _OBSERVATION_SIZES = {"position": 2, "heading": 2, "velocity": 3, GOAL_KEY: GOAL_SIZE}
@@ -42,11 +46,19 @@ class MultiRobotEnv(EnvBase):
         num_robots: int,
         seed: int | None = None,
         dtype: torch.dtype = torch.float64,
+        randomize: dict[str, float] | None = None,
         **robot_kwargs,
     ) -> None:
         super().__init__(batch_size=torch.Size([num_robots]), device="cpu")
         self.robots = Robots(num_robots, random=seed, **robot_kwargs)
         self.float_dtype = dtype
+        self.randomization: Randomization | None = None
+        """``env.randomize`` (``randomize``: its strengths by name): the commands and the
+        sensed position and heading perturbed per robot and episode; the reward pays the
+        true state."""
+        if randomize:
+            self.randomization = Randomization(randomize, num_robots, seed)
+            self.robots.task.speed_scale = self.randomization.speed
         self._make_specs(num_robots, self.robots.task.omega_range)
 
     @property
@@ -78,6 +90,9 @@ class MultiRobotEnv(EnvBase):
 
     def _observation(self, obs: dict | None = None) -> TensorDict:
         obs = self.robots.observation() if obs is None else obs
+        if self.randomization is not None:
+            position, heading = self.randomization.sensed(obs["position"], obs["heading"])
+            obs = dict(obs, position=position, heading=heading)
         return TensorDict(
             {key: torch.from_numpy(value).to(self.float_dtype) for key, value in obs.items()},
             batch_size=self.batch_size,
@@ -86,17 +101,20 @@ class MultiRobotEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
-        if mask is None or bool(mask.all()):
-            self.robots.reset()
-        else:
-            self.robots.reset(mask.reshape(-1).numpy())
+        robots = None if mask is None or bool(mask.all()) else mask.reshape(-1).numpy()
+        self.robots.reset(robots)
+        if self.randomization is not None:
+            self.randomization.reset(None if robots is None else np.flatnonzero(robots))
         out = self._observation()
         false = torch.zeros((*self.batch_size, 1), dtype=torch.bool)
         out.update({"done": false, "terminated": false.clone(), "truncated": false.clone()})
         return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self.robots.step(tensordict.get("action").numpy())
+        omega = tensordict.get("action").numpy()
+        if self.randomization is not None:
+            omega = self.randomization.commanded(omega)
+        self.robots.step(omega)
         obs = self.robots.observation()
         # The reward of the state just read out, rather than reading the physics again.
         reward = self.robots.reward_of(obs["position"], obs["velocity"], obs[GOAL_KEY])
@@ -115,3 +133,5 @@ class MultiRobotEnv(EnvBase):
 
     def _set_seed(self, seed: int | None) -> None:
         self.robots.seed(seed)
+        if self.randomization is not None:
+            self.randomization.seed(seed)

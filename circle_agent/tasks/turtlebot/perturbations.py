@@ -120,3 +120,100 @@ SWEEP: dict[str, list[tuple[str, Perturbation]]] = {
     "control period": _sweep("control_timestep", [0.05, 0.2, 0.3], "s"),
 }
 """Each named perturbation at the strengths the robustness table drives."""
+
+
+SENSED = frozenset({"position_noise", "heading_noise", "drift"})
+"""The ``env.randomize`` strengths that change what the policy senses, not the robot."""
+
+
+class Randomization:
+    """``env.randomize``: the perturbations of :class:`Perturbation` on the batched training
+    robots, each robot drawing its own with every episode (domain randomisation).
+
+    At a robot's reset it draws, uniformly up to the configured strengths, the standard
+    deviations of its position and heading noise, its drift's rate (and a direction), its
+    delay in control steps, its speed factor ``1 + u`` and its turn factor ``1 + u`` (``u``
+    in ``[-s, s]``). Each step then draws the noises. :meth:`commanded` turns the policy's
+    omegas into the ones the robots get, :meth:`sensed` the true positions and headings
+    into the ones the policy sees; the reward pays the true state, and the robots drive
+    at :attr:`speed` times the configured speed. A strength left out draws nothing.
+    """
+
+    def __init__(self, strengths: dict[str, float], num_robots: int, seed: int | None) -> None:
+        self.strengths = {name: float(value) for name, value in strengths.items()}
+        self.num_robots = n = int(num_robots)
+        self.rng = np.random.default_rng(seed)
+        self.position_std, self.heading_std = np.zeros(n), np.zeros(n)
+        self.drift_per_step = np.zeros((n, 2))
+        self.delay = np.zeros(n, dtype=np.int64)
+        self.speed, self.turn = np.ones(n), np.ones(n)
+        self.steps = np.zeros(n)
+        self._line = np.zeros((n, int(self.strengths.get("delay", 0)) + 1))
+        """The last commands of each robot, newest last; a reset robot's line fills with
+        its first command (it gets the oldest it has, as :class:`PerturbedSteps`)."""
+        self._fresh = np.ones(n, dtype=bool)
+        self.reset()
+
+    def seed(self, seed: int | None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def _up_to(self, name: str, k: int) -> np.ndarray | None:
+        strength = self.strengths.get(name)
+        return None if strength is None else self.rng.uniform(0.0, strength, k)
+
+    def _around_one(self, name: str, k: int) -> np.ndarray | None:
+        strength = self.strengths.get(name)
+        return None if strength is None else 1.0 + self.rng.uniform(-strength, strength, k)
+
+    def reset(self, robots: np.ndarray | None = None) -> None:
+        """New draws for ``robots`` (indices; ``None``: all), whose episodes start now."""
+        robots = np.arange(self.num_robots) if robots is None else np.asarray(robots)
+        k = len(robots)
+        for target, values in (
+            (self.position_std, self._up_to("position_noise", k)),
+            (self.heading_std, self._up_to("heading_noise", k)),
+            (self.speed, self._around_one("speed_error", k)),
+            (self.turn, self._around_one("slip", k)),
+        ):
+            if values is not None:
+                target[robots] = values
+        rate = self._up_to("drift", k)
+        if rate is not None:
+            angle = self.rng.uniform(0.0, 2.0 * np.pi, k)
+            self.drift_per_step[robots] = (rate / 1000.0)[:, None] * np.column_stack(
+                (np.cos(angle), np.sin(angle))
+            )
+        if "delay" in self.strengths:
+            self.delay[robots] = self.rng.integers(0, int(self.strengths["delay"]) + 1, k)
+        self.steps[robots] = 0.0
+        self._fresh[robots] = True
+
+    def commanded(self, omega: np.ndarray) -> np.ndarray:
+        """The omegas ``[N]`` the robots get when the policy chooses ``omega`` ``[N]`` now:
+        each robot's command ``delay`` steps ago, times its turn factor, plus noise."""
+        omega = np.asarray(omega, dtype=np.float64).reshape(self.num_robots)
+        line = self._line
+        line[:, :-1] = line[:, 1:]
+        line[:, -1] = omega
+        line[self._fresh] = omega[self._fresh, None]
+        self._fresh[:] = False
+        applied = line[np.arange(self.num_robots), line.shape[1] - 1 - self.delay] * self.turn
+        noise = self.strengths.get("slip_noise")
+        if noise is not None:
+            applied = applied + self.rng.normal(0.0, noise, self.num_robots)
+        self.steps += 1.0
+        return applied
+
+    def sensed(self, position: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the policy senses of the true positions ``[N, 2]`` and headings (cos, sin)
+        ``[N, 2]``: the drift's bias and the position noise, the heading noise."""
+        n = self.num_robots
+        if "drift" in self.strengths:
+            position = position + self.drift_per_step * self.steps[:, None]
+        if "position_noise" in self.strengths:
+            position = position + self.rng.normal(0.0, 1.0, (n, 2)) * self.position_std[:, None]
+        if "heading_noise" in self.strengths:
+            yaw = np.arctan2(heading[:, 1], heading[:, 0])
+            yaw = yaw + self.rng.normal(0.0, 1.0, n) * self.heading_std
+            heading = np.column_stack((np.cos(yaw), np.sin(yaw)))
+        return position, heading

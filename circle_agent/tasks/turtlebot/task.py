@@ -33,6 +33,7 @@ from circle_agent.tasks.evaluation import Evaluation
 from circle_agent.tasks.transforms import finish_env
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import DiscreteOmegaAction, omega_grid
+from circle_agent.tasks.turtlebot.config import RandomizeConfig
 from circle_agent.tasks.turtlebot.env import MultiRobotEnv
 from circle_agent.tasks.turtlebot.goals import (
     GOAL_KEY,
@@ -52,7 +53,7 @@ from circle_agent.tasks.turtlebot.observation import (
     PolicyObservationTransform,
 )
 from circle_agent.tasks.turtlebot.oracle import CircleOracle
-from circle_agent.tasks.turtlebot.perturbations import SWEEP, Perturbation
+from circle_agent.tasks.turtlebot.perturbations import SENSED, SWEEP, Perturbation
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
 
 _WARNED: set[str] = set()
@@ -101,6 +102,8 @@ class TurtleBotTask(Task):
             self.position_frames = self.observation.history
         self.n_actions = env_cfg.n_actions
         self.action_values = omega_grid(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
+        self.randomized = RandomizeConfig.strengths(env_cfg.get("randomize"))
+        """``env.randomize``'s strengths by name, for the training env (empty: none)."""
 
     def robot_kwargs(self, *, evaluation: bool = False) -> dict[str, Any]:
         """Keyword arguments of the robots (:func:`~.domain.load`, :class:`~.robots.Robots`)
@@ -164,7 +167,9 @@ class TurtleBotTask(Task):
             env = TransformedEnv(DMControlWrapper(domain.load(max_steps=None, **kwargs)), action)
             env.append_transform(DoubleToFloat())
         else:
-            env = TransformedEnv(MultiRobotEnv(num_robots, dtype=torch.float32, **kwargs), action)
+            randomize = None if evaluation else self.randomized
+            robots = MultiRobotEnv(num_robots, dtype=torch.float32, randomize=randomize, **kwargs)
+            env = TransformedEnv(robots, action)
         env.append_transform(PolicyObservationTransform(self.observation))
         if self.observation.history > 1:
             env.append_transform(
@@ -370,6 +375,7 @@ class TurtleBotTask(Task):
             observe=self.observation,
             goal_key=GOAL_KEY,
             motion_key="velocity",
+            sensed_perturbed=bool(SENSED.intersection(self.randomized)),
         )
 
     def reward_profile(self) -> tuple[torch.Tensor, torch.Tensor, str]:
