@@ -31,13 +31,16 @@ def _metrics(evaluator: Any, network: Any) -> dict[str, Any]:
     }
 
 
-def robustness_rows(task: Task, policy: Any) -> list[dict[str, Any]]:
+def robustness_rows(task: Task, policy: Any, with_oracle: bool = True) -> list[dict[str, Any]]:
     """One row per perturbation and strength (the unperturbed one first): the policy's
-    metrics and, where the task has an oracle, the oracle's (``None`` without)."""
+    metrics and, where the task has an oracle and ``with_oracle``, the oracle's (``None``
+    without)."""
+    oracle = None
     try:
-        oracle = q_value_actor(task.oracle(), task.n_actions)
+        if with_oracle:
+            oracle = q_value_actor(task.oracle(), task.n_actions)
     except (AttributeError, ValueError, NotImplementedError):
-        oracle = None
+        pass
     levels = [(*NO_PERTURBATION, None)]
     for name, pairs in task.perturbations().items():
         levels += [(name, label, perturbation) for label, perturbation in pairs]

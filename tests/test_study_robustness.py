@@ -1,0 +1,61 @@
+"""``python -m circle_agent.study.robustness``: the final policies of a study's arms under
+the perturbations, one CSV row each, and the table with intervals."""
+
+from __future__ import annotations
+
+import csv
+
+from circle_agent.run.checkpoint import CHECKPOINT_DIR, LATEST
+from circle_agent.study.robustness import main, table
+from circle_agent.tasks.turtlebot.perturbations import SWEEP
+from tests.conftest import agent_for, checkpoint_for, compose_config, exploration_for
+
+SHORT = ["eval.steps=60", "eval.window_start=20"]
+
+
+def test_each_final_policy_gives_one_row_per_setting_and_a_rerun_reads_them_back(
+    tmp_path, capsys
+):
+    cfg = compose_config(SHORT)
+    for arm, seeds in (("default", (0, 1)), ("randomized", (0,))):
+        for seed in seeds:
+            job = tmp_path / arm / f"seed{seed}"
+            checkpoint_for(agent_for(cfg), exploration_for(cfg), {}, cfg).save(
+                job / CHECKPOINT_DIR / LATEST
+            )
+    out = tmp_path / "rows.csv"
+    args = [f"default={tmp_path / 'default'}", f"randomized={tmp_path / 'randomized'}",
+            f"csv={out}", "reps=200"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out.splitlines()
+    with out.open() as file:
+        rows = list(csv.DictReader(file))
+    settings = 1 + sum(len(levels) for levels in SWEEP.values())
+    assert len(rows) == 3 * settings
+    assert {(row["arm"], row["seed"]) for row in rows} == {
+        ("default", "0"), ("default", "1"), ("randomized", "0")}
+    assert printed[0].startswith("| perturbation | strength | `default` circling |")
+    assert len(printed) == 2 + settings + 1 and printed[-1] == f"rows: {out}"
+    before = out.read_text()
+    assert main(args) == 0  # nothing left to compute: the rows are read back
+    assert out.read_text() == before
+
+
+def test_the_table_counts_circling_seeds_and_trims_the_radius_errors():
+    rows = [
+        {"arm": "a", "seed": seed, "perturbation": "none", "strength": "-",
+         "circling": seed < 3, "radius_error": error, "center_offset": 0.0}
+        for seed, error in enumerate([0.01, 0.02, 0.03, 9.0])
+    ]
+    text = table(rows, ["a", "b"], reps=200)
+    cells = text.splitlines()[2].split(" | ")
+    assert cells[2].startswith("3/4 [")
+    assert cells[3].startswith("0.025 [")  # the mean of the middle two of four
+    assert text.splitlines()[2].endswith("| - | - |")  # arm b has no rows
+
+
+def test_a_bad_argument_is_one_line_and_exit_2(tmp_path, capsys):
+    assert main([]) == 2
+    assert main([f"default={tmp_path}"]) == 2
+    assert main(["default"]) == 2
+    assert "no seed<k>/checkpoints/latest.pt" in capsys.readouterr().err
