@@ -144,7 +144,7 @@ def make_loss(loss_cfg: DictConfig, q_network: QValueActor) -> DQNLoss:
     the estimator discounts each bootstrap by ``gamma ** steps_to_next_obs``.
     ``loss.fast`` (default) gives ``TensorDQNLoss``, the same loss computed on
     plain tensors, where it can run the Q network (Linear and parameter-free layers in
-    sequence; ``DQNLoss`` otherwise, e.g. for ``network.dueling`` or ``network.layer_norm``).
+    sequence, LayerNorm included; ``DQNLoss`` otherwise, e.g. for ``network.dueling``).
     """
     from torchrl.objectives import DQNLoss
 

@@ -34,8 +34,8 @@ class TensorDQNLoss(DQNLoss):
     checks loss, TD errors and gradients against ``DQNLoss.forward``.
 
     Supported: a ``QValueActor`` over a categorical action whose network is
-    a sequence of ``Linear`` layers and parameter-free layers (torchrl's
-    ``MLP``), the TD(0) estimator without reward standardisation (with
+    a sequence of ``Linear`` and ``LayerNorm`` layers and parameter-free layers (torchrl's
+    ``MLP``, ``network.layer_norm`` included), the TD(0) estimator without reward standardisation (with
     ``steps_to_next_obs`` for n-step transitions), DQN or double DQN.
     """
 
@@ -61,8 +61,8 @@ class TensorDQNLoss(DQNLoss):
             return f"the Q network ({type(qnet).__name__}) is not an nn.Sequential"
         for index, layer in enumerate(qnet):
             has_params = any(True for _ in layer.parameters())
-            if has_params and type(layer) is not nn.Linear:
-                return f"layer {index} ({layer}) is not nn.Linear"
+            if has_params and type(layer) not in (nn.Linear, nn.LayerNorm):
+                return f"layer {index} ({layer}) is neither nn.Linear nor nn.LayerNorm"
         return None
 
     def _target_qnet(self, observation: torch.Tensor) -> torch.Tensor:
@@ -70,14 +70,16 @@ class TensorDQNLoss(DQNLoss):
         params = self.target_value_network_params
         x = observation
         for index, layer in enumerate(self._qnet):
-            if type(layer) is nn.Linear:
-                weight = params.get((*QNET_PREFIX, str(index), "weight"))
-                bias = None
-                if layer.bias is not None:
-                    bias = params.get((*QNET_PREFIX, str(index), "bias"))
+            kind = type(layer)
+            if kind not in (nn.Linear, nn.LayerNorm):
+                x = layer(x)
+                continue
+            weight = params.get((*QNET_PREFIX, str(index), "weight"), None)
+            bias = params.get((*QNET_PREFIX, str(index), "bias"), None)
+            if kind is nn.Linear:
                 x = F.linear(x, weight, bias)
             else:
-                x = layer(x)
+                x = F.layer_norm(x, layer.normalized_shape, weight, bias, layer.eps)
         return x
 
     def forward(self, tensordict: TensorDictBase) -> TensorDict:

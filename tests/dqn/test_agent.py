@@ -266,16 +266,19 @@ def test_a_dueling_network_adds_the_value_to_the_centred_advantages():
     torch.testing.assert_close(q - value, advantage - advantage.mean(-1, keepdim=True))
 
 
-@pytest.mark.parametrize("network", ["network.dueling=true", "network.layer_norm=true"])
-def test_a_network_the_tensor_loss_cannot_run_learns_through_torchrls_dqn_loss(network):
-    from torchrl.objectives import DQNLoss
-
-    from circle_agent.dqn.loss import TensorDQNLoss
-
-    agent = agent_for(compose_config([network, "optim.lr=0.01"]))
-    assert type(agent.loss) is DQNLoss and not isinstance(agent.loss, TensorDQNLoss)
+@pytest.mark.parametrize(
+    ("network", "loss_class"),
+    [(["network.dueling=true"], "DQNLoss"),
+     (["network.dueling=true", "network.layer_norm=true"], "DQNLoss"),
+     (["network.layer_norm=true"], "TensorDQNLoss")],
+)
+def test_a_network_beyond_the_fused_step_learns_through_a_loss_that_runs_it(
+    network, loss_class
+):
+    agent = agent_for(compose_config([*network, "optim.lr=0.01"]))
+    assert type(agent.loss).__name__ == loss_class and agent.fused is None
     layer_norms = [m for m in agent.q_network.modules() if isinstance(m, torch.nn.LayerNorm)]
-    assert len(layer_norms) == (2 if "layer_norm" in network else 0)
+    assert len(layer_norms) == (2 if "network.layer_norm=true" in network else 0)
     batch = random_batch(128, 4, 21)
     first = agent.update(batch)
     for _ in range(50):

@@ -44,6 +44,7 @@ def shift_targets(*agents) -> None:
         ["loss=dqn"],
         ["loss=double_dqn", "loss.loss_function=smooth_l1"],
         ["loss=dqn", "loss.gamma=0.5", "experiment=report"],
+        ["loss=double_dqn", "network.layer_norm=true"],
     ],
 )
 def test_loss_td_errors_and_gradients_match_dqn_loss(overrides):
@@ -79,10 +80,11 @@ def test_prioritized_weights_scale_the_loss_as_in_dqn_loss():
     torch.testing.assert_close(losses[1], losses[0])
 
 
+@pytest.mark.parametrize("network", [[], ["network.layer_norm=true"]])
 @pytest.mark.parametrize("target", ["soft", "hard"])
-def test_training_steps_follow_dqn_loss(target):
+def test_training_steps_follow_dqn_loss(target, network):
     """Updates, Adam and target updates on both paths give the same networks."""
-    overrides = [f"loss.target_update={target}", "loss.hard_update_interval=2"]
+    overrides = [f"loss.target_update={target}", "loss.hard_update_interval=2", *network]
     reference, fast = agent_pair(overrides)
     for seed in range(5):
         losses = [agent.update(random_batch(256, 4, 21, seed=seed)) for agent in (reference, fast)]
