@@ -33,10 +33,11 @@ class TensorDQNLoss(DQNLoss):
     ``HardUpdate`` and checkpoints work unchanged. ``tests/dqn/test_loss.py``
     checks loss, TD errors and gradients against ``DQNLoss.forward``.
 
-    Supported: a ``QValueActor`` over a categorical action whose network is
-    a sequence of ``Linear`` and ``LayerNorm`` layers and parameter-free layers (torchrl's
-    ``MLP``, ``network.layer_norm`` included), the TD(0) estimator without reward standardisation (with
-    ``steps_to_next_obs`` for n-step transitions), DQN or double DQN.
+    Supported: a ``QValueActor`` over a categorical action whose network is a
+    sequence of ``Linear`` and ``LayerNorm`` layers and parameter-free layers
+    (torchrl's ``MLP``, ``network.layer_norm`` included), the TD(0) estimator
+    without reward standardisation (with ``steps_to_next_obs`` for n-step
+    transitions), DQN or double DQN.
     """
 
     def __init__(self, value_network: QValueActor, **kwargs):
