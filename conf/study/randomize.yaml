@@ -5,8 +5,9 @@
 # commanded, and 0.1 rad/s of omega noise per step: the middle of the robustness sweep.
 seeds: 10
 reference: default
-# reward=tangential optim.ema=null: the default these rows were measured on (until 2026-12-21)
-overrides: [train.stop_when=never, reward=tangential, optim.ema=null]
+# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
+# measured on (until 2026-12-21)
+overrides: [train.stop_when=never, reward=tangential, optim.ema=null, network.layer_norm=null]
 arms:
   default: []
   randomized:
