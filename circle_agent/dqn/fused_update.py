@@ -7,7 +7,9 @@ dispatch and autograd bookkeeping that costs more than its arithmetic on the
 project's 4-100-100-21 network. :class:`FusedUpdate` computes the same step
 (loss, TD errors, gradients, clipping, Adam, target update) with the forward
 and backward passes spelled out as matrix products into preallocated
-buffers: no autograd graph, one buffer for all online parameters, one for
+buffers (a ``LayerNorm`` after a hidden layer, ``network.layer_norm``, through aten's
+own forward and backward ops, as autograd runs it): no autograd graph, one buffer for
+all online parameters, one for
 their gradients, Adam's moments and the target parameters, so that clipping,
 Adam and the soft update are one or two operations each. torch has no such
 fused step for a plain ``nn.Sequential``; ``torch.compile`` of the step
@@ -44,8 +46,24 @@ CLIP_EPS = 1e-6
 
 
 @dataclass
+class _Norm:
+    """A ``LayerNorm`` after a ``Linear`` layer: its shape, eps and parameters (views into
+    the flat buffers)."""
+
+    shape: list[int]
+    eps: float
+    weight: torch.Tensor
+    bias: torch.Tensor
+    target_weight: torch.Tensor
+    target_bias: torch.Tensor
+    grad_weight: torch.Tensor
+    grad_bias: torch.Tensor
+
+
+@dataclass
 class _Layer:
-    """One ``Linear`` layer (views into the flat buffers) and the activation after it."""
+    """One ``Linear`` layer (views into the flat buffers), the ``LayerNorm`` after it if
+    any, and the activation after that."""
 
     weight: torch.Tensor
     bias: torch.Tensor | None
@@ -54,6 +72,7 @@ class _Layer:
     grad_weight: torch.Tensor
     grad_bias: torch.Tensor | None
     activation: str | None  # "relu", "tanh", "elu" or None (the output layer)
+    norm: _Norm | None = None
 
     def __post_init__(self) -> None:
         # Transposed views, made once: they follow the in-place updates.
@@ -87,6 +106,38 @@ def _activation_backward(grad: torch.Tensor, out: torch.Tensor, kind: str) -> to
     return torch.ops.aten.elu_backward(grad, 1.0, 1, 1, True, out)
 
 
+def _groups(qnet: nn.Sequential) -> list[tuple[int, int | None, str | None]] | str:
+    """The network as ``(linear, layer_norm or None, activation or None)`` module indices
+    and names, each hidden ``Linear`` followed by an optional ``LayerNorm`` (elementwise
+    affine, over the last dim) and an activation, the last ``Linear`` alone; else why not."""
+    modules, groups, index = list(qnet), [], 0
+    while index < len(modules):
+        if type(modules[index]) is not nn.Linear:
+            return f"layer {index} ({modules[index]}) is not Linear"
+        linear, norm, activation = index, None, None
+        index += 1
+        if index < len(modules) and type(modules[index]) is nn.LayerNorm:
+            layer = modules[index]
+            if not layer.elementwise_affine or layer.bias is None:
+                return f"layer {index} is a LayerNorm without weight and bias"
+            if tuple(layer.normalized_shape) != (modules[linear].out_features,):
+                return f"layer {index} is a LayerNorm over more than the last dim"
+            norm, index = index, index + 1
+        if index < len(modules):
+            layer = modules[index]
+            if type(layer) not in _ACTIVATIONS:
+                return f"layer {index} ({layer}) is not ReLU, Tanh or ELU"
+            if isinstance(layer, nn.ELU) and layer.alpha != 1.0:
+                return f"layer {index} is an ELU with alpha != 1"
+            activation, index = _ACTIVATIONS[type(layer)], index + 1
+        elif norm is not None:
+            return "the last layer is not Linear"
+        groups.append((linear, norm, activation))
+    if groups[-1][2] is not None:
+        return "the last layer is not Linear"
+    return groups
+
+
 def unsupported(loss: nn.Module, optimizer: torch.optim.Optimizer, updater: object) -> str | None:
     """Why :class:`FusedUpdate` cannot take this step (``None``: it can)."""
     if not isinstance(loss, TensorDQNLoss):
@@ -106,15 +157,9 @@ def unsupported(loss: nn.Module, optimizer: torch.optim.Optimizer, updater: obje
     qnet = loss.qnet
     if not isinstance(qnet, nn.Sequential):
         return "the Q network is not an nn.Sequential"
-    for index, layer in enumerate(qnet):
-        if index % 2 == 0 and type(layer) is not nn.Linear:
-            return f"layer {index} ({layer}) is not Linear"
-        if index % 2 == 1 and type(layer) not in _ACTIVATIONS:
-            return f"layer {index} ({layer}) is not ReLU, Tanh or ELU"
-        if isinstance(layer, nn.ELU) and layer.alpha != 1.0:
-            return f"layer {index} is an ELU with alpha != 1"
-    if len(qnet) % 2 == 0:
-        return "the last layer is not Linear"
+    groups = _groups(qnet)
+    if isinstance(groups, str):
+        return groups
     keys = list(loss.value_network_params.keys(True, True))
     if any(tuple(key[: len(QNET_PREFIX)]) != QNET_PREFIX for key in keys):
         return "the loss has parameters outside the Q network"
@@ -221,19 +266,23 @@ class FusedUpdate:
         position = {key: index for index, key in enumerate(self._keys)}
         modules = list(self._qnet)
         self._layers = []
-        for index in range(0, len(modules), 2):
-            w = position[(*QNET_PREFIX, str(index), "weight")]
-            b = position.get((*QNET_PREFIX, str(index), "bias"))
+        for linear, norm_index, activation in _groups(self._qnet):
+            w = position[(*QNET_PREFIX, str(linear), "weight")]
+            b = position.get((*QNET_PREFIX, str(linear), "bias"))
 
             def pick(tensors: list[torch.Tensor], b: int | None = b) -> torch.Tensor | None:
                 return None if b is None else tensors[b]
 
-            activation = None
-            if index + 1 < len(modules):
-                activation = _ACTIVATIONS[type(modules[index + 1])]
+            norm = None
+            if norm_index is not None:
+                nw = position[(*QNET_PREFIX, str(norm_index), "weight")]
+                nb = position[(*QNET_PREFIX, str(norm_index), "bias")]
+                module = modules[norm_index]
+                norm = _Norm(list(module.normalized_shape), module.eps, views[nw], views[nb],
+                             target_views[nw], target_views[nb], grad_views[nw], grad_views[nb])
             self._layers.append(_Layer(
                 views[w], pick(views), target_views[w], pick(target_views),
-                grad_views[w], pick(grad_views), activation,
+                grad_views[w], pick(grad_views), activation, norm,
             ))
 
     def _bound(self) -> bool:
@@ -321,19 +370,39 @@ class FusedUpdate:
             return distance.mean(dim=(1, 2))
         return (distance * weights).sum(dim=(1, 2)) / weights.sum(dim=(1, 2))
 
-    def _forward(self, x: torch.Tensor, target: bool = False, keep: list | None = None):
+    def _forward(
+        self,
+        x: torch.Tensor,
+        target: bool = False,
+        keep: list | None = None,
+        norms: list | None = None,
+    ):
         """The Q network on ``x`` with the online (or target) parameters; ``keep`` collects
-        each layer's input for the backward pass."""
+        each layer's input for the backward pass, ``norms`` each layer's ``LayerNorm``
+        input, mean and reciprocal standard deviation (``None`` without one)."""
         for layer in self._layers:
             if keep is not None:
                 keep.append(x)
             weight_t = layer.target_weight_t if target else layer.weight_t
             bias = layer.target_bias if target else layer.bias
             x = torch.mm(x, weight_t) if bias is None else torch.addmm(bias, x, weight_t)
+            norm = layer.norm
+            if norm is not None:  # aten's op, as autograd runs nn.LayerNorm
+                pre = x
+                x, mean, rstd = torch.ops.aten.native_layer_norm(
+                    pre, norm.shape, norm.target_weight if target else norm.weight,
+                    norm.target_bias if target else norm.bias, norm.eps,
+                )
+                if norms is not None:
+                    norms.append((pre, mean, rstd))
+            elif norms is not None:
+                norms.append(None)
             x = _activate_(x, layer.activation)
         return x
 
-    def _backward(self, grad_q: torch.Tensor, inputs: list[torch.Tensor]) -> None:
+    def _backward(
+        self, grad_q: torch.Tensor, inputs: list[torch.Tensor], norms: list
+    ) -> None:
         """Each layer's parameter gradients into the flat gradient buffer."""
         grad = grad_q
         for position in range(len(self._layers) - 1, -1, -1):
@@ -346,8 +415,16 @@ class FusedUpdate:
                 torch.sum(grad, 0, out=layer.grad_bias)
             if position:
                 grad = torch.mm(grad, layer.weight)
-                previous = self._layers[position - 1].activation
-                grad = _activation_backward(grad, x, previous)
+                previous = self._layers[position - 1]
+                grad = _activation_backward(grad, x, previous.activation)
+                if previous.norm is not None:
+                    norm, (pre, mean, rstd) = previous.norm, norms[position - 1]
+                    grad, grad_weight, grad_bias = torch.ops.aten.native_layer_norm_backward(
+                        grad, pre, norm.shape, mean, rstd, norm.weight, norm.bias,
+                        [True, True, True],
+                    )
+                    norm.grad_weight.copy_(grad_weight)
+                    norm.grad_bias.copy_(grad_bias)
 
     def _step_on(
         self,
@@ -366,11 +443,13 @@ class FusedUpdate:
         norm."""
         size = action.shape[0]
         inputs: list[torch.Tensor] = []
-        q = self._forward(online_input, keep=inputs)
+        norms: list = []
+        q = self._forward(online_input, keep=inputs, norms=norms)
         next_target_q = self._forward(next_observation, target=True)
         if self.loss.double_dqn:
             q, next_online_q = q[:size], q[size:]
             inputs = [x[:size] for x in inputs]
+            norms = [None if kept is None else tuple(t[:size] for t in kept) for kept in norms]
             next_value = next_target_q.gather(-1, next_online_q.argmax(-1, keepdim=True))
         else:
             next_value = next_target_q.max(-1, keepdim=True).values
@@ -386,7 +465,7 @@ class FusedUpdate:
         else:
             torch.abs(error, out=distance)
             slope = error.sign().mul_(slope)
-        self._backward(torch.zeros_like(q).scatter_(-1, action, slope), inputs)
+        self._backward(torch.zeros_like(q).scatter_(-1, action, slope), inputs, norms)
         return float(torch.linalg.vector_norm(self._grad))
 
     def _apply(self, norm: float) -> None:

@@ -267,16 +267,11 @@ def test_a_dueling_network_adds_the_value_to_the_centred_advantages():
 
 
 @pytest.mark.parametrize(
-    ("network", "loss_class"),
-    [(["network.dueling=true"], "DQNLoss"),
-     (["network.dueling=true", "network.layer_norm=true"], "DQNLoss"),
-     (["network.layer_norm=true"], "TensorDQNLoss")],
+    "network", [["network.dueling=true"], ["network.dueling=true", "network.layer_norm=true"]]
 )
-def test_a_network_beyond_the_fused_step_learns_through_a_loss_that_runs_it(
-    network, loss_class
-):
+def test_a_dueling_network_learns_through_torchrls_dqn_loss(network):
     agent = agent_for(compose_config([*network, "optim.lr=0.01"]))
-    assert type(agent.loss).__name__ == loss_class and agent.fused is None
+    assert type(agent.loss).__name__ == "DQNLoss" and agent.fused is None
     layer_norms = [m for m in agent.q_network.modules() if isinstance(m, torch.nn.LayerNorm)]
     assert len(layer_norms) == (2 if "network.layer_norm=true" in network else 0)
     batch = random_batch(128, 4, 21)

@@ -27,6 +27,8 @@ CONFIGS = [
     ["network.activation=tanh", "optim.weight_decay=0.01"],
     ["network.activation=elu", "optim.max_grad_norm=null"],
     ["network.num_cells=[32]", "experiment=report"],
+    ["network.layer_norm=true"],
+    ["network.layer_norm=true", "loss=dqn", "network.activation=tanh"],
 ]
 
 
