@@ -12,3 +12,5 @@ loss:
   n_steps: 1      # one-step returns as in goal_her: the two differ in replay alone
 collector:
   total_frames: 200000
+network:
+  layer_norm: null   # as the rows of this preset ran (no LayerNorm)

@@ -15,3 +15,5 @@ loss:
   n_steps: 1      # the HER study's arms (dense_her_n_step_5: the buffer's 5-step returns)
 collector:
   total_frames: 200000
+network:
+  layer_norm: null   # as the rows of this preset ran (no LayerNorm)

@@ -26,3 +26,5 @@ optim:
   lr: 0.01
   ema: null       # the report's own network is its policy, not a moving average
   updates_per_batch: 8
+network:
+  layer_norm: null   # as the rows of this preset ran (no LayerNorm)

@@ -5,8 +5,9 @@
 # Runs stop at their first circling evaluation.
 seeds: 10
 reference: xy_heading
-# reward=tangential optim.ema=null: the default these rows were measured on (until 2026-12-21)
-overrides: [train.stop_when=circling, reward=tangential, optim.ema=null]
+# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
+# measured on (until 2026-12-21)
+overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null]
 arms:
   xy_heading: []
   xy: [env.obs=xy]
