@@ -4,7 +4,7 @@
 defaults:
   - config_schema
   - env: turtlebot
-  - reward: tangential
+  - reward: tangential_smooth
   - goal: fixed
   - network: mlp
   - loss: double_dqn

@@ -11,4 +11,4 @@ updates_per_batch: 32
 compile: false          # true: torch.compile the loss (compiles once per process, then ~2x faster updates)
 lr_end: null            # e.g. 0.0005: lr decays linearly to it (logged as train/lr) ...
 lr_decay_frames: null   # ... over this many frames (null: collector.total_frames), then stays
-ema: null               # e.g. 0.001: evaluate, save and export the Q network's moving average
+ema: 0.002              # evaluate, save and export the Q network's moving average (null: itself)

@@ -147,11 +147,16 @@ def test_compiled_updates_follow_the_eager_ones():
         batches = [random_batch(256, 4, 21, seed=seed) for _ in agents]
         losses = [agent.update(batch) for agent, batch in zip(agents, batches, strict=True)]
         torch.testing.assert_close(losses[1], losses[0], rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(batches[1]["td_error"], batches[0]["td_error"])
+        # LayerNorm's division by each row's spread carries the compiled graph's other
+        # order of operations into the TD errors at about 1e-5 of their size.
+        torch.testing.assert_close(batches[1]["td_error"], batches[0]["td_error"],
+                                   rtol=1e-4, atol=1e-4)
     for key, value in eager.loss.value_network_params.items(True, True):
-        torch.testing.assert_close(compiled.loss.value_network_params[key], value)
+        torch.testing.assert_close(compiled.loss.value_network_params[key], value, atol=1e-4,
+                                   rtol=1e-4)
     for key, value in eager.loss.target_value_network_params.items(True, True):
-        torch.testing.assert_close(compiled.loss.target_value_network_params[key], value)
+        torch.testing.assert_close(compiled.loss.target_value_network_params[key], value,
+                                   atol=1e-4, rtol=1e-4)
 
 
 @pytest.mark.parametrize(
@@ -231,7 +236,7 @@ def test_ema_averages_the_online_network_after_each_learn(fast):
     for a, f, o in zip(agent.policy_network.parameters(), first, online(), strict=True):
         torch.testing.assert_close(a, f + weight * (o - f))
     assert agent.policy_network is not agent.q_network
-    plain = agent_for(compose_config([]))  # ema null: the online network is the policy
+    plain = agent_for(compose_config(["optim.ema=null"]))  # the online network is the policy
     assert plain.averaged is None and plain.policy_network is plain.q_network
 
 
@@ -267,7 +272,9 @@ def test_a_dueling_network_adds_the_value_to_the_centred_advantages():
 
 
 @pytest.mark.parametrize(
-    "network", [["network.dueling=true"], ["network.dueling=true", "network.layer_norm=true"]]
+    "network",
+    [["network.dueling=true", "network.layer_norm=null"],
+     ["network.dueling=true", "network.layer_norm=true"]],
 )
 def test_a_dueling_network_learns_through_torchrls_dqn_loss(network):
     agent = agent_for(compose_config([*network, "optim.lr=0.01"]))

@@ -120,7 +120,7 @@ def test_policy_map_shows_the_greedy_omega_with_the_tangent_heading():
     from circle_agent.dqn.network import q_value_net
     from circle_agent.reporting.policy_maps import policy_map
 
-    cfg = compose_config([])
+    cfg = compose_config(["network.layer_norm=null"])  # a plain MLP, its weights set by hand
     q_network = q_network_for(cfg)
     mlp = q_value_net(q_network)
     with torch.no_grad():  # Q = sin(heading) in every action but one: action 15 if sin > 0

@@ -15,21 +15,21 @@ pytestmark = pytest.mark.slow  # a real training run to circling
 
 SEED = 0
 FRAME_BUDGET = 150_000
-"""Seed 0 of the default config (5-step returns) first circles after 40,192 frames on the
-Intel Xeon of BENCHMARKS.md and after 45,056 on an AMD EPYC (2026-12-17, the same code):
-frames are deterministic on one CPU, not across CPUs. Seeds 0-9 need 40k-75k there (30k-135k
-on the AMD EPYC), and seed 0 is among the quickest, which keeps CI short; the run stops 2,560
+"""Seed 0 of the default config (LayerNorm, the smooth tangential reward, the averaged
+network) first circles after 30,208 frames on an AMD EPYC: frames are deterministic on one
+CPU, not across CPUs. Seeds 0-9 of the default need 25k-40k there, and the run stops 2,560
 frames after that evaluation (``eval.overlap_frames``), which it reports at its frame. The
 budget leaves room for the floating-point differences of another CPU."""
 
 RECORDED_CPU = "AMD EPYC"
-RECORDED = {"first_circling_frames": 45_056, "radius_error": 0.2410854, "laps": 2.4214181}
+RECORDED = {"first_circling_frames": 30_208, "radius_error": 0.1794048, "laps": 2.3039988}
 """Seed 0's first circling evaluation on the AMD EPYC with the fused update step
 (``loss.fast=true``, ``dqn/fused_update.py``): any change to the code that should leave the
 arithmetic alone must give it bit for bit. The fused step rounds differently from torchrl's
 ``DQNLoss`` and autograd (within float rounding, ``tests/dqn/test_fused_update.py``), and a
-training run amplifies that: before it, the same seed first circled at the same frame with a
-radius error of 0.1438927 m. On another CPU the floats differ and only the budget is checked."""
+training run amplifies that: on ``DQNLoss`` the same config and seed first circled after
+25,088 frames (the convergence study's row). On another CPU the floats differ and only the
+budget is checked."""
 
 
 def cpu_model() -> str:
@@ -79,10 +79,10 @@ def test_default_config_reaches_circling_within_the_budget(circling_run):
 
 
 RECORDED_SEEDS = {
-    1: (60_160, 0.1730327),
-    2: (50_176, 0.1730345),
-    3: (55_040, 0.1575823),
-    4: (65_024, 0.1292008),
+    1: (35_072, 0.0995406),
+    2: (25_088, 0.1441525),
+    3: (30_208, 0.2155483),
+    4: (30_208, 0.1496615),
 }
 """Seeds 1-4 of the default on the AMD EPYC: the frames of the first circling evaluation
 and its radius error (m), as seed 0's in :data:`RECORDED`: a change meant to leave the
