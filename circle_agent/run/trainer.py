@@ -16,6 +16,7 @@ with a checkpoint. A checkpoint or summary that cannot be written raises
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import sys
@@ -166,15 +167,18 @@ class Trainer:
                 LearningRateSchedule(self.agent),
             ]
         )
-        log.attach(
-            make_logger(
-                cfg.logger,
-                self.run_dir,
-                run_name,
-                run_id=state.progress.logger_run_id,
-                config=to_container(cfg),
+        with contextlib.ExitStack() as on_failure:  # the evaluator and the bar are closed
+            on_failure.callback(hooks.close)
+            log.attach(
+                make_logger(
+                    cfg.logger,
+                    self.run_dir,
+                    run_name,
+                    run_id=state.progress.logger_run_id,
+                    config=to_container(cfg),
+                )
             )
-        )
+            on_failure.pop_all()
         return hooks
 
     def epsilon(self) -> float:

@@ -5,9 +5,11 @@
 # commanded, and 0.1 rad/s of omega noise per step: the middle of the robustness sweep.
 seeds: 10
 reference: default
-# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
-# measured on (until 2026-12-21)
-overrides: [train.stop_when=never, reward=tangential, optim.ema=null, network.layer_norm=null]
+# network.layer_norm=true reward=tangential_smooth optim.ema=0.002: the default these rows
+# were measured on (since 2026-12-21); its `default` rows are the convergence study's
+# smooth_ema_layer_norm rows (the same config: study.reuse=docs/results/convergence.csv)
+overrides: [train.stop_when=never, network.layer_norm=true, reward=tangential_smooth,
+            optim.ema=0.002]
 arms:
   default: []
   randomized:

@@ -390,3 +390,19 @@ def test_the_bar_counts_the_frames_of_each_batch_and_shows_the_run(capsys):
     assert bar._bar.n == 1536
     shown = capsys.readouterr().err
     assert "1536/1536" in shown and "eps=0.50" in shown and "eval=-" in shown
+
+
+def test_a_logger_that_cannot_open_closes_the_hooks_built_before_it(tmp_path, monkeypatch):
+    from circle_agent.run import trainer
+    from tests.conftest import TINY_RUN, compose_config
+
+    closed = []
+    monkeypatch.setattr(trainer.Hooks, "close", lambda self: closed.append(len(self.hooks)))
+
+    def refuse(*args, **kwargs):
+        raise OSError("no logger here")
+
+    monkeypatch.setattr(trainer, "make_logger", refuse)
+    with pytest.raises(OSError, match="no logger here"):
+        trainer.Trainer(compose_config([*TINY_RUN, "collector=sync"]), tmp_path, "run")
+    assert closed == [7]  # every hook of the run, the evaluations' evaluator and the bar too
