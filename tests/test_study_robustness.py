@@ -4,6 +4,7 @@ the perturbations, one CSV row each, and the table with intervals."""
 from __future__ import annotations
 
 import csv
+import shutil
 
 from circle_agent.run.checkpoint import CHECKPOINT_DIR, LATEST
 from circle_agent.study.robustness import main, table
@@ -39,6 +40,11 @@ def test_each_final_policy_gives_one_row_per_setting_and_a_rerun_reads_them_back
     before = out.read_text()
     assert main(args) == 0  # nothing left to compute: the rows are read back
     assert out.read_text() == before
+    shutil.rmtree(tmp_path / "default")
+    shutil.rmtree(tmp_path / "randomized")
+    capsys.readouterr()
+    assert main(args) == 0  # the job dirs gone: the table again from the kept rows
+    assert capsys.readouterr().out.splitlines() == printed
 
 
 def test_the_table_counts_circling_seeds_and_trims_the_radius_errors():
@@ -56,6 +62,16 @@ def test_the_table_counts_circling_seeds_and_trims_the_radius_errors():
 
 def test_a_bad_argument_is_one_line_and_exit_2(tmp_path, capsys):
     assert main([]) == 2
-    assert main([f"default={tmp_path}"]) == 2
+    assert main([f"default={tmp_path}", f"csv={tmp_path / 'none.csv'}"]) == 2
     assert main(["default"]) == 2
-    assert "no seed<k>/checkpoints/latest.pt" in capsys.readouterr().err
+    assert "no seed<k>/checkpoints/latest.pt there, and no rows" in capsys.readouterr().err
+
+
+def test_the_kept_robustness_table_is_what_its_rows_give():
+    from circle_agent.study.robustness import read_rows
+    from tests.conftest import REPO_ROOT
+
+    kept = REPO_ROOT / "docs" / "results" / "robustness" / "randomize.csv"
+    page = (REPO_ROOT / "docs" / "results.md").read_text()
+    assert "csv=docs/results/robustness/randomize.csv" in page  # its command
+    assert table(read_rows(kept), ["default", "randomized"], reps=10_000) in page

@@ -8,7 +8,8 @@ at the budget's end, the averaged network with ``optim.ema``) drives the unpertu
 evaluation and every perturbation of ``python -m circle_agent.evaluate robustness=true``
 (``run/robustness.py``). One row per arm, seed, perturbation and strength goes to the
 CSV (default ``robustness.csv`` beside the first arm's dir); rows already there are not
-computed again, so an interrupted run goes on. The table printed gives per arm the
+computed again, so an interrupted run goes on, and an arm whose job dirs are gone is read
+back from its rows (a kept CSV gives its table again without a run). The table printed gives per arm the
 seeds that circle, with their Wilson interval, and the IQM radius error (the 25%
 trimmed mean) with its 95% bootstrap interval (``reps`` draws, default 10,000).
 """
@@ -117,10 +118,6 @@ def main(argv: list[str] | None = None) -> int:
     if not arms:
         print("error: name at least one ARM=DIR (an arm's job dirs, seed<k>/)", file=sys.stderr)
         return 2
-    for arm, path in arms.items():
-        if not job_dirs(path):
-            print(f"error: {arm}={path}: no seed<k>/{CHECKPOINT} there", file=sys.stderr)
-            return 2
     reps = options.get("reps", "10000")
     if not reps.isdigit() or int(reps) < 1:
         print(f"error: reps={reps}: expected a positive integer", file=sys.stderr)
@@ -128,6 +125,11 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(options.get("csv", next(iter(arms.values())).parent / "robustness.csv"))
     rows = read_rows(out)
     done = {(row["arm"], row["seed"]) for row in rows}
+    for arm, path in arms.items():
+        if not job_dirs(path) and not any(name == arm for name, _ in done):
+            print(f"error: {arm}={path}: no seed<k>/{CHECKPOINT} there, and no rows of "
+                  f"{arm} in {out}", file=sys.stderr)
+            return 2
     for arm, path in arms.items():
         for seed, job in job_dirs(path).items():
             if (arm, seed) in done:
