@@ -11,8 +11,7 @@ CSV (default ``robustness.csv`` beside the first arm's dir); rows already there 
 computed again, so an interrupted run goes on, and an arm whose job dirs are gone is read
 back from its rows (a kept CSV gives its table again without a run). The table printed
 gives per arm the seeds that circle, with their Wilson interval, and the IQM radius error
-(the 25%
-trimmed mean) with its 95% bootstrap interval (``reps`` draws, default 10,000).
+(the 25% trimmed mean) with its 95% bootstrap interval (``reps`` draws, default 10,000).
 """
 
 from __future__ import annotations
