@@ -50,6 +50,7 @@ HELP_MAINS = {
     "circle_agent.report": "circle_agent.report",
     "circle_agent.bench": "circle_agent.bench.__main__",
     "circle_agent.study.markdown": "circle_agent.study.markdown",
+    "circle_agent.study.robustness": "circle_agent.study.robustness",
 }
 
 

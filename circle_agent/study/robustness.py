@@ -104,7 +104,14 @@ def table(rows: list[dict[str, Any]], arms: list[str], reps: int) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from circle_agent.run.help import plain
+
     args = sys.argv[1:] if argv is None else argv
+    if any(arg in ("-h", "--help") for arg in args):
+        print("usage: python -m circle_agent.study.robustness ARM=DIR [ARM=DIR ...] "
+              "[csv=PATH] [reps=N]\n")
+        print(plain(__doc__.split("\n\n", 2)[2].strip()))
+        return 0
     options, arms = {}, {}
     for arg in args:
         key, sep, value = arg.partition("=")
