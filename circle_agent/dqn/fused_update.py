@@ -7,11 +7,11 @@ dispatch and autograd bookkeeping that costs more than its arithmetic on the
 project's 4-100-100-21 network. :class:`FusedUpdate` computes the same step
 (loss, TD errors, gradients, clipping, Adam, target update) with the forward
 and backward passes spelled out as matrix products into preallocated
-buffers (a ``LayerNorm`` after a hidden layer, ``network.layer_norm``, through aten's
-own forward and backward ops, as autograd runs it): no autograd graph, one buffer for
-all online parameters, one for
-their gradients, Adam's moments and the target parameters, so that clipping,
-Adam and the soft update are one or two operations each. torch has no such
+buffers (a ``LayerNorm`` after a hidden layer, ``network.layer_norm``, through
+aten's own forward and backward ops, as autograd runs it): no autograd graph, one
+buffer for all online parameters, one for their gradients, Adam's moments and the
+target parameters, so that clipping, Adam and the soft update are one or two
+operations each. torch has no such
 fused step for a plain ``nn.Sequential``; ``torch.compile`` of the step
 still runs the optimizer and autograd bookkeeping around the compiled
 graph, at several times the cost (BENCHMARKS.md, row 7).

@@ -116,7 +116,6 @@ def make_q_network(
     which needs an observation of ``position_frames`` >= 2 stacked positions."""
     from torchrl.modules import MLP
 
-
     cells = list(network.num_cells)
     norm = {}
     if network.layer_norm:

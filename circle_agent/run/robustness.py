@@ -36,11 +36,11 @@ def robustness_rows(task: Task, policy: Any, with_oracle: bool = True) -> list[d
     metrics and, where the task has an oracle and ``with_oracle``, the oracle's (``None``
     without)."""
     oracle = None
-    try:
-        if with_oracle:
+    if with_oracle:
+        try:
             oracle = q_value_actor(task.oracle(), task.n_actions)
-    except (AttributeError, ValueError, NotImplementedError):
-        pass
+        except (AttributeError, ValueError, NotImplementedError):
+            oracle = None
     levels = [(*NO_PERTURBATION, None)]
     for name, pairs in task.perturbations().items():
         levels += [(name, label, perturbation) for label, perturbation in pairs]

@@ -31,6 +31,10 @@ __all__ = [
 ]
 
 
+TASK_GROUPS = ("reward", "goal")
+"""The root config groups a task may read besides ``env`` and ``eval``."""
+
+
 @dataclass(frozen=True)
 class LazyTask:
     """A task class by its address, imported when first built or asked about.
@@ -41,7 +45,7 @@ class LazyTask:
 
     module: str
     name: str
-    reads: tuple[str, ...] = ("reward", "goal")
+    reads: tuple[str, ...] = TASK_GROUPS
     """The root config groups besides ``env`` and ``eval`` the task is built from
     (:data:`TASK_GROUPS`); an override of any other is refused for it."""
 
@@ -59,8 +63,6 @@ class LazyTask:
 TurtleBotTask = LazyTask("circle_agent.tasks.turtlebot.task", "TurtleBotTask")
 MazeTask = LazyTask("circle_agent.tasks.maze.task", "MazeTask", reads=())
 
-TASK_GROUPS = ("reward", "goal")
-"""The root config groups a task may read besides ``env`` and ``eval``."""
 
 
 def refuse_unread_groups(env: DictConfig, overrides: list[str]) -> None:

@@ -174,6 +174,24 @@ def test_what_the_fused_step_does_not_take_is_left_to_torchrl():
     assert "not Adam" in unsupported(agent.loss, sgd, agent.target_updater)
 
 
+def test_the_fused_step_reads_linear_layernorm_activation_groups_and_nothing_else():
+    from torch import nn
+
+    from circle_agent.dqn.fused_update import _groups
+
+    linear = nn.Linear(4, 4)
+    assert _groups(nn.Sequential(linear, nn.LayerNorm(4), nn.ReLU(), nn.Linear(4, 2))) == [
+        (0, 1, "relu"), (3, None, None)]
+    assert _groups(nn.Sequential(linear, nn.Tanh(), nn.Linear(4, 2))) == [
+        (0, None, "tanh"), (2, None, None)]
+    assert "is not ReLU, Tanh or ELU" in _groups(nn.Sequential(linear, nn.Linear(4, 2)))
+    assert "not Linear" in _groups(nn.Sequential(linear, nn.ReLU()))
+    assert "not Linear" in _groups(nn.Sequential(linear, nn.LayerNorm(4)))
+    assert "without weight and bias" in _groups(
+        nn.Sequential(linear, nn.LayerNorm(4, elementwise_affine=False), nn.ReLU(),
+                      nn.Linear(4, 2)))
+
+
 @pytest.mark.parametrize("loss_function", ["smooth_l1", "l1"])
 def test_an_infinite_loss_with_a_clamped_slope_is_still_reported(loss_function):
     """smooth_l1 and l1 clamp the slope: an infinite TD error leaves the gradient finite,
