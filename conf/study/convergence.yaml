@@ -17,3 +17,6 @@ arms:
   # smooth_ema's learner with a dueling head (Q = V + A - mean A) or LayerNorm in the MLP
   smooth_ema_dueling: [reward=tangential_smooth, optim.ema=0.002, network.dueling=true]
   smooth_ema_layer_norm: [reward=tangential_smooth, optim.ema=0.002, network.layer_norm=true]
+  # the LayerNorm learner with the learning rate decaying 0.005 -> 0.0005 over the budget
+  smooth_ema_layer_norm_lr_decay: [reward=tangential_smooth, optim.ema=0.002, network.layer_norm=true,
+                                   optim.lr_end=0.0005]
