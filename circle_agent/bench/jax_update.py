@@ -2,10 +2,13 @@
 ``python -m circle_agent.bench.jax_update [repeats=N] [calls=N] [key=value ...]``.
 
 The same mathematics as ``loss.fast=true`` on the default config: the
-``network.num_cells`` ReLU MLP, double DQN with ``gamma ** steps_to_next_obs``
-(``loss.n_steps``), the squared TD error, gradient clipping at
+``network.num_cells`` ReLU MLP (with ``network.layer_norm``, a LayerNorm with its scale
+and shift between each hidden layer's linear map and its ReLU), double DQN with
+``gamma ** steps_to_next_obs`` (``loss.n_steps``), the squared TD error, gradient clipping at
 ``optim.max_grad_norm``, Adam at ``optim.lr``, the soft target update with
-``loss.tau``. Each step samples its ``replay_buffer.batch_size`` transitions
+``loss.tau``; with ``optim.ema``, the moving average of the online parameters after each
+call, at the weight ``1 - (1 - ema) ** STEPS_PER_CALL`` (the project updates it once per
+``optim.updates_per_batch`` steps). Each step samples its ``replay_buffer.batch_size`` transitions
 uniformly from a full ``replay_buffer.size`` buffer inside the jitted function;
 ``STEPS_PER_CALL`` steps run in one call (``jax.lax.scan``). XLA is held to one
 thread and the process to one core. Prints one JSON line: ``update_jax_ms``, the
@@ -40,6 +43,23 @@ def pin_to_one_core() -> int | None:
     return core
 
 
+def q_values(weights: list[dict], x):
+    """The MLP's Q-values: each layer a dict of ``w`` (in, out) and ``b``, and with
+    ``scale`` and ``shift`` a LayerNorm (nn.LayerNorm's biased variance and eps 1e-5)
+    before the ReLU; the last layer has no activation."""
+    import jax
+
+    for index, layer in enumerate(weights):
+        x = x @ layer["w"] + layer["b"]
+        if "scale" in layer:
+            mean = x.mean(axis=-1, keepdims=True)
+            variance = ((x - mean) ** 2).mean(axis=-1, keepdims=True)
+            x = (x - mean) * jax.lax.rsqrt(variance + 1e-5) * layer["scale"] + layer["shift"]
+        if index < len(weights) - 1:
+            x = jax.nn.relu(x)
+    return x
+
+
 def jitted_update(cfg, observation_size: int, n_actions: int):
     """``(run, carry)``: ``run(carry, key)`` takes ``STEPS_PER_CALL`` steps and returns the
     new carry and the losses."""
@@ -48,15 +68,19 @@ def jitted_update(cfg, observation_size: int, n_actions: int):
     import optax
 
     sizes = [observation_size, *cfg.network.num_cells, n_actions]
+    layer_norm = bool(cfg.network.get("layer_norm"))
     key = jax.random.PRNGKey(0)
     params = []
-    for fan_in, fan_out in itertools.pairwise(sizes):
+    for index, (fan_in, fan_out) in enumerate(itertools.pairwise(sizes)):
         key, wkey, bkey = jax.random.split(key, 3)
         bound = 1 / fan_in**0.5  # nn.Linear's initialisation
-        params.append((
-            jax.random.uniform(wkey, (fan_in, fan_out), minval=-bound, maxval=bound),
-            jax.random.uniform(bkey, (fan_out,), minval=-bound, maxval=bound),
-        ))
+        layer = {
+            "w": jax.random.uniform(wkey, (fan_in, fan_out), minval=-bound, maxval=bound),
+            "b": jax.random.uniform(bkey, (fan_out,), minval=-bound, maxval=bound),
+        }
+        if layer_norm and index < len(sizes) - 2:
+            layer |= {"scale": jnp.ones(fan_out), "shift": jnp.zeros(fan_out)}
+        params.append(layer)
     size, batch = cfg.replay_buffer.size, cfg.replay_buffer.batch_size
     key, *keys = jax.random.split(key, 7)
     buffer = {
@@ -72,13 +96,8 @@ def jitted_update(cfg, observation_size: int, n_actions: int):
         optax.adam(cfg.optim.lr),
     )
     gamma, tau = cfg.loss.gamma, cfg.loss.tau
-
-    def q_values(weights, x):
-        for index, (w, b) in enumerate(weights):
-            x = x @ w + b
-            if index < len(weights) - 1:
-                x = jax.nn.relu(x)
-        return x
+    ema = cfg.optim.get("ema")
+    ema_weight = None if ema is None else 1 - (1 - ema) ** STEPS_PER_CALL
 
     def loss_fn(weights, target, sample):
         q = q_values(weights, sample["observation"])
@@ -91,20 +110,25 @@ def jitted_update(cfg, observation_size: int, n_actions: int):
         return jnp.mean((q - y) ** 2)
 
     def step(carry, step_key):
-        weights, target, opt_state = carry
+        weights, target, opt_state, average = carry
         index = jax.random.randint(step_key, (batch,), 0, size)
         sample = {name: values[index] for name, values in buffer.items()}
         loss, grads = jax.value_and_grad(loss_fn)(weights, target, sample)
         updates, opt_state = optimizer.update(grads, opt_state, weights)
         weights = optax.apply_updates(weights, updates)
         target = optax.incremental_update(weights, target, tau)
-        return (weights, target, opt_state), loss
+        return (weights, target, opt_state, average), loss
 
     @jax.jit
     def run(carry, run_key):
-        return jax.lax.scan(step, carry, jax.random.split(run_key, STEPS_PER_CALL))
+        carry, losses = jax.lax.scan(step, carry, jax.random.split(run_key, STEPS_PER_CALL))
+        if ema_weight is not None:
+            weights, target, opt_state, average = carry
+            average = optax.incremental_update(weights, average, ema_weight)
+            carry = weights, target, opt_state, average
+        return carry, losses
 
-    return run, (params, params, optimizer.init(params))
+    return run, (params, params, optimizer.init(params), params)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps({
         "update_jax_ms": round(statistics.median(per_step) * 1e3, 4),
         "update_jax_steps_per_call": STEPS_PER_CALL,
+        "update_jax_layer_norm": bool(cfg.network.get("layer_norm")),
         "jax_core": core,
         "jax": jax.__version__,
         "optax": optax.__version__,

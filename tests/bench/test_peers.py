@@ -33,6 +33,14 @@ def test_the_table_gives_medians_and_the_peers_ratios(monkeypatch, capsys):
         per_frame_sb3 / per_frame_ours, abs=1e-3)
 
 
+def python_prints(code: str) -> str:
+    """What ``python -c code`` prints (a process of its own: JAX holds XLA to one thread)."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-800:]
+    return done.stdout
+
+
 def test_the_jax_floor_takes_descending_steps():
     """The jitted step is the project's DQN step: on a fixed buffer its loss falls."""
     pytest.importorskip("jax")
@@ -47,8 +55,34 @@ def test_the_jax_floor_takes_descending_steps():
         "    first = first if first is not None else float(losses[0])\n"
         "print(first, float(losses[-1]))"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr[-500:]
-    first, last = map(float, done.stdout.split())
+    first, last = map(float, python_prints(code).split())
     assert last < first
+
+
+def test_the_jax_floor_computes_the_default_networks_q_values():
+    """The jitted step's MLP, LayerNorm included, gives the project's network's Q-values
+    for the same parameters."""
+    pytest.importorskip("jax")
+    code = (
+        "import numpy, torch; from circle_agent.bench import jax_update as j; "
+        "from circle_agent.dqn.network import make_q_network; "
+        "from tests.conftest import compose_config\n"
+        "cfg = compose_config([]); assert cfg.network.layer_norm\n"
+        "net = make_q_network(cfg.network, 4, 21); torch.manual_seed(0)\n"
+        "kinds = (torch.nn.Linear, torch.nn.LayerNorm)\n"
+        "modules = [m for m in net.modules() if isinstance(m, kinds)]\n"
+        "for m in modules: [p.data.normal_() for p in m.parameters()]\n"
+        "layers = []\n"
+        "for m in modules:\n"
+        "    w, b = (p.detach().numpy().copy() for p in m.parameters())\n"
+        "    if isinstance(m, torch.nn.Linear): layers.append({'w': w.T, 'b': b})\n"
+        "    else: layers[-1] |= {'scale': w, 'shift': b}\n"
+        "x = torch.randn(64, 4)\n"
+        "from tensordict import TensorDict\n"
+        "ours = net(TensorDict(observation=x, batch_size=[64]))['action_value'].detach().numpy()\n"
+        "theirs = numpy.asarray(j.q_values(layers, x.numpy()))\n"
+        "print(sum('scale' in layer for layer in layers), float(abs(ours - theirs).max()))"
+    )
+    norms, gap = python_prints(code).split()
+    assert int(norms) == 2
+    assert float(gap) < 1e-3
