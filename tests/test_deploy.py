@@ -15,6 +15,7 @@ import torch
 from circle_agent.deploy import CircleController, CommandLoop, yaw_of_quaternion
 from circle_agent.run.checkpoint import BEST, CHECKPOINT_DIR
 from circle_agent.run.export_cli import main as export_main
+from circle_agent.tasks.turtlebot.observation import OBSERVATION_MODES
 from tests.conftest import agent_for, checkpoint_for, compose_config, exploration_for, task_for
 
 
@@ -35,9 +36,9 @@ def greedy(q_network, observation: np.ndarray) -> int:
 
 @pytest.mark.parametrize(
     "overrides",
-    [[], ["env.obs=xy_history", "env.history=3"], ["env.obs=xy_displacement"],
+    [*([f"env.obs={mode}", "env.history=3"] for mode in OBSERVATION_MODES),
      ["goal=random", "goal.in_observation=true"]],
-    ids=["xy_heading", "xy_history", "xy_displacement", "goal_conditioned"],
+    ids=[*OBSERVATION_MODES, "goal_conditioned"],
 )
 def test_the_controller_sees_what_the_env_shows_and_acts_as_the_torch_policy(tmp_path, overrides):
     from circle_agent.tasks.turtlebot.observation import FrameHistory
@@ -57,7 +58,8 @@ def test_the_controller_sees_what_the_env_shows_and_acts_as_the_torch_policy(tmp
         yaw += rng.uniform(-0.1, 0.1)
         position = position + 0.03 * np.array([math.cos(yaw), math.sin(yaw)])
         heading = np.array([math.cos(yaw), math.sin(yaw)])
-        frame = torch.from_numpy(observation(position, heading, goal))
+        state = {"position": position, "heading": heading, "goal": goal}
+        frame = torch.from_numpy(observation(state))
         expected = (history.reset(frame) if step == 0 else history.push(frame)).numpy()
         seen = observation.finish(expected)  # the stack itself but for xy_displacement
         np.testing.assert_array_equal(

@@ -39,6 +39,11 @@ def goal_frame(position, heading, goal):
     return torch.cat([(position - goal[..., 1:3]) / goal[..., :1], heading], dim=-1)
 
 
+def observe_goal_frame(state):
+    """:func:`goal_frame` of a state as the buffer gives it (``GoalFunctions.observe``)."""
+    return goal_frame(state["position"], state["heading"], state["goal"])
+
+
 class Robots:
     """Synthetic runs of ``len(lengths)`` robots; robot ``n``'s episodes last ``lengths[n]`` steps.
 
@@ -100,7 +105,7 @@ def filled_buffer(robots: Robots, capacity_steps: int, batch_steps: int = 10, **
         capacity_steps * len(robots.lengths),
         len(robots.lengths),
         reward_fn=band_reward,
-        observe=goal_frame,
+        observe=observe_goal_frame,
         achieved_goal=about_centre,
         extra_keys=("robot", "episode", "tau"),
         **kwargs,
@@ -278,7 +283,7 @@ def test_state_dict_round_trip_samples_the_same():
         48,
         3,
         reward_fn=band_reward,
-        observe=goal_frame,
+        observe=observe_goal_frame,
         achieved_goal=about_centre,
         her_ratio=0.5,
         strategy="final",
@@ -459,13 +464,13 @@ def test_bad_input_names_what_is_wrong():
             30,
             3,
             reward_fn=band_reward,
-            observe=goal_frame,
+            observe=observe_goal_frame,
             achieved_goal=about_centre,
             strategy="later",
         )
     with pytest.raises(ValueError, match="capacity"):
         HindsightReplayBuffer(
-            31, 3, reward_fn=band_reward, observe=goal_frame, achieved_goal=about_centre
+            31, 3, reward_fn=band_reward, observe=observe_goal_frame, achieved_goal=about_centre
         )
 
 

@@ -24,6 +24,18 @@ import numpy as np
 
 CONTRACT = "policy.json"
 """The contract's file name in an export dir."""
+ENTRIES = ("x", "y", "cos_yaw", "sin_yaw", "radius")
+"""The frame entries a pose and the commanded circle give (``radius``: the circle's)."""
+
+
+def _displacement(stacked: np.ndarray, gain: np.float32) -> np.ndarray:
+    # The newest position and the step from the one before, times the gain, as the env.
+    older, newer = stacked[0:2], stacked[2:4]
+    return np.concatenate([newer, (newer - older) * gain])
+
+
+FINISHES = {None: lambda stacked, _: stacked, "displacement": _displacement}
+"""What turns the stacked frames into the observation, by the contract's ``finish``."""
 
 
 def yaw_of_quaternion(x: float, y: float, z: float, w: float) -> float:
@@ -46,7 +58,17 @@ class CircleController:
         self.frame = list(observation["frame"])
         self.history = int(observation["history"])
         self.goal_conditioned = bool(observation["goal_conditioned"])
-        gain = observation.get("displacement_gain")  # xy_displacement
+        finish = observation.get("finish")
+        if "finish" not in observation and observation.get("displacement_gain") is not None:
+            finish = "displacement"  # a contract written before the finish had a name
+        if finish not in FINISHES:
+            raise ValueError(f"observation finish {finish!r} is not one of {sorted(FINISHES)}")
+        unknown = set(self.frame) - set(ENTRIES)
+        if unknown:
+            raise ValueError(f"observation entries {sorted(unknown)} are not ones a pose gives "
+                             f"({', '.join(ENTRIES)})")
+        self._finish = finish
+        gain = observation.get("displacement_gain")
         self._gain = None if gain is None else np.float32(gain)
         # The env multiplies by 1 / position_scale rounded to float32, in float32.
         self._scale = np.float32(1.0 / observation["position_scale"])
@@ -84,31 +106,26 @@ class CircleController:
         self._frames.clear()
 
     def observation_frame(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """One frame of the policy's observation, float32, as the training env makes it."""
+        """One frame of the policy's observation, float32, as the training env makes it:
+        the contract's ``frame`` entries, in its order."""
         relative = np.array([x, y], dtype=np.float32) - self._goal[1:3]
         # A goal-conditioned frame is in units of the radius; the others of position_scale.
         scaled = relative / self._goal[0:1] if self.goal_conditioned else relative * self._scale
-        parts = [scaled]
-        if "cos_yaw" in self.frame:
-            parts.append(np.array([math.cos(yaw), math.sin(yaw)], dtype=np.float32))
-        if self.goal_conditioned:
-            parts.append(self._goal[0:1] * self._scale)
-        return np.concatenate(parts)
+        heading = np.array([math.cos(yaw), math.sin(yaw)], dtype=np.float32)
+        values = dict(zip(ENTRIES, (*scaled, *heading, *(self._goal[0:1] * self._scale)),
+                          strict=True))
+        return np.array([values[name] for name in self.frame], dtype=np.float32)
 
     def observe(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """The observation ``[size]`` for this pose: the last ``history`` frames, oldest first
-        (``xy_displacement``: the newest position and its step from the previous one)."""
+        """The observation ``[size]`` for this pose: the last ``history`` frames, oldest first,
+        finished as the contract says (``displacement``: the newest position and its step
+        from the previous one)."""
         frame = self.observation_frame(x, y, yaw)
         if not self._frames:
             self._frames.extend([frame] * self.history)
         else:
             self._frames.append(frame)
-        stacked = np.concatenate(tuple(self._frames))
-        if self._gain is None:
-            return stacked
-        # xy_displacement: the newest position and the step from the one before, as the env
-        older, newer = stacked[0:2], stacked[2:4]
-        return np.concatenate([newer, (newer - older) * self._gain])
+        return FINISHES[self._finish](np.concatenate(tuple(self._frames)), self._gain)
 
     def action(self, x: float, y: float, yaw: float) -> int:
         """The greedy action index for this pose (the history moves on by one frame)."""

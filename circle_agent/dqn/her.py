@@ -90,8 +90,8 @@ class HindsightReplayBuffer:
         num_robots: robots per collector batch (its first batch dimension).
         reward_fn: ``reward_fn(next_position, next_motion, goal) -> reward``
             (``[...]`` or ``[..., 1]``), ``next_motion`` the stored ``("next", motion_key)``.
-        observe: ``observe(position, heading, goal) -> observation``, the
-            policy's observation of a state given a goal.
+        observe: ``observe({"position": ..., "heading": ..., "goal": ...}) ->
+            observation``, the policy's observation of a state given a goal.
         achieved_goal: ``achieved_goal(position, motion, goal) -> (goal', valid)``,
             the goal that a step reaching ``position`` with ``motion`` achieved in an
             episode commanded ``goal``, and whether it is one to relabel with. Computed
@@ -268,8 +268,11 @@ class HindsightReplayBuffer:
         total = (reward * discount * inside).sum(-1)
         batch.set(("next", "reward"), total.reshape(stored.shape).to(stored.dtype))
         final = nxt[torch.arange(len(slots)), length - 1]
-        observation = self.observe(final[self.position_key], final[self.heading_key],
-                                   batch.get(self.goal_key))
+        observation = self.observe({
+            "position": final[self.position_key],
+            "heading": final[self.heading_key],
+            "goal": batch.get(self.goal_key),
+        })
         stored = batch.get(("next", "observation"))
         batch.set(("next", "observation"), observation.reshape(stored.shape).to(stored.dtype))
         for key in ("done", "terminated"):
@@ -316,8 +319,11 @@ class HindsightReplayBuffer:
             ("next", "reward"): self.reward_fn(
                 next_position, taken(("next", self.motion_key)), goal
             ),
-            "observation": self.observe(taken(self.position_key), taken(self.heading_key), goal),
-            ("next", "observation"): self.observe(next_position, next_heading, goal),
+            "observation": self.observe({"position": taken(self.position_key),
+                                         "heading": taken(self.heading_key), "goal": goal}),
+            ("next", "observation"): self.observe(
+                {"position": next_position, "heading": next_heading, "goal": goal}
+            ),
         }
         for key, value in new.items():
             stored = batch.get(key)

@@ -11,7 +11,7 @@ draws its figures. Code outside ``tasks/`` asks the task, never which task it is
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -42,9 +42,9 @@ class GoalFunctions:
     ``achieved_goal(position, motion, goal)``: the goal that a step reaching
     ``position`` with ``motion`` achieved in an episode commanded ``goal``, and
     whether it is one to relabel with (``[...]`` bool); ``reward(next_position,
-    next_motion, goal)``: the step's reward, the env's own; ``observe(position,
-    heading, goal)``: the policy's observation; ``goal_key`` and
-    ``motion_key``: where the collected data keep the goal and the motion the
+    next_motion, goal)``: the step's reward, the env's own; ``observe(state)``: the
+    policy's observation of a state (``position``, ``heading``, ``goal``); ``goal_key``
+    and ``motion_key``: where the collected data keep the goal and the motion the
     reward reads; ``sensed_perturbed``: see below.
     """
 
@@ -52,7 +52,7 @@ class GoalFunctions:
         [torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]
     ]
     reward: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
-    observe: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+    observe: Callable[[Mapping[str, torch.Tensor]], torch.Tensor]
     goal_key: str
     motion_key: str
     sensed_perturbed: bool = False

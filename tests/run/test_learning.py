@@ -162,7 +162,7 @@ def test_the_exported_policy_drives_the_ring_from_a_process_without_torch(circli
             controller.stdin.write(f"{x!r} {y!r} {yaw!r}\n")
             controller.stdin.flush()
             v, omega = (float(value) for value in controller.stdout.readline().split())
-            frame = task.observation(seen["position"][0], seen["heading"][0], seen["goal"][0])
+            frame = task.observation({key: value[0] for key, value in seen.items()})
             with torch.no_grad():
                 chosen = int(action_values(torch.from_numpy(frame)).argmax())
             assert omega == float(task.action_values[chosen])  # the torch policy's action

@@ -25,18 +25,23 @@ from tests.conftest import compose_config, task_for
 GOAL = torch.tensor([2.0, 1.0, -1.0])  # R 2 m about (1, -1)
 
 
+def state(position, heading, goal=None) -> dict:
+    """The robot's state as the step path gives it to the observation."""
+    return {"position": position, "heading": heading, "goal": goal}
+
+
 def test_goal_frame_is_the_position_about_the_centre_over_the_radius_and_the_radius():
     observe = PolicyObservation("xy_heading", 3.0, goal_conditioned=True)
     position, heading = torch.tensor([4.0, -1.0]), torch.tensor([0.0, 1.0])
     expected = torch.tensor([1.5, 0.0, 0.0, 1.0, 2.0 / 3.0])
     assert observe.size == 5
-    assert torch.allclose(observe(position, heading, GOAL), expected)
+    assert torch.allclose(observe(state(position, heading, GOAL)), expected)
     # The same state about the unit circle at the origin is the same observation.
     unit = torch.tensor([1.0, 0.0, 0.0])
-    scaled = observe(torch.tensor([1.5, 0.0]), heading, unit)
+    scaled = observe(state(torch.tensor([1.5, 0.0]), heading, unit))
     assert torch.allclose(scaled[:4], expected[:4])
     with pytest.raises(ValueError, match="needs the goal"):
-        observe(position, heading)
+        observe(state(position, heading))
 
 
 @pytest.mark.parametrize(
@@ -57,8 +62,8 @@ def test_the_observation_of_numpy_arrays_is_the_torch_one_bit_for_bit(observe):
     heading /= np.linalg.norm(heading, axis=-1, keepdims=True)
     goal = np.column_stack([rng.uniform(1, 5, 5000), rng.uniform(-3, 3, (5000, 2))])
     goal = goal.astype(np.float32)
-    from_numpy = observe(position, heading, goal)
-    from_torch = observe(*(torch.from_numpy(a) for a in (position, heading, goal))).numpy()
+    from_numpy = observe(state(position, heading, goal))
+    from_torch = observe(state(*(torch.from_numpy(a) for a in (position, heading, goal)))).numpy()
     assert from_numpy.dtype == np.float32 and from_numpy.shape == (5000, observe.frame_size)
     np.testing.assert_array_equal(from_numpy.view(np.int32), from_torch.view(np.int32))
 
@@ -70,7 +75,7 @@ def test_the_fixed_goal_observes_and_rewards_bit_for_bit_as_without_a_goal():
     heading = torch.nn.functional.normalize(torch.randn(1000, 2, generator=generator), dim=-1)
     goal = torch.tensor([3.0, 0.0, 0.0]).expand(1000, 3)
     observe = PolicyObservation("xy_heading", 3.0)
-    assert torch.equal(observe(position, heading, goal), observe(position, heading))
+    assert torch.equal(observe(state(position, heading, goal)), observe(state(position, heading)))
     for reward in (
         TangentialReward(3.0, cap=10.0),
         InverseErrorReward(3.0, cap=2.0, floor=0.3),
@@ -130,7 +135,9 @@ def test_each_robot_keeps_its_goal_until_its_own_episode_restarts():
     # Every step's observation and reward are of the goal the data carry.
     task = task_for(cfg)
     next_state = rollout["next"]
-    expected = task.observation(next_state["position"], next_state["heading"], next_state["goal"])
+    expected = task.observation(
+        state(next_state["position"], next_state["heading"], next_state["goal"])
+    )
     assert torch.equal(next_state["observation"], expected)
 
 
@@ -142,7 +149,7 @@ def test_hindsight_functions_give_back_the_envs_own_rewards_and_observations():
     nxt = rollout["next"]
     reward = functions.reward(nxt["position"], nxt[functions.motion_key], nxt["goal"])
     assert torch.equal(reward.unsqueeze(-1), nxt["reward"])
-    observed = functions.observe(rollout["position"], rollout["heading"], rollout["goal"])
+    observed = functions.observe(state(rollout["position"], rollout["heading"], rollout["goal"]))
     assert torch.equal(observed, rollout["observation"])
     achieved, valid = functions.achieved_goal(
         nxt["position"], nxt[functions.motion_key], nxt["goal"]

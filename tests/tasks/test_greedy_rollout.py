@@ -8,6 +8,7 @@ import torch
 
 from circle_agent.dqn.network import q_value_net
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
+from circle_agent.tasks.turtlebot.observation import OBSERVATION_MODES
 from tests.conftest import compose_config, constant_q_network_for, q_network_for, task_for
 
 STRAIGHT_AHEAD = 10
@@ -32,14 +33,11 @@ def both_evaluations(overrides: list[str], network=None):
 @pytest.mark.parametrize(
     "overrides",
     [
-        ["env.obs=xy_heading"],
-        ["env.obs=xy"],
-        ["env.obs=xy_history", "env.history=3"],
-        ["env.obs=xy_displacement"],
+        *([f"env.obs={mode}", "env.history=3"] for mode in OBSERVATION_MODES),
         # The goal frame: about an off-centre circle, divided by its radius.
         ["goal.in_observation=true", "goal.radius=2.5", "goal.center=[1.0,-0.5]"],
     ],
-    ids=["xy_heading", "xy", "xy_history", "xy_displacement", "goal_frame"],
+    ids=[*OBSERVATION_MODES, "goal_frame"],
 )
 def test_same_trajectory_return_and_metrics(overrides):
     direct, reference = both_evaluations([*overrides, "eval.steps=400"])

@@ -14,14 +14,14 @@ from gymnasium.utils.env_checker import check_env
 
 from circle_agent.tasks.turtlebot import domain as turtlebot
 from circle_agent.tasks.turtlebot.actions import omega_grid
+from circle_agent.tasks.turtlebot.observation import OBSERVATION_MODES
 
 ENV = "circle_agent.tasks.turtlebot.gym_env:circle_agent/TurtleBotCircle-v0"
 
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{}, {"discrete": False}, {"obs": "xy"}, {"obs": "xy_history", "history": 3},
-     {"obs": "xy_displacement"}],
+    [{"discrete": False}, *({"obs": mode, "history": 3} for mode in OBSERVATION_MODES)],
 )
 def test_gymnasium_env_checker_passes(kwargs):
     env = gym.make(ENV, **kwargs)

@@ -9,17 +9,11 @@ from omegaconf import DictConfig
 
 from circle_agent.common.options import require
 from circle_agent.tasks.base import EnvConfig, check_episodes
+from circle_agent.tasks.turtlebot.observation import OBSERVATION_MODES
 
-
-class Observation(Enum):
-    """What the Q network sees: ``xy`` as in the report, position and heading, the
-    last ``env.history`` positions, or the position and its step from the previous one
-    (``tasks/turtlebot/observation.py``)."""
-
-    xy = "xy"
-    xy_heading = "xy_heading"
-    xy_history = "xy_history"
-    xy_displacement = "xy_displacement"
+Observation = Enum("Observation", {name: name for name in OBSERVATION_MODES})
+"""What the Q network sees (``env.obs``): one member per mode that
+``tasks/turtlebot/observation.py`` declares, named as it is."""
 
 
 @dataclass

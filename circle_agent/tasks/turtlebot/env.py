@@ -6,7 +6,8 @@ overhead once per frame. This environment drives :class:`~.robots.Robots`:
 batch size ``[N]``, one physics step advances every robot, and each robot is
 reset on its own (TorchRL's ``_reset`` mask) when it leaves the arena or its
 episode is truncated. Specs and keys match what ``DMControlWrapper`` gives for
-the single-robot task, so the transforms of ``make_env`` apply unchanged.
+the single-robot task, so the transforms of ``make_env`` apply unchanged; two of them,
+:class:`PolicyObservationTransform` and :class:`FinishObservation`, are here.
 With ``randomize`` (``env.randomize``) the robots' commands, speeds and sensed poses
 are perturbed per robot and episode (``perturbations.Randomization``).
 """
@@ -17,9 +18,10 @@ import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
-from torchrl.envs import EnvBase
+from torchrl.envs import EnvBase, Transform
 
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY, GOAL_SIZE
+from circle_agent.tasks.turtlebot.observation import POLICY_OBSERVATION_KEY, PolicyObservation
 from circle_agent.tasks.turtlebot.perturbations import Randomization
 from circle_agent.tasks.turtlebot.robots import Robots
 
@@ -135,3 +137,55 @@ class MultiRobotEnv(EnvBase):
         self.robots.seed(seed)
         if self.randomization is not None:
             self.randomization.seed(seed)
+
+
+class PolicyObservationTransform(Transform):
+    """Writes one frame of ``observation`` from the env's signals and ``goal`` with
+    :class:`PolicyObservation` (``CatFrames`` after it stacks the history).
+
+    torchrl's ``ObservationNorm`` + ``CatTensors`` compute the same numbers,
+    but as a second definition of the observation beside the one that the
+    greedy rollout, the policy maps and the Gymnasium face use.
+    """
+
+    def __init__(self, observation: PolicyObservation) -> None:
+        super().__init__(
+            in_keys=[*observation.signals, GOAL_KEY], out_keys=[POLICY_OBSERVATION_KEY]
+        )
+        self.observation = observation
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        state = {key: next_tensordict.get(key) for key in self.in_keys}
+        next_tensordict.set(self.out_keys[0], self.observation(state))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_keys[0]] = Unbounded(
+            (*observation_spec.shape, self.observation.frame_size),
+            dtype=torch.float32,
+            device=observation_spec.device,
+        )
+        return observation_spec
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.observation})"
+
+
+class FinishObservation(Transform):
+    """``observation`` after ``CatFrames`` made into the policy's observation by
+    :meth:`PolicyObservation.finish` (a mode with a finish); the shape stays."""
+
+    def __init__(self, observation: PolicyObservation) -> None:
+        super().__init__(in_keys=[POLICY_OBSERVATION_KEY], out_keys=[POLICY_OBSERVATION_KEY])
+        self.observation = observation
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        key = self.in_keys[0]
+        next_tensordict.set(key, self.observation.finish(next_tensordict.get(key)))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase):
+        return self._call(tensordict_reset)

@@ -72,10 +72,11 @@ class GreedyRollout:
 
     def _frame(self, observation: dict, perturbed: PerturbedSteps | None) -> torch.Tensor:
         # In NumPy, the same float32 numbers as in torch, for a third of the cost per step.
-        position, heading, goal = (observation[key][0] for key in ("position", "heading", GOAL_KEY))
+        state = {key: observation[key][0] for key in (*self._observation.signals, GOAL_KEY)}
         if perturbed is not None:
-            position, heading = perturbed.sensed(position, heading)
-        return torch.from_numpy(self._observation(position, heading, goal))
+            sensed = perturbed.sensed(observation["position"][0], observation["heading"][0])
+            state |= {"position": sensed[0], "heading": sensed[1]}
+        return torch.from_numpy(self._observation(state))
 
     def __call__(
         self, action_values: Callable[[torch.Tensor], torch.Tensor], steps: int

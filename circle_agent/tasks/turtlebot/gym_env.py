@@ -27,11 +27,7 @@ from gymnasium import spaces
 from circle_agent.tasks.gym_ids import register_ids
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import omega_grid
-from circle_agent.tasks.turtlebot.observation import (
-    DISPLACEMENT_OBS,
-    FrameHistory,
-    PolicyObservation,
-)
+from circle_agent.tasks.turtlebot.observation import FrameHistory, PolicyObservation
 from circle_agent.tasks.turtlebot.robots import Robots
 
 ENV_ID = "circle_agent/TurtleBotCircle-v0"
@@ -71,17 +67,14 @@ class TurtleBotCircleEnv(gymnasium.Env):
             else spaces.Box(low, high, shape=(1,), dtype=np.float64)
         )
         # Positions stay within the arena but for the step that leaves it.
-        reach = 2 * self._robots.task.arena_half_width / position_scale
-        frame = [reach, reach, 1.0, 1.0][: self._observation.frame_size]
-        bound = np.array(frame * history)
-        if obs == DISPLACEMENT_OBS:  # a step over v * dt: 1 for a robot at speed v
-            bound = np.array([reach, reach, 2.0, 2.0])
+        bound = self._observation.bounds(self._robots.task.arena_half_width)
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float64)
 
     def _observe(self, *, reset: bool = False) -> tuple[np.ndarray, dict]:
         state = self._robots.observation()
-        position, heading = (torch.from_numpy(state[key][0]) for key in ("position", "heading"))
-        frame = self._observation(position, heading)
+        frame = self._observation(
+            {signal: torch.from_numpy(state[signal][0]) for signal in self._observation.signals}
+        )
         seen = self._history.reset(frame) if reset else self._history.push(frame)
         info = {"position": state["position"][0], "velocity": state["velocity"][0]}
         return seen.numpy().astype(np.float64), info

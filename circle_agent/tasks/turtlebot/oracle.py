@@ -26,6 +26,9 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+READS = ["x", "y", "cos_yaw", "sin_yaw"]
+"""The observation the oracle reads: one frame of these entries (``env.obs=xy_heading``)."""
+
 
 @dataclass(frozen=True)
 class OracleGains:
@@ -61,7 +64,7 @@ class CircleOracle(nn.Module):
 
     def command(self, observation: torch.Tensor) -> torch.Tensor:
         """The continuous turn rate ``omega*`` the controller asks for, ``[...]``."""
-        if observation.shape[-1] != 4:
+        if observation.shape[-1] != len(READS):
             raise ValueError(
                 "the oracle needs observations (x, y, cos, sin) of env.obs=xy_heading, "
                 f"got size {observation.shape[-1]}"

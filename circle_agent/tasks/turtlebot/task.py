@@ -34,7 +34,11 @@ from circle_agent.tasks.transforms import finish_env
 from circle_agent.tasks.turtlebot import domain
 from circle_agent.tasks.turtlebot.actions import DiscreteOmegaAction, omega_grid
 from circle_agent.tasks.turtlebot.config import RandomizeConfig
-from circle_agent.tasks.turtlebot.env import MultiRobotEnv
+from circle_agent.tasks.turtlebot.env import (
+    FinishObservation,
+    MultiRobotEnv,
+    PolicyObservationTransform,
+)
 from circle_agent.tasks.turtlebot.goals import (
     GOAL_KEY,
     CircleGoals,
@@ -45,14 +49,10 @@ from circle_agent.tasks.turtlebot.goals import (
 from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
 from circle_agent.tasks.turtlebot.metrics import circle_metrics
 from circle_agent.tasks.turtlebot.observation import (
-    DISPLACEMENT_OBS,
-    HISTORY_OBS,
     POLICY_OBSERVATION_KEY,
-    FinishObservation,
     PolicyObservation,
-    PolicyObservationTransform,
 )
-from circle_agent.tasks.turtlebot.oracle import CircleOracle
+from circle_agent.tasks.turtlebot.oracle import READS, CircleOracle
 from circle_agent.tasks.turtlebot.perturbations import SENSED, SWEEP, Perturbation
 from circle_agent.tasks.turtlebot.rewards import REWARDS, CircleReward
 
@@ -85,7 +85,7 @@ class TurtleBotTask(Task):
         require(
             not (conditioned and PolicyObservation.frames_for(obs, env_cfg.history) > 1),
             "env.obs",
-            "not xy_history or xy_displacement with goal.in_observation=true "
+            "an observation of one frame with goal.in_observation=true "
             "(HER relabels one state)",
             env_cfg.obs.name,
         )
@@ -98,8 +98,7 @@ class TurtleBotTask(Task):
             goal_conditioned=conditioned,
         )
         self.observation_size = self.observation.size
-        if obs == HISTORY_OBS and not conditioned:
-            self.position_frames = self.observation.history
+        self.position_frames = self.observation.stacked_positions
         self.n_actions = env_cfg.n_actions
         self.action_values = omega_grid(env_cfg.omega_min, env_cfg.omega_max, env_cfg.n_actions)
         self.randomized = RandomizeConfig.strengths(env_cfg.get("randomize"))
@@ -151,8 +150,8 @@ class TurtleBotTask(Task):
         2. one robot only: ``DoubleToFloat`` (dm_control's float64 observations
            and reward -> float32; the task's reward is already a float32 value);
         3. ``PolicyObservationTransform``: the policy ``observation``, and with
-           ``env.obs=xy_history`` torchrl's ``CatFrames``: the last ``env.history``
-           (``xy_displacement``: the last 2, then ``FinishObservation``);
+           a mode of several frames torchrl's ``CatFrames`` (``xy_history``: the last
+           ``env.history``), and for a mode with a finish ``FinishObservation``;
         4. ``StepCounter(max_steps)``, ``RewardSum``, ``InitTracker``,
            ``EpisodeCounter`` (``tasks/transforms.py``).
         """
@@ -175,7 +174,7 @@ class TurtleBotTask(Task):
             env.append_transform(
                 CatFrames(self.observation.history, dim=-1, in_keys=[POLICY_OBSERVATION_KEY])
             )
-        if self.observation.obs == DISPLACEMENT_OBS:
+        if self.observation.mode.finish is not None:
             env.append_transform(FinishObservation(self.observation))
         return finish_env(env, max_steps, seed)
 
@@ -222,22 +221,10 @@ class TurtleBotTask(Task):
         """The observation (``observation.PolicyObservation``: its frame, scale and history),
         the omega of each action index with the constant linear speed, the control period
         and the commanded circle (the evaluation's)."""
-        env, observation = self.env_cfg, self.observation
-        frame = ["x", "y"] + (["cos_yaw", "sin_yaw"] if "heading" in observation.keys else [])
-        if observation.goal_conditioned:
-            frame.append("radius")
+        env = self.env_cfg
         radius, cx, cy = (float(value) for value in self.goals.goal)
         return {
-            "observation": {
-                "mode": observation.obs,
-                "frame": frame,
-                "history": observation.history,
-                "size": observation.size,
-                "position_scale": float(env.position_scale),
-                "goal_conditioned": observation.goal_conditioned,
-                # xy_displacement: the 2 stacked frames become [p_t, gain (p_t - p_(t-1))]
-                "displacement_gain": observation.displacement_gain,
-            },
+            "observation": self.observation.contract(),
             "actions": {
                 "omega": [float(omega) for omega in self.action_values],
                 "linear_speed": float(env.linear_speed),
@@ -287,8 +274,8 @@ class TurtleBotTask(Task):
 
     def oracle(self) -> CircleOracle:
         """The feedback controller of :mod:`.oracle` on this task's omega grid; it reads
-        the true heading, so the observation must carry it."""
-        if "heading" not in self.observation.keys:
+        the true heading, so the observation must be one frame of position and heading."""
+        if self.observation.entries != READS or self.observation.history != 1:
             raise ValueError(
                 f"policy=oracle: needs the heading in the observation, env.obs=xy_heading "
                 f"(got env.obs={self.env_cfg.obs.name})"
@@ -309,13 +296,14 @@ class TurtleBotTask(Task):
         observation, history = self.observation, self.observation.history
         step = self.env_cfg.linear_speed * self.env_cfg.control_timestep
         frames = [
-            observation(positions - lag * step * tangent, tangent, goals)
+            observation({"position": positions - lag * step * tangent, "heading": tangent,
+                         GOAL_KEY: goals})
             for lag in range(history - 1, -1, -1)
         ]
         if history > 1:
             note = f", the last {history} positions along the circle's tangent"
         else:
-            note = ", heading tangent to the circle" if "heading" in observation.keys else ""
+            note = ", heading tangent to the circle" if "heading" in observation.signals else ""
         return observation.finish(torch.cat(frames, dim=-1)), note
 
     def held_out_evaluators(self) -> dict[str, Evaluator]:
