@@ -18,7 +18,9 @@ num_robots: 32           # robots driving at once in one MuJoCo model (1: DMCont
 obs: xy_heading          # xy (the report) | xy_heading (adds cos, sin of heading)
                          # | xy_history (the last `history` positions, no heading)
                          # | xy_displacement (position, step from the last one over v*dt)
-history: 4               # positions the policy sees with obs=xy_history (torchrl CatFrames)
+                         # | xy_heading_history (the last `history` positions and headings)
+history: 4               # frames the policy sees with obs=xy_history or xy_heading_history
+                         # (torchrl CatFrames)
 position_scale: ${.radius}  # the policy sees x / position_scale, y / position_scale (m)
 randomize:               # domain randomisation of the training robots (null: off), drawn per
   position_noise: null   # robot and episode up to: the sensed position's noise std (m),

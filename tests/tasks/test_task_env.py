@@ -98,6 +98,28 @@ def test_xy_history_is_the_last_positions_oldest_first_and_no_heading(robots):
 
 
 @pytest.mark.parametrize("robots", [32, 1])
+def test_xy_heading_history_is_the_last_poses_oldest_first(robots):
+    k = 3
+    cfg = compose_config(["env.obs=xy_heading_history", f"env.history={k}",
+                          f"env.num_robots={robots}"])
+    env = env_for(cfg, seed=2)
+    assert env.observation_spec["observation"].shape[-1] == 4 * k == task_for(cfg).observation_size
+    td = env.rollout(10)
+    if robots > 1:
+        td = td[0]
+    def path(key: str) -> torch.Tensor:  # [T + 1, 2], the start state first
+        return torch.cat([td[key][:1], td["next", key]])
+
+    poses = torch.cat([path("position") / 3.0, path("heading")], dim=-1)
+    for t in range(len(td)):
+        window = [poses[max(t + 1 - lag, 0)] for lag in range(k - 1, -1, -1)]
+        torch.testing.assert_close(td["next", "observation"][t], torch.cat(window))
+    # Each frame's heading is a unit vector: the cos and sin of one angle.
+    frames = td["next", "observation"].reshape(-1, k, 4)
+    torch.testing.assert_close(frames[..., 2:].norm(dim=-1), torch.ones(len(td), k))
+
+
+@pytest.mark.parametrize("robots", [32, 1])
 def test_xy_displacement_is_the_position_and_the_step_from_the_last(robots):
     cfg = compose_config(["env.obs=xy_displacement", f"env.num_robots={robots}"])
     env = env_for(cfg, seed=1)

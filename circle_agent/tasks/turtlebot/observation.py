@@ -80,6 +80,8 @@ OBSERVATION_MODES = {
     "xy": ObservationMode(("position",)),  # the report's
     "xy_heading": ObservationMode(("position", "heading")),
     "xy_history": ObservationMode(("position",), frames=None),  # the heading left to read
+    # the last env.history poses: what a delayed command did shows in them
+    "xy_heading_history": ObservationMode(("position", "heading"), frames=None),
     "xy_displacement": ObservationMode(("position",), frames=2, finish=DISPLACEMENT),
 }
 """The ``env.obs`` choices (``config.Observation``, the schema's enum, is made from their names)."""
