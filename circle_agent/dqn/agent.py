@@ -187,8 +187,8 @@ def make_target_updater(loss_cfg: DictConfig, loss: DQNLoss) -> TargetNetUpdater
 def make_optimizer(optim_cfg: DictConfig, loss: DQNLoss) -> torch.optim.Adam:
     """Adam over the loss's trainable parameters (the online Q network).
 
-    ``fused=True``: one kernel for all parameters, several times faster than
-    the default per-tensor loop for this small network (BENCHMARKS.md).
+    ``fused=True``: one kernel for all parameters instead of the default per-tensor
+    loop (the timing in BENCHMARKS.md).
     """
     return torch.optim.Adam(
         loss.parameters(), lr=optim_cfg.lr, weight_decay=optim_cfg.weight_decay, fused=True

@@ -15,18 +15,13 @@ policy must read the goal as a separate key, while this project's goal frame
 achieved goal it uses is the one stored at the drawn row: store there the
 goal that row's step reached, or ``final`` hands out the one before the last step.
 
-Measured (her_ratio 1, 4000 draws, 2 robots with episodes of 7 and 11
-steps, four collector batches ``[2, 25]``; ``tests/test_her.py::test_torchrl_her_*``):
-flattened robot-major, as the replay buffer flattens the collector's ``[N, T]``
-data today, a robot's 25-step segment that ends without ``done`` runs on into
-the next robot's segment: 9 % (future), 15 % (final), 15 % (episode) of the
-goals came from the other robot; flattened time-major (``[T, N]``) 40-49 %;
-random, from the whole buffer, 51 %. One torchrl buffer per robot keeps the
-robots apart, and future then stays in its episode, but once the buffer has
-wrapped, the rows from the last episode end to the end of the storage (an
-episode that goes on at slot 0) get the run before them: 7-26 % of the final and episode goals
-came from another episode of the same robot (robot 1 alone, capacities 30,
-32, 35, 100 steps written). One buffer per robot also means N draws per batch.
+Flattened as the replay buffer flattens the collector's ``[N, T]`` data, a
+robot's segment that ends without ``done`` runs on into the next robot's, so
+torchrl's transform hands out goals of other robots; one torchrl buffer per robot
+keeps the robots apart but, once it has wrapped, gives episodes that go on at slot 0
+goals of the episode before them, and needs N draws per batch
+(``tests/test_her.py::test_torchrl_her_*``; the shares in BENCHMARKS.md,
+"Timings the code's docstrings quoted").
 
 So this module keeps torchrl's ``LazyTensorStorage``, ``RandomSampler`` and
 ``TensorDictReplayBuffer`` for storing and drawing, and adds the part that
@@ -113,10 +108,9 @@ class HindsightReplayBuffer:
             window's last step and ``steps_to_next_obs`` its length, as the loss reads
             torchrl's ``MultiStepTransform`` transitions.
 
-    Cost (CPU time, 32 robots, 100k transitions, her_ratio 0.8): a draw of 256
-    rows about 2 ms, of 8192 rows about 11 ms; torchrl's plain buffer on the
-    same storage 0.6 ms and 5.8 ms. Draw many batches at once and split them
-    (the uniform path of the project's ``replay_batches``, which ``sampler`` lets it take).
+    A draw costs less per row the more rows it takes (BENCHMARKS.md, "Timings the
+    code's docstrings quoted"): draw many batches at once and split them (the uniform
+    path of the project's ``replay_batches``, which ``sampler`` lets it take).
     """
 
     takes_collector_batches = True

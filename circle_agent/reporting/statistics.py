@@ -85,10 +85,9 @@ def iqm_per_column(scores: np.ndarray) -> np.ndarray:
     """rliable's ``aggregate_iqm`` of each column: the mean of the sorted values with
     ``int(n / 4)`` cut from each end (``scipy.stats.trim_mean(x, 0.25)``).
 
-    Counted here with one sort, for the bootstrap's inner loop: scipy's
-    ``trim_mean`` spends about 3 ms per call in its argument handling, which is
-    seconds per interval; the test suite checks that both agree. Point
-    estimates are rliable's own.
+    Counted here with one sort, for the bootstrap's inner loop, where scipy's
+    ``trim_mean``'s argument handling dominates (BENCHMARKS.md, "Timings the code's
+    docstrings quoted"); the test suite checks that both agree. Point estimates are rliable's own.
     """
     n = scores.shape[0]
     cut = int(0.25 * n)
@@ -149,9 +148,9 @@ def improvement_estimates(
 
     Point estimates are rliable's ``probability_of_improvement``. Inside the
     bootstrap the same statistic (the Mann-Whitney U over ``len(x) * len(y)``)
-    is counted over all pairs at once: rliable's calls scipy's ``mannwhitneyu``,
-    about 3 ms here, which over 10,000 replications for 10 arms and 3 metrics is
-    minutes; the test suite checks that both agree.
+    is counted over all pairs at once, where rliable calls scipy's ``mannwhitneyu``
+    once per replication (BENCHMARKS.md, "Timings the code's docstrings quoted"); the
+    test suite checks that both agree.
     """
     from rliable import metrics
 

@@ -387,8 +387,8 @@ class TurtleBotTask(Task):
 
 
 class MujocoEvaluator(Evaluator):
-    """``eval.rollout=mujoco``: :class:`GreedyRollout` steps the physics directly,
-    several times faster than the TorchRL evaluation env, on the same trajectory."""
+    """``eval.rollout=mujoco``: :class:`GreedyRollout` steps the physics directly, without
+    the TorchRL evaluation env's overhead per step, on the same trajectory (bench row 8)."""
 
     def __init__(self, task: TurtleBotTask, perturbation: Perturbation | None = None) -> None:
         self.task = task
