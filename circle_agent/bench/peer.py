@@ -7,11 +7,13 @@ extra ``pip install -e .[peer]``. Each trains its DQN through the project's Gymn
 hyperparameters, and is evaluated with the project's own greedy rollout and circling metric:
 
 * 32 envs (``DummyVecEnv``), 500-step episodes from random starts within 6 m
-  with random headings, the heading in the observation, the tangential reward
+  with random headings, the heading in the observation, the default's reward
   (all from the default config);
 * gamma 0.97, ``loss.n_steps``-step returns (the libraries' ``NStepReplayBuffer``),
-  Adam lr 5e-3, batch 256, a [100, 100] ReLU network, 100k transitions, 1,024
-  random frames first, gradient clipping at 10 (SB3; SBX's DQN does not clip);
+  Adam at ``optim.lr`` (with ``optim.lr_end``, SB3 follows the project's linear
+  schedule over the budget; SBX's DQN keeps its first learning rate), batch 256,
+  a [100, 100] ReLU network, 100k transitions, 1,024 random frames first,
+  gradient clipping at 10 (SB3; SBX's DQN does not clip);
 * one update per 8 frames: 4 gradient steps per step of the 32 envs;
 * soft target updates: the libraries update their target once per env step, i.e.
   every 4 gradient steps, so their ``tau`` is ``1 - (1 - 0.02) ** 4``, what 4
@@ -21,10 +23,12 @@ hyperparameters, and is evaluated with the project's own greedy rollout and circ
   frames; training stops at the first circling evaluation.
 
 What differs and cannot be set in their DQN: the loss is the Huber loss (the
-project's is the squared error) and it is not double DQN. Prints one JSON
-line: the library, the seed, frames and seconds to the first circling (the
-process's age then, imports included; ``null`` if it never circled) and the
-evaluations. Exit code 2 for a bad command line, 3 when the library is missing.
+project's is the squared error), it is not double DQN, the MLP has no LayerNorm
+(``network.layer_norm``) and the policy is the online network, not a moving
+average of it (``optim.ema``). Prints one JSON line: the library, the seed,
+frames and seconds to the first circling (the process's age then, imports
+included; ``null`` if it never circled) and the evaluations. Exit code 2 for a
+bad command line, 3 when the library is missing.
 """
 
 from __future__ import annotations
@@ -34,8 +38,10 @@ import sys
 from collections.abc import Callable
 
 import torch
+from omegaconf import DictConfig
 
 from circle_agent.bench.loop_rows import compose_default
+from circle_agent.dqn.agent import scheduled_lr
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.tasks.registry import make_task
 
@@ -67,6 +73,14 @@ def _sbx():
     return DQN, False, q_values
 
 
+def learning_rate(optim: DictConfig, total: int) -> float | Callable[[float], float]:
+    """``optim.lr``, or with ``optim.lr_end`` the project's schedule (:func:`scheduled_lr`) as
+    SB3 asks for it: a function of the progress remaining, 1 at the start, 0 at ``total``."""
+    if optim.lr_end is None:
+        return float(optim.lr)
+    return lambda remaining: scheduled_lr(optim, round((1 - remaining) * total), total)
+
+
 LIBRARIES = {"sb3": ("stable-baselines3", _sb3), "sbx": ("sbx-rl", _sbx)}
 
 
@@ -95,7 +109,7 @@ def main(library: str, argv: list[str] | None = None) -> int:
     model = dqn_class(
         "MlpPolicy",
         envs,
-        learning_rate=cfg.optim.lr,
+        learning_rate=learning_rate(cfg.optim, total),
         buffer_size=cfg.replay_buffer.size,
         learning_starts=cfg.collector.init_random_frames,
         batch_size=cfg.replay_buffer.batch_size,

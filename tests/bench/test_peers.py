@@ -86,3 +86,14 @@ def test_the_jax_floor_computes_the_default_networks_q_values():
     norms, gap = python_prints(code).split()
     assert int(norms) == 2
     assert float(gap) < 1e-3
+
+
+def test_sb3_is_given_the_projects_learning_rate_schedule():
+    from circle_agent.bench.peer import learning_rate
+    from tests.conftest import compose_config
+
+    assert learning_rate(compose_config(["optim.lr_end=null"]).optim, 200_000) == 0.005
+    schedule = learning_rate(compose_config(["optim.lr_end=0.0005"]).optim, 200_000)
+    assert schedule(1.0) == pytest.approx(0.005)
+    assert schedule(0.5) == pytest.approx(0.00275)
+    assert schedule(0.0) == pytest.approx(0.0005)
