@@ -162,6 +162,13 @@ def test_a_seed_set_names_the_seeds_every_arm_runs(tmp_path, monkeypatch):
     assert list(tuning.arm("a").seed_range) == [0, 1]
 
 
+def test_the_reference_arm_can_be_named_on_the_command_line():
+    study, _ = parse_command_line(load_study("ablation"), ["study.arms=[default,dqn]",
+                                                           "study.reference=dqn"])
+    assert study.reference == "dqn"
+    assert parse_command_line(load_study("ablation"), [])[0].reference == "default"
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -170,6 +177,8 @@ def test_a_seed_set_names_the_seeds_every_arm_runs(tmp_path, monkeypatch):
         (["study.seeds=0"], "study.seeds must be a positive integer"),
         (["study.reuse=[]"], "study.reuse: name at least one results.csv"),
         (["study.colour=red"], "unknown option study.colour"),
+        (["study.arms=[default,dqn]", "study.reference=obs_xy"],
+         "study.reference: 'obs_xy' is not one of the arms run"),
         (["seed=3"], "seed is set by the study"),
         (["env.obs=xy,xy_heading"], "is a sweep"),
         (["hydra.sweep.dir=/x"], "hydra.sweep.dir is set by the study"),

@@ -13,8 +13,9 @@ The file::
 
 Arm names are folder names (letters, digits, ``_ . -``). The command line
 ``STUDY [study.dir=PATH] [study.seeds=N] [study.seed_set=tuning|confirmation]
-[study.arms=[a,b]] [study.reps=N] [study.launch=false] [study.reuse=CSV|[CSV,...]]
-[OVERRIDE ...]``: every other
+[study.arms=[a,b]] [study.reference=ARM] [study.reps=N] [study.launch=false]
+[study.reuse=CSV|[CSV,...]] [OVERRIDE ...]``: ``study.reference`` compares the arms with
+another of them than the file's ``reference``; every other
 override goes to every training job, after the study's and the arm's (the last value of a key wins);
 ``hydra.*`` and ``hydra/...`` overrides (a launcher) are passed on too.
 Overrides are parsed with Hydra's own override parser.
@@ -93,6 +94,7 @@ class Options:
     seeds: int | None = None
     seed_set: str | None = None
     arms: list[str] | None = None
+    reference: str | None = None
     reps: int = REPS
     launch: bool = True
     reuse: list[Path] = field(default_factory=list)
@@ -209,6 +211,8 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
         elif key == "study.seed_set":
             _first_seed(value, "study.seed_set")
             options.seed_set = str(value)
+        elif key == "study.reference":
+            options.reference = str(value)
         elif key == "study.reps":
             options.reps = _positive_int(value, "study.reps")
         elif key == "study.launch":
@@ -230,7 +234,8 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
             options.arms = list(dict.fromkeys(names))
         else:
             raise StudyError(f"unknown option {key} (study.dir, study.seeds, study.seed_set, "
-                             "study.arms, study.reps, study.launch, study.reuse)")
+                             "study.arms, study.reference, study.reps, study.launch, "
+                             "study.reuse)")
     for text, override in passed_on:
         if override.is_hydra_override():
             if override.key_or_group in OWNED_KEYS:
@@ -246,7 +251,12 @@ def parse_command_line(study: Study, args: list[str]) -> tuple[Study, Options]:
     if options.seed_set is not None:
         arms = [replace(arm, first_seed=SEED_SETS[options.seed_set]) for arm in arms]
     reference = study.reference
-    if reference not in {a.name for a in arms}:
+    if options.reference is not None:
+        if options.reference not in {a.name for a in arms}:
+            raise StudyError(f"study.reference: {options.reference!r} is not one of the arms "
+                             f"run ({', '.join(a.name for a in arms)})")
+        reference = options.reference
+    elif reference not in {a.name for a in arms}:
         reference = arms[0].name
     selected = Study(study.name, study.path, tuple(arms), reference, study.description)
     return selected, options
