@@ -4,7 +4,8 @@
 ``circle_agent.study.spec``). Options: ``study.dir=PATH`` (default
 ``outputs/studies/<STUDY>``), ``study.seeds=N`` (at most N seeds per arm),
 ``study.seed_set=confirmation`` (seeds 100, 101, ... instead of 0, 1, ...),
-``study.arms=[a,b]`` (only these arms), ``study.reps=N`` (bootstrap
+``study.arms=[a,b]`` (only these arms), ``study.reference=ARM`` (compare the
+arms with this one, not the file's ``reference``), ``study.reps=N`` (bootstrap
 replications, default 10,000), ``study.launch=false`` (only read the finished
 jobs back), ``study.reuse=CSV`` or ``[CSV,...]`` (the ``results.csv`` of
 earlier runs, e.g. kept under ``docs/results/``: a seed with a row there made with
