@@ -63,17 +63,18 @@ def test_ablation_arms_are_the_leave_one_out_changes():
     study = load_study("ablation")
     # The study's own overrides come first: its stop, and the default it was measured on.
     shared = (
-        "train.stop_when=circling", "reward=tangential", "optim.ema=null", "network.layer_norm=null"
+        "train.stop_when=circling", "reward=tangential", "optim.ema=null",
+        "network.layer_norm=null", "optim.lr_end=null",
     )
     arms = {arm.name: arm for arm in study.arms}
     assert study.reference == "default" and arms["default"].overrides == shared
     assert arms["obs_xy"].overrides == (*shared, "env.obs=xy")
-    assert arms["origin_start"].overrides[4:] == (
+    assert arms["origin_start"].overrides[5:] == (
         "env.random_heading=false", "env.start_radius=0.0"
     )
-    assert arms["one_robot"].overrides[4:] == ("env.num_robots=1",)
+    assert arms["one_robot"].overrides[5:] == ("env.num_robots=1",)
     assert arms["one_robot"].seeds == 5
-    assert arms["n_step_1"].overrides[4:] == ("loss.n_steps=1",)  # the report's one-step target
+    assert arms["n_step_1"].overrides[5:] == ("loss.n_steps=1",)  # the report's one-step target
     assert {arm.seeds for name, arm in arms.items() if name != "one_robot"} == {10}
     assert len(arms) == 12
 
@@ -226,8 +227,8 @@ def test_sweep_command_runs_the_unfinished_seeds_into_the_arm_dir(tmp_path):
     plan = ArmPlan(study.arm("obs_xy"), spec.job_overrides(study.arm("obs_xy"), options))
     command = sweep_command(plan, [1, 3], tmp_path / "obs_xy", options)
     assert command[:5] == [sys.executable, "-m", "circle_agent.train", "-m", "seed=1,3"]
-    assert command[5:11] == ["train.stop_when=circling", "reward=tangential", "optim.ema=null",
-                             "network.layer_norm=null",
+    assert command[5:12] == ["train.stop_when=circling", "reward=tangential", "optim.ema=null",
+                             "network.layer_norm=null", "optim.lr_end=null",
                              "env.obs=xy", "collector.total_frames=512"]
     assert command[-2:] == [f"hydra.sweep.dir={tmp_path}/obs_xy", "hydra.sweep.subdir=seed${seed}"]
 

@@ -8,6 +8,7 @@ defaults:
 
 optim:
   ema: null       # as the HER study's arms ran
+  lr_end: null   # a constant learning rate, as the rows of this preset ran
 loss:
   n_steps: 1      # one-step returns as in goal_her: the two differ in replay alone
 collector:

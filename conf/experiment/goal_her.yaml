@@ -11,6 +11,7 @@ defaults:
 
 optim:
   ema: null       # as the HER study's arms ran
+  lr_end: null   # a constant learning rate, as the rows of this preset ran
 loss:
   n_steps: 1      # the HER study's arms (dense_her_n_step_5: the buffer's 5-step returns)
 collector:

@@ -25,6 +25,7 @@ replay_buffer:
 optim:
   lr: 0.01
   ema: null       # the report's own network is its policy, not a moving average
+  lr_end: null   # a constant learning rate, as the rows of this preset ran
   updates_per_batch: 8
 network:
   layer_norm: null   # as the rows of this preset ran (no LayerNorm)

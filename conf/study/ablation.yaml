@@ -4,9 +4,10 @@
 # Runs stop at their first circling evaluation (train.stop_when=circling): the question is
 # whether and when an arm circles, and a run that circles has nothing left to show here.
 seeds: 10
-# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
-# measured on (until 2026-12-21)
-overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null]
+# reward=tangential optim.ema=null network.layer_norm=null optim.lr_end=null: the default
+# these rows were measured on (until 2026-12-21)
+overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null,
+            optim.lr_end=null]
 arms:
   default: []
   obs_xy: [env.obs=xy]                                   # heading -> positions only

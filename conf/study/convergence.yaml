@@ -2,9 +2,10 @@
 # the final policy is the one at the budget, not the first circling one.
 seeds: 10
 reference: default
-# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
-# measured on (until 2026-12-21)
-overrides: [train.stop_when=never, reward=tangential, optim.ema=null, network.layer_norm=null]
+# reward=tangential optim.ema=null network.layer_norm=null optim.lr_end=null: the default
+# these rows were measured on (until 2026-12-21)
+overrides: [train.stop_when=never, reward=tangential, optim.ema=null, network.layer_norm=null,
+            optim.lr_end=null]
 arms:
   default: []
   soft: [reward=tangential_soft]                          # pays for precision below 0.1 m

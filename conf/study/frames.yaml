@@ -10,9 +10,10 @@
 # returns, the n_step_5 arm, from this screen), and every arm reproduces as it ran.
 seeds: 10
 reference: default
-# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
-# measured on (until 2026-12-21)
-overrides: [train.stop_when=circling, loss.n_steps=1, reward=tangential, optim.ema=null, network.layer_norm=null]
+# reward=tangential optim.ema=null network.layer_norm=null optim.lr_end=null: the default
+# these rows were measured on (until 2026-12-21)
+overrides: [train.stop_when=circling, loss.n_steps=1, reward=tangential, optim.ema=null, network.layer_norm=null,
+            optim.lr_end=null]
 arms:
   default: []
   n_step_3: [loss.n_steps=3]                             # 3-step returns (MultiStepTransform)

@@ -11,7 +11,8 @@
 # hindsight buffer forms after relabelling, from the relabelled goal's rewards.
 seeds: 10
 reference: sparse_her
-overrides: [collector.total_frames=200000, loss.n_steps=1, optim.ema=null, network.layer_norm=null]
+overrides: [collector.total_frames=200000, loss.n_steps=1, optim.ema=null, network.layer_norm=null,
+            optim.lr_end=null]
 arms:
   sparse_her: [goal=random, reward=sparse_band, replay_buffer=her]
   sparse: [goal=random, reward=sparse_band, replay_buffer=uniform]

@@ -5,9 +5,10 @@
 # Runs stop at their first circling evaluation.
 seeds: 10
 reference: xy_heading
-# reward=tangential optim.ema=null network.layer_norm=null: the default these rows were
-# measured on (until 2026-12-21)
-overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null]
+# reward=tangential optim.ema=null network.layer_norm=null optim.lr_end=null: the default
+# these rows were measured on (until 2026-12-21)
+overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null,
+            optim.lr_end=null]
 arms:
   xy_heading: []
   xy: [env.obs=xy]

@@ -5,11 +5,12 @@
 # commanded, and 0.1 rad/s of omega noise per step: the middle of the robustness sweep.
 seeds: 10
 reference: default
-# network.layer_norm=true reward=tangential_smooth optim.ema=0.002: the default these rows
-# were measured on (since 2026-12-21); its `default` rows are the convergence study's
-# smooth_ema_layer_norm rows (the same config: study.reuse=docs/results/convergence.csv)
+# network.layer_norm=true reward=tangential_smooth optim.ema=0.002 optim.lr_end=null: the
+# default these rows were measured on (2026-12-21 to 12-22); its `default` rows are the
+# convergence study's smooth_ema_layer_norm rows (the same config:
+# study.reuse=docs/results/convergence.csv)
 overrides: [train.stop_when=never, network.layer_norm=true, reward=tangential_smooth,
-            optim.ema=0.002]
+            optim.ema=0.002, optim.lr_end=null]
 arms:
   default: []
   randomized:

@@ -172,7 +172,7 @@ def test_the_learning_rate_decays_linearly_in_frames_then_holds(overrides, expec
     optim = compose_config(["optim.lr=0.01", "optim.lr_end=0.001", *overrides]).optim
     for frames, lr in expected.items():
         assert scheduled_lr(optim, frames, budget=2000) == pytest.approx(lr), frames
-    constant = compose_config(["optim.lr=0.01"]).optim  # lr_end null: no schedule
+    constant = compose_config(["optim.lr=0.01", "optim.lr_end=null"]).optim  # no schedule
     assert scheduled_lr(constant, 1500, budget=2000) == 0.01
 
 

@@ -14,22 +14,24 @@ from tests.conftest import compose_config
 pytestmark = pytest.mark.slow  # a real training run to circling
 
 SEED = 0
-FRAME_BUDGET = 150_000
-"""Seed 0 of the default config (LayerNorm, the smooth tangential reward, the averaged
-network) first circles after 30,208 frames on an AMD EPYC: frames are deterministic on one
-CPU, not across CPUs. Seeds 0-9 of the default need 25k-40k there, and the run stops 2,560
-frames after that evaluation (``eval.overlap_frames``), which it reports at its frame. The
-budget leaves room for the floating-point differences of another CPU."""
+FRAME_BUDGET = 200_000
+"""The default's own budget (its learning rate decays over it, so a shorter one would train
+another schedule). Seed 0 of the default config (LayerNorm, the smooth tangential reward,
+the averaged network, the decaying learning rate) first circles after 25,088 frames on an
+AMD EPYC: frames are deterministic on one CPU, not across CPUs. Seeds 0-9 of the default
+need 25k-40k there, and the run stops 2,560 frames after that evaluation
+(``eval.overlap_frames``), which it reports at its frame. The budget leaves room for the
+floating-point differences of another CPU."""
 
 RECORDED_CPU = "AMD EPYC"
-RECORDED = {"first_circling_frames": 30_208, "radius_error": 0.1794048, "laps": 2.3039988}
+RECORDED = {"first_circling_frames": 25_088, "radius_error": 0.0840185, "laps": 2.3184638}
 """Seed 0's first circling evaluation on the AMD EPYC with the fused update step
 (``loss.fast=true``, ``dqn/fused_update.py``): any change to the code that should leave the
 arithmetic alone must give it bit for bit. The fused step rounds differently from torchrl's
 ``DQNLoss`` and autograd (within float rounding, ``tests/dqn/test_fused_update.py``), and a
-training run amplifies that: on ``DQNLoss`` the same config and seed first circled after
-25,088 frames (the convergence study's row). On another CPU the floats differ and only the
-budget is checked."""
+training run amplifies that, so ``loss.fast=false`` gives other frames. The convergence
+study's rows of this config (``smooth_ema_layer_norm_lr_decay``) give the same frames for
+seeds 0-4. On another CPU the floats differ and only the budget is checked."""
 
 
 def cpu_model() -> str:
@@ -79,10 +81,10 @@ def test_default_config_reaches_circling_within_the_budget(circling_run):
 
 
 RECORDED_SEEDS = {
-    1: (35_072, 0.0995406),
-    2: (25_088, 0.1441525),
-    3: (30_208, 0.2155483),
-    4: (30_208, 0.1496615),
+    1: (35_072, 0.2322556),
+    2: (30_208, 0.0976418),
+    3: (35_072, 0.2432517),
+    4: (35_072, 0.0579342),
 }
 """Seeds 1-4 of the default on the AMD EPYC: the frames of the first circling evaluation
 and its radius error (m), as seed 0's in :data:`RECORDED`: a change meant to leave the
