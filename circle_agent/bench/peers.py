@@ -22,6 +22,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from circle_agent.run.help import plain
+
 PEERS = ("sb3", "sbx")
 
 
@@ -77,6 +79,9 @@ def per_frame_ms(result: dict | None) -> float | None:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if {"-h", "--help"} & set(args):
+        print(plain(__doc__))
+        return 0
     seeds, peers, overrides = [31, 32, 33], list(PEERS), []
     try:
         for arg in args:

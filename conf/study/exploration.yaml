@@ -6,10 +6,9 @@
 # episodes=3 episodes of each robot. Runs stop at their first circling evaluation.
 seeds: 10
 reference: egreedy_frames
-# reward=tangential optim.ema=null network.layer_norm=null optim.lr_end=null: the default
-# these rows were measured on (until 2026-12-21)
-overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null,
-            optim.lr_end=null]
+# At the default since 2026-12-22 (its rows: docs/results/exploration.csv); the table of the
+# 5-step default before it, which has no kept rows, is in docs/history.md.
+overrides: [train.stop_when=circling]
 arms:
   egreedy_frames: []
   egreedy_episodes: [exploration=egreedy_episodes, exploration.episodes=3]

@@ -15,6 +15,16 @@ def test_an_unknown_peer_is_refused_in_one_line(capsys):
     assert err.count("\n") == 0 and "rllib" in err and "sb3" in err
 
 
+def test_help_prints_the_usage_and_runs_nothing(monkeypatch, capsys):
+    def launched(*args, **kwargs):
+        raise AssertionError("--help started a run")
+
+    monkeypatch.setattr(peers.subprocess, "run", launched)
+    assert peers.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "seeds=31,32,33" in out and "``" not in out
+
+
 def test_the_table_gives_medians_and_the_peers_ratios(monkeypatch, capsys):
     ours = {31: (50_176, 30.0), 32: (45_056, 20.0), 33: (75_008, 40.0)}
     sb3 = {31: (40_000, 45.0), 32: (40_000, 60.0), 33: (40_000, 30.0)}
