@@ -216,11 +216,14 @@ def _ray(
 
 
 class StartMethod(Enum):
-    """How ``collector=multi|async`` start their worker processes (``multiprocessing``)."""
+    """How ``collector=multi|async`` start their worker processes (``multiprocessing``).
+
+    ``forkserver`` is not offered: torchrl 0.14's collector worker exits before reporting
+    ready when started through a fork server (``collector=multi`` then waits on it).
+    """
 
     fork = "fork"
     spawn = "spawn"
-    forkserver = "forkserver"
 
 
 @dataclass

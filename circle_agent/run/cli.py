@@ -56,6 +56,10 @@ _UNKNOWN_OPTION = re.compile(
     r"Could not find '(?P<group>[\w/]+)/(?P<option>[^']+)'; "
     r"Available options in '[^']+': (?P<options>[^;]+)"
 )
+_BAD_CHOICE = re.compile(
+    r"Invalid value '(?P<value>[^']*)', expected one of \[(?P<choices>[^\]]*)\]"
+    r"; full_key: (?P<full_key>[\w.]+)"
+)
 
 
 def schema_keys(schema: str) -> list[str]:
@@ -84,7 +88,8 @@ def schema_keys(schema: str) -> list[str]:
 
 def explain(message: str) -> str:
     """Hydra's one-line message in the project's words where it names a key or an option
-    that does not exist: the key, its near misses and the keys there are."""
+    that does not exist, or a value a key does not take: the key, its near misses and the
+    keys, options or values there are."""
     if match := _UNKNOWN_KEY.search(message):
         key, leaf = match["full_key"], match["leaf"]
         parent = key.rpartition(".")[0]
@@ -102,6 +107,9 @@ def explain(message: str) -> str:
             text = f"{group}={option}: no such option (did you mean {group}={close[0]}?); " \
                 f"the options: {', '.join(options)}"
         return text
+    if match := _BAD_CHOICE.search(message):
+        choices = [name.strip() for name in match["choices"].split(",")]
+        return f"{match['full_key']}={match['value']}: not one of its values: {', '.join(choices)}"
     return message
 
 

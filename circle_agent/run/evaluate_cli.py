@@ -40,6 +40,7 @@ from omegaconf.errors import OmegaConfBaseException
 from circle_agent.dqn.network import q_value_actor, q_value_net
 from circle_agent.run.checkpoint import CheckpointLoadError, resolve_checkpoint
 from circle_agent.run.checkpoint_reader import load_policy, read_config
+from circle_agent.run.cli import condense, explain
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
 from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task
@@ -83,7 +84,9 @@ def _compose(overrides: list[str]) -> DictConfig:
         with initialize_config_dir(str(CONF_DIR), version_base=None):
             return compose("config", overrides=overrides)
     except HydraException as error:
-        raise ConfigError(str(error).splitlines()[0]) from None
+        # Hydra's message, and OmegaConf's under it (the key or the value it refused).
+        text = "\n".join(str(e) for e in (error, error.__cause__) if e is not None)
+        raise ConfigError(explain(condense(text))) from None
 
 
 def load(own: dict[str, str], overrides: list[str]):

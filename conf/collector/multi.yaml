@@ -9,4 +9,4 @@ frames_per_batch: 256
 total_frames: 200000       # rounded up to whole batches (200,192 frames), as torchrl does
 init_random_frames: 1024
 num_workers: 2
-start_method: fork   # fork | spawn | forkserver: how the workers start (spawn: seconds each)
+start_method: fork   # fork | spawn: how the workers start (spawn: seconds each)

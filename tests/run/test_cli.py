@@ -231,6 +231,10 @@ def test_a_rejected_run_leaves_no_run_dir(tmp_path):
             "error: reward=tangentail: no such option (did you mean reward"
             "=tangential?); the options: inverse_cap, inverse_cap10, inverse_cap2_floor",
         ),
+        (
+            "collector.start_method=forkserver",
+            "error: collector.start_method=forkserver: not one of its values: fork, spawn",
+        ),
     ],
 )
 def test_a_misspelled_key_or_option_gets_its_near_miss(override, line):
@@ -238,6 +242,28 @@ def test_a_misspelled_key_or_option_gets_its_near_miss(override, line):
     assert result.returncode == 2
     (only,) = result.stderr.strip().splitlines()
     assert line in only
+
+
+@pytest.mark.parametrize(
+    "override", ["optim.lrr=1e-3", "reward=tangentail", "collector.start_method=forkserver"]
+)
+def test_evaluate_words_a_bad_override_as_train_does(override):
+    train = run_module("circle_agent.train", [override], REPO_ROOT, timeout=120)
+    evaluate = run_module("circle_agent.evaluate", ["policy=oracle", override], REPO_ROOT,
+                          timeout=120)
+    assert train.returncode == evaluate.returncode == 2
+    assert evaluate.stderr.strip().splitlines() == train.stderr.strip().splitlines()
+    assert "no such" in train.stderr or "not one of its values" in train.stderr
+
+
+def test_a_value_a_key_does_not_take_is_named_with_the_values_it_takes():
+    from circle_agent.run.cli import explain
+
+    message = (
+        "Error merging override env.obs=xyz; Invalid value 'xyz', expected one of [xy, "
+        "xy_heading]; full_key: env.obs; reference_type=TaskConfig; object_type=TaskConfig"
+    )
+    assert explain(message) == "env.obs=xyz: not one of its values: xy, xy_heading"
 
 
 def test_evaluate_cli_names_both_shapes_when_the_network_does_not_fit(trained_run):
