@@ -1,13 +1,17 @@
-"""Every results table with kept rows is regenerated from them and found in docs/results.md.
+"""Every table of docs/results.md is rebuilt from the kept rows of docs/results/.
 
-Each such table follows a bash block whose command is ``python -m circle_agent.study STUDY
+A study's tables follow a bash block whose command is ``python -m circle_agent.study STUDY
 ... study.reuse=docs/results/<csv> study.launch=false``: the test runs that command's
 statistics in-process from the kept rows (no training) and compares the Markdown with the
-table printed after the block, cell for cell.
+tables printed after the block, cell for cell. A robustness table follows a block whose
+``python -m circle_agent.study.robustness ARM=DIR ... csv=docs/results/robustness/<csv>``
+reads its rows back from that CSV (the job dirs are not needed). No other table is on the
+page.
 """
 
 from __future__ import annotations
 
+import functools
 import re
 import shlex
 
@@ -16,59 +20,96 @@ import pytest
 from tests.conftest import REPO_ROOT
 
 PAGE = REPO_ROOT / "docs" / "results.md"
+RESULTS = REPO_ROOT / "docs" / "results"
 BLOCK = re.compile(r"^```bash\n(.*?)^```\n", re.DOTALL | re.MULTILINE)
+TABLE = re.compile(r"^\|.*\n(?:^\|.*\n?)*", re.MULTILINE)
+ROBUSTNESS = ["python", "-m", "circle_agent.study.robustness"]
 
 
-def reuse_commands() -> list[tuple[int, list[str], str]]:
-    """``(line, study args, the page from the first table after the block)`` for each
-    kept-rows command."""
+def kept_commands() -> list[tuple[int, list[str], str]]:
+    """``(line, argv, the page after the block)`` for each command that rebuilds tables from
+    kept rows."""
     text = PAGE.read_text()
     found = []
     for match in BLOCK.finditer(text):
         for command in match.group(1).replace("\\\n", " ").splitlines():
             argv = shlex.split(command, comments=True)
-            if argv[:3] != ["python", "-m", "circle_agent.study"]:
-                continue
-            if "study.launch=false" not in argv or not any(
-                a.startswith("study.reuse=") for a in argv
-            ):
-                continue
-            rest = text[match.end() :]
-            table = re.search(r"^\|", rest, re.MULTILINE)  # the first table after the block
-            line = text[: match.start()].count("\n") + 1
-            found.append((line, argv[3:], rest[table.start() :] if table else ""))
+            study = argv[:3] == ["python", "-m", "circle_agent.study"] and (
+                "study.launch=false" in argv and any(a.startswith("study.reuse=") for a in argv)
+            )
+            robustness = argv[:3] == ROBUSTNESS and any(
+                a.startswith("csv=docs/results/") for a in argv
+            )
+            if study or robustness:
+                line = text[: match.start()].count("\n") + 1
+                found.append((line, argv, text[match.end() :]))
     return found
 
 
-def test_the_results_page_regenerates_its_kept_tables():
-    assert len(reuse_commands()) >= 5
-    kept = {p.name for p in (REPO_ROOT / "docs" / "results").glob("*.csv")}
-    named = {
-        m
-        for _, args, _ in reuse_commands()
-        for m in re.findall(r"docs/results/(\w+\.csv)", " ".join(args))
-    }
-    assert named == kept  # every kept CSV has its table on the page
+@functools.cache
+def rebuilt(index: int) -> str:
+    """The Markdown that the page's ``index``-th kept-rows command prints."""
+    import tempfile
 
-
-@pytest.mark.parametrize(("line", "args", "table"), reuse_commands(), ids=lambda v: str(v)[:30])
-def test_a_kept_table_is_what_its_rows_give(line, args, table, tmp_path, monkeypatch):
     from circle_agent.study.__main__ import collect
     from circle_agent.study.markdown import markdown_table
     from circle_agent.study.results import summarise
+    from circle_agent.study.robustness import read_rows, table
     from circle_agent.study.runner import run_study
     from circle_agent.study.spec import load_study, parse_command_line
 
+    argv = kept_commands()[index][1]
+    if argv[:3] == ROBUSTNESS:
+        options = dict(a.partition("=")[::2] for a in argv[3:])
+        rows = read_rows(REPO_ROOT / options.pop("csv"))
+        options.pop("reps", None)
+        return table(rows, list(options), 10_000)
+    with tempfile.TemporaryDirectory() as tmp:
+        study, options = parse_command_line(load_study(argv[3]), [*argv[4:], f"study.dir={tmp}"])
+        plans, _ = run_study(study, options)
+        rows, missing, _ = collect(plans)
+        stops = any(str(plan.composed["train"]["stop_when"]) != "never" for plan in plans)
+        summary = summarise(study, options.dir, rows, missing, options.reps, stops)
+    # The command's tables (the main one, the convergence one of a study whose seeds ran
+    # their whole budget, the held-out one), one after the other.
+    return markdown_table(summary)
+
+
+def test_every_kept_csv_is_named_by_a_command_on_the_page():
+    assert len(kept_commands()) >= 5
+    kept = {p.relative_to(RESULTS).as_posix() for p in RESULTS.rglob("*.csv")}
+    named = {
+        m
+        for _, argv, _ in kept_commands()
+        for m in re.findall(r"docs/results/([\w/]+\.csv)", " ".join(argv))
+    }
+    assert named == kept
+
+
+@pytest.mark.parametrize(
+    "index", range(len(kept_commands())),
+    ids=[f"line{line}-{argv[2]}" for line, argv, _ in kept_commands()],
+)
+def test_a_kept_table_is_what_its_rows_give(index, monkeypatch):
+    line, argv, rest = kept_commands()[index]
     monkeypatch.chdir(REPO_ROOT)  # the commands name the CSVs from the repository root
-    study, options = parse_command_line(load_study(args[0]), [*args[1:], f"study.dir={tmp_path}"])
-    plans, _ = run_study(study, options)
-    rows, missing, _ = collect(plans)
-    stops = any(str(plan.composed["train"]["stop_when"]) != "never" for plan in plans)
-    summary = summarise(study, options.dir, rows, missing, options.reps, stops)
+    if argv[:3] == ROBUSTNESS:  # the first perturbation table after the block
+        table = re.search(r"^\| perturbation \|", rest, re.MULTILINE)
+    else:  # the first table after the block
+        table = re.search(r"^\|", rest, re.MULTILINE)
     assert table, f"docs/results.md:{line}: no table after the command"
-    # The command's tables (the main one, and the convergence one of a study whose seeds
-    # ran their whole budget), one after the other.
-    assert table.startswith(markdown_table(summary) + "\n")
+    assert rest[table.start() :].startswith(rebuilt(index) + "\n")
+
+
+def test_every_table_on_the_page_is_rebuilt_from_kept_rows(monkeypatch):
+    monkeypatch.chdir(REPO_ROOT)
+    outputs = [rebuilt(index) for index in range(len(kept_commands()))]
+    text = PAGE.read_text()
+    for match in TABLE.finditer(text):
+        line = text[: match.start()].count("\n") + 1
+        assert any(match.group(0).rstrip("\n") in out for out in outputs), (
+            f"docs/results.md:{line}: a table no kept-rows command on the page rebuilds"
+        )
 
 
 def test_a_cell_with_nothing_to_say_reads_n_a():
