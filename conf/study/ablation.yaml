@@ -4,14 +4,13 @@
 # Runs stop at their first circling evaluation (train.stop_when=circling): the question is
 # whether and when an arm circles, and a run that circles has nothing left to show here.
 seeds: 10
-# reward=tangential optim.ema=null network.layer_norm=null optim.lr_end=null: the default
-# these rows were measured on (until 2026-12-21)
-overrides: [train.stop_when=circling, reward=tangential, optim.ema=null, network.layer_norm=null,
-            optim.lr_end=null]
+# At the default since 2026-12-22 (its rows: docs/results/ablation.csv); the table of the
+# 5-step default before it, which has no kept rows, is in docs/history.md.
+overrides: [train.stop_when=circling]
 arms:
   default: []
   obs_xy: [env.obs=xy]                                   # heading -> positions only
-  reward_inverse_cap10: [reward=inverse_cap10]           # tangential -> the report's rewards
+  reward_inverse_cap10: [reward=inverse_cap10]           # tangential_smooth -> the report's rewards
   reward_inverse_cap2_floor: [reward=inverse_cap2_floor]
   origin_start: [env.random_heading=false, env.start_radius=0.0]  # random starts -> origin, +x
   one_robot: {overrides: [env.num_robots=1], seeds: 5}   # 32 robots -> 1, same frames
@@ -21,3 +20,6 @@ arms:
   dqn: [loss=dqn]                                        # double DQN -> DQN
   lr_0.01: [optim.lr=0.01]
   n_step_1: [loss.n_steps=1]                             # 5-step returns -> one-step
+  no_layer_norm: [network.layer_norm=false]              # LayerNorm -> the plain MLP
+  online_policy: [optim.ema=null]                        # the averaged network -> the online one
+  constant_lr: [optim.lr_end=null]                       # the decaying learning rate -> constant
