@@ -62,8 +62,8 @@ def rebuilt(index: int) -> str:
     if argv[:3] == ROBUSTNESS:
         options = dict(a.partition("=")[::2] for a in argv[3:])
         rows = read_rows(REPO_ROOT / options.pop("csv"))
-        options.pop("reps", None)
-        return table(rows, list(options), 10_000)
+        reps = int(options.pop("reps", 10_000))
+        return table(rows, list(options), reps)
     with tempfile.TemporaryDirectory() as tmp:
         study, options = parse_command_line(load_study(argv[3]), [*argv[4:], f"study.dir={tmp}"])
         plans, _ = run_study(study, options)

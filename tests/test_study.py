@@ -61,22 +61,23 @@ def run_study(*args: str) -> subprocess.CompletedProcess:
 
 def test_ablation_arms_are_the_leave_one_out_changes():
     study = load_study("ablation")
-    # The study's own overrides come first: its stop, and the default it was measured on.
-    shared = (
-        "train.stop_when=circling", "reward=tangential", "optim.ema=null",
-        "network.layer_norm=null", "optim.lr_end=null",
-    )
+    # The study's own override comes first (its stop); it runs at today's default.
+    shared = ("train.stop_when=circling",)
     arms = {arm.name: arm for arm in study.arms}
     assert study.reference == "default" and arms["default"].overrides == shared
     assert arms["obs_xy"].overrides == (*shared, "env.obs=xy")
-    assert arms["origin_start"].overrides[5:] == (
+    assert arms["origin_start"].overrides[1:] == (
         "env.random_heading=false", "env.start_radius=0.0"
     )
-    assert arms["one_robot"].overrides[5:] == ("env.num_robots=1",)
+    assert arms["one_robot"].overrides[1:] == ("env.num_robots=1",)
     assert arms["one_robot"].seeds == 5
-    assert arms["n_step_1"].overrides[5:] == ("loss.n_steps=1",)  # the report's one-step target
+    assert arms["n_step_1"].overrides[1:] == ("loss.n_steps=1",)  # the report's one-step target
+    # Today's departures from the report, each put back alone.
+    assert arms["no_layer_norm"].overrides[1:] == ("network.layer_norm=false",)
+    assert arms["online_policy"].overrides[1:] == ("optim.ema=null",)
+    assert arms["constant_lr"].overrides[1:] == ("optim.lr_end=null",)
     assert {arm.seeds for name, arm in arms.items() if name != "one_robot"} == {10}
-    assert len(arms) == 12
+    assert len(arms) == 15
 
 
 def test_study_overrides_come_first_in_every_arm():
@@ -227,9 +228,7 @@ def test_sweep_command_runs_the_unfinished_seeds_into_the_arm_dir(tmp_path):
     plan = ArmPlan(study.arm("obs_xy"), spec.job_overrides(study.arm("obs_xy"), options))
     command = sweep_command(plan, [1, 3], tmp_path / "obs_xy", options)
     assert command[:5] == [sys.executable, "-m", "circle_agent.train", "-m", "seed=1,3"]
-    assert command[5:12] == ["train.stop_when=circling", "reward=tangential", "optim.ema=null",
-                             "network.layer_norm=null", "optim.lr_end=null",
-                             "env.obs=xy", "collector.total_frames=512"]
+    assert command[5:8] == ["train.stop_when=circling", "env.obs=xy", "collector.total_frames=512"]
     assert command[-2:] == [f"hydra.sweep.dir={tmp_path}/obs_xy", "hydra.sweep.subdir=seed${seed}"]
 
 

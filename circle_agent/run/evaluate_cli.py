@@ -84,8 +84,11 @@ def _compose(overrides: list[str]) -> DictConfig:
         with initialize_config_dir(str(CONF_DIR), version_base=None):
             return compose("config", overrides=overrides)
     except HydraException as error:
-        # Hydra's message, and OmegaConf's under it (the key or the value it refused).
-        text = "\n".join(str(e) for e in (error, error.__cause__) if e is not None)
+        # Hydra's message, and OmegaConf's under it (the key or the value it refused), as
+        # Hydra's own error printer joins them.
+        cause = error.__cause__
+        text = "\n".join([str(error), *([str(cause)] if isinstance(
+            cause, OmegaConfBaseException) else [])])
         raise ConfigError(explain(condense(text))) from None
 
 
