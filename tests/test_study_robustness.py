@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import shutil
 
+import pytest
+
 from circle_agent.run.checkpoint import CHECKPOINT_DIR, LATEST
 from circle_agent.study.robustness import main, table
 from circle_agent.tasks.turtlebot.perturbations import SWEEP
@@ -75,3 +77,40 @@ def test_the_kept_robustness_table_is_what_its_rows_give():
     page = (REPO_ROOT / "docs" / "results.md").read_text()
     assert "csv=docs/results/robustness/randomize.csv" in page  # its command
     assert table(read_rows(kept), ["default", "randomized"], reps=10_000) in page
+
+
+def test_the_oracle_arm_is_one_rollout_per_setting_computed_once(tmp_path, capsys, monkeypatch):
+    import circle_agent.run.evaluate_cli as evaluate_cli
+    import circle_agent.study.robustness as robustness
+
+    compose = evaluate_cli.compose_config
+    monkeypatch.setattr(evaluate_cli, "compose_config",
+                        lambda overrides: compose([*overrides, *SHORT]))
+    cfg = compose_config(SHORT)
+    job = tmp_path / "default" / "seed0"
+    checkpoint_for(agent_for(cfg), exploration_for(cfg), {}, cfg).save(
+        job / CHECKPOINT_DIR / LATEST)
+    out = tmp_path / "rows.csv"
+    args = [f"default={tmp_path / 'default'}", "oracle=true", f"csv={out}", "reps=200"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out.splitlines()
+    with out.open() as file:
+        oracle = [row for row in csv.DictReader(file) if row["arm"] == "oracle"]
+    assert len(oracle) == 1 + sum(len(levels) for levels in SWEEP.values())
+    assert {row["seed"] for row in oracle} == {"0"}
+    assert printed[0].endswith("| `oracle` circling | `oracle` radius error (m) |")
+    unperturbed = printed[2].split(" | ")
+    assert unperturbed[4] in ("yes", "no") and float(unperturbed[5].rstrip(" |")) >= 0
+    monkeypatch.setattr(robustness, "oracle_rows", lambda: pytest.fail("computed again"))
+    assert main(args) == 0 and capsys.readouterr().out.splitlines() == printed
+    assert main([*args[:1], "oracle=maybe", *args[2:]]) == 2
+
+
+def test_the_kept_default_table_with_the_oracle_is_what_its_rows_give():
+    from circle_agent.study.robustness import read_rows
+    from tests.conftest import REPO_ROOT
+
+    kept = REPO_ROOT / "docs" / "results" / "robustness" / "default.csv"
+    page = (REPO_ROOT / "docs" / "results.md").read_text()
+    assert "oracle=true csv=docs/results/robustness/default.csv" in " ".join(page.split())
+    assert table(read_rows(kept), ["default", "oracle"], reps=10_000) in page

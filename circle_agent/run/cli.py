@@ -49,8 +49,7 @@ def condense(message: str) -> str:
 
 
 _UNKNOWN_KEY = re.compile(
-    r"Could not override '(?P<key>[^']+)'\.; Key '(?P<leaf>[^']+)' not in '(?P<schema>\w+)'"
-    r"; full_key: (?P<full_key>[\w.]+)"
+    r"Key '(?P<leaf>[^']+)' not in '(?P<schema>\w+)'; full_key: (?P<full_key>[\w.]+)"
 )
 _UNKNOWN_OPTION = re.compile(
     r"Could not find '(?P<group>[\w/]+)/(?P<option>[^']+)'; "
@@ -60,6 +59,23 @@ _BAD_CHOICE = re.compile(
     r"Invalid value '(?P<value>[^']*)', expected one of \[(?P<choices>[^\]]*)\]"
     r"; full_key: (?P<full_key>[\w.]+)"
 )
+_BAD_TYPE = re.compile(
+    r"Value '(?P<value>[^']*)' (?:of type '\w+' could not be converted to (?P<type>\w+)"
+    r"|is not a valid (?P<bool>bool))[^;]*; full_key: (?P<full_key>[\w.]+)"
+)
+_TYPE_WORDS = {"Integer": "an integer", "Float": "a number", "bool": "true or false"}
+
+
+def override_error(error: BaseException) -> str:
+    """One line in the project's words for an override that a compose or a merge refused:
+    Hydra's message with OmegaConf's cause under it (as Hydra's own printer joins them), or
+    OmegaConf's message with its key (a checkpoint's config merged with overrides)."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    cause = error.__cause__
+    text = "\n".join([str(error), *([str(cause)] if isinstance(
+        cause, OmegaConfBaseException) else [])])
+    return explain(condense(text))
 
 
 def schema_keys(schema: str) -> list[str]:
@@ -110,6 +126,9 @@ def explain(message: str) -> str:
     if match := _BAD_CHOICE.search(message):
         choices = [name.strip() for name in match["choices"].split(",")]
         return f"{match['full_key']}={match['value']}: not one of its values: {', '.join(choices)}"
+    if match := _BAD_TYPE.search(message):
+        words = _TYPE_WORDS.get(match["type"] or match["bool"], match["type"])
+        return f"{match['full_key']}={match['value']}: not {words}"
     return message
 
 

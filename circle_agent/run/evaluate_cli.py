@@ -40,7 +40,7 @@ from omegaconf.errors import OmegaConfBaseException
 from circle_agent.dqn.network import q_value_actor, q_value_net
 from circle_agent.run.checkpoint import CheckpointLoadError, resolve_checkpoint
 from circle_agent.run.checkpoint_reader import load_policy, read_config
-from circle_agent.run.cli import condense, explain
+from circle_agent.run.cli import override_error
 from circle_agent.run.config import CONF_DIR, ConfigError, validate
 from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task
@@ -75,7 +75,7 @@ def parse_overrides(
     return own, overrides
 
 
-def _compose(overrides: list[str]) -> DictConfig:
+def compose_config(overrides: list[str]) -> DictConfig:
     """The config composed from ``conf/`` with ``overrides``, as training composes it."""
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
@@ -84,18 +84,13 @@ def _compose(overrides: list[str]) -> DictConfig:
         with initialize_config_dir(str(CONF_DIR), version_base=None):
             return compose("config", overrides=overrides)
     except HydraException as error:
-        # Hydra's message, and OmegaConf's under it (the key or the value it refused), as
-        # Hydra's own error printer joins them.
-        cause = error.__cause__
-        text = "\n".join([str(error), *([str(cause)] if isinstance(
-            cause, OmegaConfBaseException) else [])])
-        raise ConfigError(explain(condense(text))) from None
+        raise ConfigError(override_error(error)) from None
 
 
 def load(own: dict[str, str], overrides: list[str]):
     """(policy, cfg, task, dir for the files) of a checkpoint or of the task's oracle."""
     if own.get("policy") == "oracle":
-        cfg = validate(_compose(overrides), overrides)
+        cfg = validate(compose_config(overrides), overrides)
         task = make_task(cfg)
         try:
             oracle = task.oracle()
@@ -105,7 +100,13 @@ def load(own: dict[str, str], overrides: list[str]):
         out.mkdir(parents=True, exist_ok=True)
         return q_value_actor(oracle, task.n_actions), cfg, task, out, "oracle"
     path = resolve_checkpoint(own["checkpoint"])
-    cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
+    trained = read_config(path)
+    for arg in overrides:
+        key, _, value = arg.partition("=")
+        if OmegaConf.is_dict(trained.get(key)):
+            raise ConfigError(f"{key}={value}: a config group, which the trained run chose; "
+                              f"set its keys instead ({key}.KEY=VALUE)")
+    cfg = OmegaConf.merge(trained, OmegaConf.from_dotlist(overrides))
     validate(cfg, overrides)
     policy, cfg = load_policy(path, cfg)
     out = Path(own["out"]) if "out" in own else path.parent
@@ -146,7 +147,7 @@ def checked(work: Callable[[], T]) -> T | None:
     except (CheckpointLoadError, ConfigError) as error:
         print(f"error: {error}", file=sys.stderr)
     except OmegaConfBaseException as error:
-        print(f"error: override {str(error).splitlines()[0]}", file=sys.stderr)
+        print(f"error: {override_error(error)}", file=sys.stderr)
     return None
 
 

@@ -1,6 +1,7 @@
 """The robustness table of a study's final policies, arm by arm, with intervals.
 
-``python -m circle_agent.study.robustness ARM=DIR [ARM=DIR ...] [csv=PATH] [reps=N]``
+``python -m circle_agent.study.robustness ARM=DIR [ARM=DIR ...] [oracle=true] [csv=PATH]
+[reps=N]``
 
 Each ``DIR`` holds an arm's job dirs (``seed<k>/``, as ``python -m circle_agent.study``
 writes them). The policy each job saved last (``checkpoints/latest.pt``: the evaluation
@@ -12,6 +13,9 @@ computed again, so an interrupted run goes on, and an arm whose job dirs are gon
 back from its rows (a kept CSV gives its table again without a run). The table printed
 gives per arm the seeds that circle, with their Wilson interval, and the IQM radius error
 (the 25% trimmed mean) with its 95% bootstrap interval (``reps`` draws, default 10,000).
+``oracle=true`` adds the arm ``oracle``: the task's hand-written controller on the default
+config's task, one rollout per setting (seed 0), since it is deterministic and every
+setting draws its noise from one seed for every policy.
 """
 
 from __future__ import annotations
@@ -62,6 +66,26 @@ def policy_rows(arm: str, seed: int, job: Path) -> list[dict[str, Any]]:
     ]
 
 
+ORACLE = "oracle"
+
+
+def oracle_rows() -> list[dict[str, Any]]:
+    """The robustness rows of the task's oracle on the default config's task (arm
+    ``oracle``, seed 0)."""
+    from circle_agent.dqn.network import q_value_actor
+    from circle_agent.run.evaluate_cli import compose_config
+    from circle_agent.run.robustness import robustness_rows
+    from circle_agent.tasks.registry import make_task
+
+    task = make_task(compose_config([]))
+    rows = robustness_rows(task, q_value_actor(task.oracle(), task.n_actions), with_oracle=False)
+    return [
+        {"arm": ORACLE, "seed": 0, "perturbation": row["perturbation"],
+         "strength": row["strength"], **row["policy"]}
+        for row in rows
+    ]
+
+
 def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
     staging = path.with_suffix(".csv.tmp")
     with staging.open("w", newline="") as file:
@@ -73,7 +97,8 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def table(rows: list[dict[str, Any]], arms: list[str], reps: int) -> str:
     """Per perturbation and strength (in the rows' order) and arm: seeds circling [Wilson
-    95%] and the IQM radius error (m) [95% bootstrap CI]."""
+    95%] and the IQM radius error (m) [95% bootstrap CI]; an arm of one rollout (the
+    oracle) shows whether it circles and its radius error."""
     import numpy as np
 
     from circle_agent.reporting.statistics import iqm_estimates, success_rate
@@ -90,6 +115,10 @@ def table(rows: list[dict[str, Any]], arms: list[str], reps: int) -> str:
                    and (row["perturbation"], row["strength"]) == (perturbation, strength)]
             if not own:
                 cells += ["-", "-"]
+                continue
+            if len(own) == 1:
+                cells += ["yes" if own[0]["circling"] else "no",
+                          f"{own[0]['radius_error']:.4f}"]
                 continue
             circled = success_rate(np.array([row["circling"] for row in own]))
             errors = np.array([round(row["radius_error"], 6) for row in own])
@@ -109,21 +138,26 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if any(arg in ("-h", "--help") for arg in args):
         print("usage: python -m circle_agent.study.robustness ARM=DIR [ARM=DIR ...] "
-              "[csv=PATH] [reps=N]\n")
+              "[oracle=true] [csv=PATH] [reps=N]\n")
         print(plain(__doc__.split("\n\n", 2)[2].strip()))
         return 0
     options, arms = {}, {}
     for arg in args:
         key, sep, value = arg.partition("=")
         if not sep or not value:
-            print(f"error: {arg!r}: expected ARM=DIR, csv=PATH or reps=N", file=sys.stderr)
+            print(f"error: {arg!r}: expected ARM=DIR, oracle=true, csv=PATH or reps=N",
+                  file=sys.stderr)
             return 2
-        if key in ("csv", "reps"):
+        if key in ("csv", "reps", ORACLE):
             options[key] = value
         else:
             arms[key] = Path(value)
     if not arms:
         print("error: name at least one ARM=DIR (an arm's job dirs, seed<k>/)", file=sys.stderr)
+        return 2
+    with_oracle = options.get(ORACLE, "false")
+    if with_oracle not in ("true", "false"):
+        print(f"error: oracle={with_oracle}: expected true or false", file=sys.stderr)
         return 2
     reps = options.get("reps", "10000")
     if not reps.isdigit() or int(reps) < 1:
@@ -144,7 +178,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{arm} seed {seed}: {job / CHECKPOINT}", file=sys.stderr, flush=True)
             rows += policy_rows(arm, seed, job)
             write_rows(out, rows)
-    print(table(rows, list(arms), int(reps)))
+    names = list(arms)
+    if with_oracle == "true":
+        names.append(ORACLE)
+        if not any(row["arm"] == ORACLE for row in rows):
+            print("oracle: the task's hand-written controller", file=sys.stderr, flush=True)
+            rows += oracle_rows()
+            write_rows(out, rows)
+    print(table(rows, names, int(reps)))
     print(f"rows: {out}")
     return 0
 

@@ -245,7 +245,8 @@ def test_a_misspelled_key_or_option_gets_its_near_miss(override, line):
 
 
 @pytest.mark.parametrize(
-    "override", ["optim.lrr=1e-3", "reward=tangentail", "collector.start_method=forkserver"]
+    "override", ["optim.lrr=1e-3", "reward=tangentail", "collector.start_method=forkserver",
+                 "eval.steps=abc", "eval.video=maybe"]
 )
 def test_evaluate_words_a_bad_override_as_train_does(override):
     train = run_module("circle_agent.train", [override], REPO_ROOT, timeout=120)
@@ -253,7 +254,34 @@ def test_evaluate_words_a_bad_override_as_train_does(override):
                           timeout=120)
     assert train.returncode == evaluate.returncode == 2
     assert evaluate.stderr.strip().splitlines() == train.stderr.strip().splitlines()
-    assert "no such" in train.stderr or "not one of its values" in train.stderr
+    (line,) = train.stderr.strip().splitlines()
+    assert any(words in line for words in ("no such", "not one of its values", "not an integer",
+                                           "not true or false")), line
+    assert "full_key" not in line and "reference_type" not in line
+
+
+@pytest.mark.parametrize(
+    "override", ["optim.lrr=1e-3", "env.obs=xyz", "eval.steps=abc", "eval.video=maybe"]
+)
+def test_evaluate_of_a_checkpoint_words_a_bad_override_as_train_does(trained_run, override):
+    train = run_module("circle_agent.train", [override], REPO_ROOT, timeout=120)
+    evaluate = run_module("circle_agent.evaluate", [f"checkpoint={trained_run}", override],
+                          REPO_ROOT, timeout=120)
+    assert train.returncode == evaluate.returncode == 2
+    # The run's own eval.steps=60 is warned about first: too short to show a lap.
+    lines = [line for line in evaluate.stderr.strip().splitlines()
+             if not line.startswith("warning: eval.steps=")]
+    assert lines == train.stderr.strip().splitlines()
+
+
+def test_evaluate_of_a_checkpoint_refuses_a_group_choice_by_name(trained_run):
+    result = run_module("circle_agent.evaluate", [f"checkpoint={trained_run}", "loss=dqn"],
+                        REPO_ROOT, timeout=120)
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.strip().splitlines()
+             if not line.startswith("warning: eval.steps=")]
+    assert lines == ["error: loss=dqn: a config group, which the trained run chose; set its "
+                     "keys instead (loss.KEY=VALUE)"]
 
 
 def test_a_value_a_key_does_not_take_is_named_with_the_values_it_takes():
