@@ -5,7 +5,7 @@
 # whether and when an arm circles, and a run that circles has nothing left to show here.
 seeds: 10
 # At the default since 2026-12-22 (its rows: docs/results/ablation.csv); the table of the
-# 5-step default before it, which has no kept rows, is in docs/history.md.
+# 5-step default before it, which has no kept rows, is listed in docs/history.md.
 overrides: [train.stop_when=circling]
 arms:
   default: []

@@ -7,7 +7,7 @@
 seeds: 10
 reference: egreedy_frames
 # At the default since 2026-12-22 (its rows: docs/results/exploration.csv); the table of the
-# 5-step default before it, which has no kept rows, is in docs/history.md.
+# 5-step default before it, which has no kept rows, is listed in docs/history.md.
 overrides: [train.stop_when=circling]
 arms:
   egreedy_frames: []
