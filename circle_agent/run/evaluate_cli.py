@@ -87,6 +87,24 @@ def compose_config(overrides: list[str]) -> DictConfig:
         raise ConfigError(override_error(error)) from None
 
 
+def _refuse_what_a_run_fixed(overrides: list[str]) -> None:
+    """Refuse, in one line, an override a trained run's config cannot take: the choice of a
+    config group's option (``loss=dqn``: the run chose it when it was composed) and Hydra's
+    adding and deleting forms (``+key=``, ``~key``)."""
+    groups = {path.name for path in CONF_DIR.iterdir() if path.is_dir()} - {"hydra", "study"}
+    for arg in overrides:
+        key, _, value = arg.partition("=")
+        if key.startswith(("+", "~")):
+            raise ConfigError(f"{arg}: a trained run's config takes key=value for its own keys, "
+                              "not Hydra's + or ~")
+        if key == "experiment":
+            raise ConfigError(f"{arg}: a preset of the training command; the trained run's "
+                              "config was composed with its own")
+        if key in groups and not value.startswith("{"):
+            raise ConfigError(f"{key}={value}: a config group, which the trained run chose; "
+                              f"set its keys instead ({key}.KEY=VALUE)")
+
+
 def load(own: dict[str, str], overrides: list[str]):
     """(policy, cfg, task, dir for the files) of a checkpoint or of the task's oracle."""
     if own.get("policy") == "oracle":
@@ -100,13 +118,8 @@ def load(own: dict[str, str], overrides: list[str]):
         out.mkdir(parents=True, exist_ok=True)
         return q_value_actor(oracle, task.n_actions), cfg, task, out, "oracle"
     path = resolve_checkpoint(own["checkpoint"])
-    trained = read_config(path)
-    for arg in overrides:
-        key, _, value = arg.partition("=")
-        if OmegaConf.is_dict(trained.get(key)):
-            raise ConfigError(f"{key}={value}: a config group, which the trained run chose; "
-                              f"set its keys instead ({key}.KEY=VALUE)")
-    cfg = OmegaConf.merge(trained, OmegaConf.from_dotlist(overrides))
+    _refuse_what_a_run_fixed(overrides)
+    cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))
     validate(cfg, overrides)
     policy, cfg = load_policy(path, cfg)
     out = Path(own["out"]) if "out" in own else path.parent

@@ -97,8 +97,8 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def table(rows: list[dict[str, Any]], arms: list[str], reps: int) -> str:
     """Per perturbation and strength (in the rows' order) and arm: seeds circling [Wilson
-    95%] and the IQM radius error (m) [95% bootstrap CI]; an arm of one rollout (the
-    oracle) shows whether it circles and its radius error."""
+    95%] and the IQM radius error (m) [95% bootstrap CI]; the oracle's one rollout shows
+    whether it circles and its radius error."""
     import numpy as np
 
     from circle_agent.reporting.statistics import iqm_estimates, success_rate
@@ -116,7 +116,7 @@ def table(rows: list[dict[str, Any]], arms: list[str], reps: int) -> str:
             if not own:
                 cells += ["-", "-"]
                 continue
-            if len(own) == 1:
+            if arm == ORACLE:
                 cells += ["yes" if own[0]["circling"] else "no",
                           f"{own[0]['radius_error']:.4f}"]
                 continue

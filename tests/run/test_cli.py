@@ -274,14 +274,32 @@ def test_evaluate_of_a_checkpoint_words_a_bad_override_as_train_does(trained_run
     assert lines == train.stderr.strip().splitlines()
 
 
-def test_evaluate_of_a_checkpoint_refuses_a_group_choice_by_name(trained_run):
-    result = run_module("circle_agent.evaluate", [f"checkpoint={trained_run}", "loss=dqn"],
+@pytest.mark.parametrize(
+    ("override", "line"),
+    [
+        ("loss=dqn", "error: loss=dqn: a config group, which the trained run chose; set its "
+         "keys instead (loss.KEY=VALUE)"),
+        ("experiment=report", "error: experiment=report: a preset of the training command; the "
+         "trained run's config was composed with its own"),
+        ("+optim.foo=1", "error: +optim.foo=1: a trained run's config takes key=value for its "
+         "own keys, not Hydra's + or ~"),
+    ],
+)
+def test_evaluate_of_a_checkpoint_refuses_what_the_run_fixed_by_name(trained_run, override,
+                                                                      line):
+    result = run_module("circle_agent.evaluate", [f"checkpoint={trained_run}", override],
                         REPO_ROOT, timeout=120)
     assert result.returncode == 2
     lines = [line for line in result.stderr.strip().splitlines()
              if not line.startswith("warning: eval.steps=")]
-    assert lines == ["error: loss=dqn: a config group, which the trained run chose; set its "
-                     "keys instead (loss.KEY=VALUE)"]
+    assert lines == [line]
+
+
+def test_evaluate_of_a_checkpoint_takes_a_group_key_set_as_a_dict(trained_run):
+    result = run_module("circle_agent.evaluate",
+                        [f"checkpoint={trained_run}", "train={stop_when: circling}"],
+                        REPO_ROOT, timeout=120)
+    assert result.returncode == 0, result.stderr
 
 
 def test_a_value_a_key_does_not_take_is_named_with_the_values_it_takes():
