@@ -102,19 +102,24 @@ def schema_keys(schema: str) -> list[str]:
     return sorted(keys)
 
 
+def no_such_key(key: str, schema: str) -> str:
+    """``key`` (dotted, e.g. ``optim.lrr``) is not a field of the structured config named
+    ``schema``: the key, its near miss and the keys there are."""
+    parent, _, leaf = key.rpartition(".")
+    known = schema_keys(schema)
+    where = f" in {parent}" if parent else ""
+    text = f"{key}: no such key{where}"
+    if close := difflib.get_close_matches(leaf, known, n=1):
+        text += f" (did you mean {parent + '.' if parent else ''}{close[0]}?)"
+    return f"{text}; the keys{where}: {', '.join(known)}" if known else text
+
+
 def explain(message: str) -> str:
     """Hydra's one-line message in the project's words where it names a key or an option
     that does not exist, or a value a key does not take: the key, its near misses and the
     keys, options or values there are."""
     if match := _UNKNOWN_KEY.search(message):
-        key, leaf = match["full_key"], match["leaf"]
-        parent = key.rpartition(".")[0]
-        known = schema_keys(match["schema"])
-        where = f" in {parent}" if parent else ""
-        text = f"{key}: no such key{where}"
-        if close := difflib.get_close_matches(leaf, known, n=1):
-            text += f" (did you mean {parent + '.' if parent else ''}{close[0]}?)"
-        return f"{text}; the keys{where}: {', '.join(known)}" if known else text
+        return no_such_key(match["full_key"], match["schema"])
     if match := _UNKNOWN_OPTION.search(message):
         options = [name.strip() for name in match["options"].split(",")]
         group, option = match["group"], match["option"]

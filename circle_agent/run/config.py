@@ -12,6 +12,7 @@ keys, wrong types and unknown options at start-up, naming the key.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -140,6 +141,26 @@ OmegaConf.register_new_resolver("run_dir_or", _run_dir_or, replace=True)
 OmegaConf.register_new_resolver("output_subdir", _output_subdir, replace=True)
 
 
+def refuse_added_keys(cfg: DictConfig, overrides: list[str]) -> None:
+    """Raise :class:`ConfigError` for a ``+key=value`` override whose key its schema does not
+    have: Hydra adds it to the composed config, and nothing would read it. ``+group=option``
+    (an option of a config group of ``conf/`` added to the defaults) passes."""
+    from circle_agent.run.cli import no_such_key
+
+    for override in overrides:
+        key = override.partition("=")[0]
+        if not key.startswith("+") or (CONF_DIR / key.lstrip("+").partition("/")[0]).is_dir():
+            continue
+        key = key.lstrip("+")
+        parent_key, _, leaf = key.rpartition(".")
+        parent = OmegaConf.select(cfg, parent_key) if parent_key else cfg
+        schema = OmegaConf.get_type(parent) if OmegaConf.is_dict(parent) else None
+        if dataclasses.is_dataclass(schema) and leaf not in {
+            f.name for f in dataclasses.fields(schema)
+        }:
+            raise ConfigError(no_such_key(key, schema.__name__))
+
+
 def validate(cfg: DictConfig, overrides: list[str] | None = None) -> DictConfig:
     """Check the values a schema cannot; raise :class:`ConfigError` naming the field.
 
@@ -147,6 +168,7 @@ def validate(cfg: DictConfig, overrides: list[str] | None = None) -> DictConfig:
     (``reward`` or ``goal`` for the maze) is refused by name.
     """
     refuse_unread_groups(cfg.env, overrides or [])
+    refuse_added_keys(cfg, overrides or [])
     for group in GROUPS:
         if group is EVAL and cfg.eval.video:
             task = TASKS.option(cfg.env).build

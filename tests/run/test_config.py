@@ -168,3 +168,22 @@ def test_a_task_refuses_an_override_of_a_group_it_is_not_built_from():
     validate(maze, ["env=maze1d", "seed=3"])  # its own groups pass
     turtlebot = compose_config(["reward=tangential_soft", "goal=random"])
     validate(turtlebot, ["reward=tangential_soft", "goal=random"])
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("+foo=1", "foo: no such key; the keys: checkpoint"),
+     ("+optim.lrr=1", "optim.lrr: no such key in optim (did you mean optim.lr?)"),
+     ("++optim.bar=1", "optim.bar: no such key in optim;")],
+)
+def test_a_key_added_with_plus_that_no_schema_has_is_refused_by_name(override, message):
+
+    with pytest.raises(ConfigError) as error:
+        validate(compose_config([override]), [override])
+    assert str(error.value).startswith(message)
+
+
+def test_plus_on_a_key_the_schema_has_passes():
+
+    cfg = validate(compose_config(["++optim.lr=0.002"]), ["++optim.lr=0.002"])
+    assert cfg.optim.lr == 0.002
