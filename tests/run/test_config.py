@@ -184,6 +184,5 @@ def test_a_key_added_with_plus_that_no_schema_has_is_refused_by_name(override, m
 
 
 def test_plus_on_a_key_the_schema_has_passes():
-
     cfg = validate(compose_config(["++optim.lr=0.002"]), ["++optim.lr=0.002"])
     assert cfg.optim.lr == 0.002
