@@ -21,3 +21,7 @@ arms:
   # the LayerNorm learner with the learning rate decaying 0.005 -> 0.0005 over the budget
   smooth_ema_layer_norm_lr_decay: [reward=tangential_smooth, optim.ema=0.002, network.layer_norm=true,
                                    optim.lr_end=0.0005]
+  # the default's learner with the report's final reward (min(1/e, 2), 0.3 floor), which
+  # circled soonest in the leave-one-out at the default
+  inverse_cap2_floor_ema_layer_norm_lr_decay: [reward=inverse_cap2_floor, optim.ema=0.002,
+                                               network.layer_norm=true, optim.lr_end=0.0005]
