@@ -152,9 +152,27 @@ def _circle_agent_commands():
             yield pytest.param(argv[2], argv[3:], env, id=f"{where}:{' '.join(argv[2:])[:60]}")
 
 
-def test_commands_of_other_programs_are_only_pip_ray_and_wandb():
+def test_commands_of_other_programs_are_only_pip_ray_wandb_and_git_show():
     others = {argv[0] for *_, argv in commands() if argv[:2] != ["python", "-m"]}
-    assert others <= {"pip", "ray", "wandb"}, others
+    assert others <= {"pip", "ray", "wandb", "git"}, others
+    assert all(argv[:2] == ["git", "show"] for *_, argv in commands() if argv[0] == "git")
+
+
+def test_a_git_show_names_a_file_of_that_commit():
+    import shutil
+    import subprocess
+
+    shows = [argv[2] for *_, argv in commands() if argv[:2] == ["git", "show"]]
+    assert shows, "no git show command in the docs"
+    if shutil.which("git") is None or not (REPO_ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    shallow = subprocess.run(["git", "rev-parse", "--is-shallow-repository"], cwd=REPO_ROOT,
+                             capture_output=True, text=True).stdout.strip()
+    if shallow == "true":
+        pytest.skip("a shallow clone holds no older commits")
+    for show in shows:
+        found = subprocess.run(["git", "cat-file", "-e", show], cwd=REPO_ROOT)
+        assert found.returncode == 0, f"git show {show}: no such file at that commit"
 
 
 @pytest.mark.slow  # each composes a whole Hydra app: seconds apiece, dozens of commands

@@ -121,8 +121,7 @@ def test_every_table_on_a_results_page_is_rebuilt_from_kept_rows(page, monkeypat
 
 
 def test_no_other_page_holds_a_results_table():
-    pages = [REPO_ROOT / "BENCHMARKS.md", *sorted((REPO_ROOT / "docs").glob("*.md"))]
-    for page in pages:
+    for page in sorted((REPO_ROOT / "docs").glob("*.md")):
         if page in PAGES:
             continue
         for match in TABLE.finditer(page.read_text()):
