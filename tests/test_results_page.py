@@ -59,17 +59,14 @@ def rebuilt(index: int) -> str:
     from circle_agent.study.__main__ import collect
     from circle_agent.study.markdown import markdown_table
     from circle_agent.study.results import summarise
-    from circle_agent.study.robustness import ORACLE, read_rows, table
+    from circle_agent.study.robustness import parse_command, read_rows, table
     from circle_agent.study.runner import run_study
     from circle_agent.study.spec import load_study, parse_command_line
 
     argv = kept_commands()[index][2]
     if argv[:3] == ROBUSTNESS:
-        options = dict(a.partition("=")[::2] for a in argv[3:])
-        rows = read_rows(REPO_ROOT / options.pop("csv"))
-        reps = int(options.pop("reps", 10_000))
-        oracle = options.pop(ORACLE, "false") == "true"
-        return table(rows, [*options, *([ORACLE] if oracle else [])], reps)
+        command = parse_command(argv[3:])
+        return table(read_rows(REPO_ROOT / command.csv), command.names, command.reps)
     with tempfile.TemporaryDirectory() as tmp:
         study, options = parse_command_line(load_study(argv[3]), [*argv[4:], f"study.dir={tmp}"])
         plans, _ = run_study(study, options)

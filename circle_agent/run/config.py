@@ -29,6 +29,7 @@ from circle_agent.dqn.network import NETWORKS, NetworkConfig
 from circle_agent.dqn.replay_buffer import REPLAY_BUFFERS, ReplayBufferConfig
 from circle_agent.reporting.run_figures import FiguresConfig, check_figures
 from circle_agent.run.checkpoint import CHECKPOINTS, CheckpointConfig
+from circle_agent.run.cli import no_such_key
 from circle_agent.run.loggers import LOGGERS, LoggerConfig
 from circle_agent.tasks.base import EnvConfig
 from circle_agent.tasks.evaluation import EVAL, EvalConfig
@@ -145,8 +146,6 @@ def refuse_added_keys(cfg: DictConfig, overrides: list[str]) -> None:
     """Raise :class:`ConfigError` for a ``+key=value`` override whose key its schema does not
     have: Hydra adds it to the composed config, and nothing would read it. ``+group=option``
     (an option of a config group of ``conf/`` added to the defaults) passes."""
-    from circle_agent.run.cli import no_such_key
-
     for override in overrides:
         key = override.partition("=")[0]
         if not key.startswith("+") or (CONF_DIR / key.lstrip("+").partition("/")[0]).is_dir():

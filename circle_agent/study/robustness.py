@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -132,6 +133,46 @@ def table(rows: list[dict[str, Any]], arms: list[str], reps: int) -> str:
     return "\n".join(lines)
 
 
+@dataclass(frozen=True)
+class Command:
+    """The command line's arms (name -> job dirs), the CSV of rows, the bootstrap draws and
+    whether the oracle's arm is in the table."""
+
+    arms: dict[str, Path]
+    csv: Path
+    reps: int
+    with_oracle: bool
+
+    @property
+    def names(self) -> list[str]:
+        """The table's arms, in the command's order, the oracle last."""
+        return [*self.arms, *([ORACLE] if self.with_oracle else [])]
+
+
+def parse_command(args: list[str]) -> Command:
+    """``ARM=DIR ... [oracle=true] [csv=PATH] [reps=N]``; :class:`ValueError` names the
+    argument it cannot take."""
+    options, arms = {}, {}
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        if not sep or not value:
+            raise ValueError(f"{arg!r}: expected ARM=DIR, oracle=true, csv=PATH or reps=N")
+        if key in ("csv", "reps", ORACLE):
+            options[key] = value
+        else:
+            arms[key] = Path(value)
+    if not arms:
+        raise ValueError("name at least one ARM=DIR (an arm's job dirs, seed<k>/)")
+    with_oracle = options.get(ORACLE, "false")
+    if with_oracle not in ("true", "false"):
+        raise ValueError(f"oracle={with_oracle}: expected true or false")
+    reps = options.get("reps", "10000")
+    if not reps.isdigit() or int(reps) < 1:
+        raise ValueError(f"reps={reps}: expected a positive integer")
+    csv_path = Path(options.get("csv", next(iter(arms.values())).parent / "robustness.csv"))
+    return Command(arms, csv_path, int(reps), with_oracle == "true")
+
+
 def main(argv: list[str] | None = None) -> int:
     from circle_agent.run.help import plain
 
@@ -141,29 +182,12 @@ def main(argv: list[str] | None = None) -> int:
               "[oracle=true] [csv=PATH] [reps=N]\n")
         print(plain(__doc__.split("\n\n", 2)[2].strip()))
         return 0
-    options, arms = {}, {}
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if not sep or not value:
-            print(f"error: {arg!r}: expected ARM=DIR, oracle=true, csv=PATH or reps=N",
-                  file=sys.stderr)
-            return 2
-        if key in ("csv", "reps", ORACLE):
-            options[key] = value
-        else:
-            arms[key] = Path(value)
-    if not arms:
-        print("error: name at least one ARM=DIR (an arm's job dirs, seed<k>/)", file=sys.stderr)
+    try:
+        command = parse_command(args)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
         return 2
-    with_oracle = options.get(ORACLE, "false")
-    if with_oracle not in ("true", "false"):
-        print(f"error: oracle={with_oracle}: expected true or false", file=sys.stderr)
-        return 2
-    reps = options.get("reps", "10000")
-    if not reps.isdigit() or int(reps) < 1:
-        print(f"error: reps={reps}: expected a positive integer", file=sys.stderr)
-        return 2
-    out = Path(options.get("csv", next(iter(arms.values())).parent / "robustness.csv"))
+    arms, out = command.arms, command.csv
     rows = read_rows(out)
     done = {(row["arm"], row["seed"]) for row in rows}
     for arm, path in arms.items():
@@ -178,14 +202,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{arm} seed {seed}: {job / CHECKPOINT}", file=sys.stderr, flush=True)
             rows += policy_rows(arm, seed, job)
             write_rows(out, rows)
-    names = list(arms)
-    if with_oracle == "true":
-        names.append(ORACLE)
-        if not any(row["arm"] == ORACLE for row in rows):
-            print("oracle: the task's hand-written controller", file=sys.stderr, flush=True)
-            rows += oracle_rows()
-            write_rows(out, rows)
-    print(table(rows, names, int(reps)))
+    if command.with_oracle and not any(row["arm"] == ORACLE for row in rows):
+        print("oracle: the task's hand-written controller", file=sys.stderr, flush=True)
+        rows += oracle_rows()
+        write_rows(out, rows)
+    print(table(rows, command.names, command.reps))
     print(f"rows: {out}")
     return 0
 
