@@ -51,70 +51,90 @@ class Evaluations(Hook):
         self.evaluator = task.make_evaluator()
         self.next = next_multiple(state.progress.frames, interval)
         self.pending: ForkedEvaluation | None = None
+        """The forked evaluation whose result is out."""
+        self.writing: ForkedEvaluation | None = None
+        """The forked evaluation taken in whose child is still writing its files."""
+        if overlap is not None:
+            # Each forked child draws its picture with matplotlib: imported here, once,
+            # every child inherits it instead of importing it again.
+            import circle_agent.common.plots  # noqa: F401
 
     def after_batch(self, state: RunState) -> None:
         frames = state.progress.frames
         due = frames >= self.next or state.final
-        pending = self.pending
-        if pending is not None and (due or frames >= pending.due or self.checkpoints.due(state)):
+        if self.pending is not None and frames >= self.pending.due:
+            self.take_in(files=False)
+        if due or self.checkpoints.due(state):  # files written at this batch, after its own
             self.take_in()
         # A success just taken in ends the run at this batch (train.stop_when): no new one.
         if not due or (self.stop_on_success and state.succeeded):
             return
         self.next = next_multiple(frames, self.interval)
         if self.overlap is None or state.final:
-            self.evaluate()
+            evaluation, _, is_best = self.evaluate()
+            self.save(evaluation, is_best)
             self.log.evaluated(eval_metrics(state.last_eval, state.history))
         else:
             self._fork(state)
             self.log.evaluated({})
             self.log.hold()
 
-    def evaluate(self) -> tuple[Evaluation, float]:
-        """A greedy rollout, counted, with ``latest.pt``, ``best.pt`` and its picture;
-        the evaluation and the run's wall clock when it ended."""
+    def evaluate(self) -> tuple[Evaluation, float, bool]:
+        """A greedy rollout, counted; the evaluation, the run's wall clock when it ended
+        and whether it is the best so far."""
         state, q_network = self.state, self.q_network
         with state.times("evaluation_rollouts"):
             evaluation = self.evaluator(q_network, q_value_net(q_network))
         wall_time_s = state.elapsed_s()
         progress = state.progress
         is_best = state.count(evaluation, wall_time_s, progress.frames, progress.episodes)
-        title = f"{progress.frames} frames: {evaluation.metrics.label()}"
+        return evaluation, wall_time_s, is_best
+
+    def save(self, evaluation: Evaluation, is_best: bool) -> None:
+        """``latest.pt`` with the picture of ``evaluation``, both also as ``best.pt``'s."""
+        q_network, frames = self.q_network, self.state.progress.frames
+        title = f"{frames} frames: {evaluation.metrics.label()}"
 
         def draw(picture):
             self.task.evaluation_figure(evaluation, picture, q_network, title)
 
-        self.checkpoints.save_evaluated(state, is_best, draw)
-        return evaluation, wall_time_s
+        self.checkpoints.save_evaluated(self.state, is_best, draw)
 
     def _fork(self, state: RunState) -> None:
-        """:meth:`evaluate` in a forked child, which also writes the step checkpoint due
-        at this frame (as it would be, after this frame's log line, between batches)."""
+        """:meth:`evaluate` in a forked child, which sends the evaluation back and then
+        writes its files and the step checkpoint due at this frame (as it would be,
+        after this frame's log line, between batches)."""
         with_checkpoint = self.checkpoints.claim(state)
         progress = state.progress
 
-        def in_the_child() -> tuple[Evaluation, float]:
-            done = self.evaluate()
+        def then(done: tuple[Evaluation, float, bool]) -> None:
+            evaluation, _, is_best = done
+            self.save(evaluation, is_best)
             if with_checkpoint:
                 progress.last_logged_frames = max(progress.last_logged_frames, progress.frames)
                 self.checkpoints.save_step(self.state)
-            return done
 
         self.pending = ForkedEvaluation(
-            in_the_child, progress.frames, progress.episodes, progress.frames + self.overlap
+            self.evaluate, progress.frames, progress.episodes, progress.frames + self.overlap,
+            then,
         )
 
-    def take_in(self) -> None:
-        """Wait for the forked evaluation, if one is out, count it, and let the scalar log
-        write the lines it held since."""
+    def take_in(self, files: bool = True) -> None:
+        """Wait for the forked evaluation's result, if one is out, count it, and let the
+        scalar log write the lines it held since; with ``files``, also wait until the
+        child has written its checkpoints and picture (before the run writes its own)."""
         pending, self.pending = self.pending, None
-        if pending is None:
-            return
         state = self.state
-        with state.times("evaluation_wait"):
-            evaluation, wall_time_s = pending.result()
-        state.count(evaluation, wall_time_s, pending.frames, pending.episodes)
-        self.log.release(eval_metrics(evaluation, state.history))
+        if pending is not None:
+            with state.times("evaluation_wait"):
+                evaluation, wall_time_s, _ = pending.result()
+            state.count(evaluation, wall_time_s, pending.frames, pending.episodes)
+            self.log.release(eval_metrics(evaluation, state.history))
+            self.writing = pending
+        if files and self.writing is not None:
+            writing, self.writing = self.writing, None
+            with state.times("evaluation_wait"):
+                writing.finish()
 
     def at_end(self, state: RunState) -> None:
         """The final policy on each goal held out of training, and their picture together
@@ -130,6 +150,7 @@ class Evaluations(Hook):
         state.held_out = {name: evaluation.as_dict() for name, evaluation in evaluations.items()}
 
     def close(self) -> None:
-        if self.pending is not None:  # the run is failing: let the child finish
-            self.pending.wait()
+        for child in (self.pending, self.writing):
+            if child is not None:  # the run is failing: let the child finish
+                child.wait()
         self.evaluator.close()

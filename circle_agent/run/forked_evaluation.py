@@ -6,10 +6,12 @@ mostly waited for the collector's next batch. With ``eval.overlap_frames=N`` (2,
 default) the trainer forks at the evaluation point. The child is the run frozen at that
 frame and does what the trainer would have done there: the rollout, the evaluation's
 count in the history, ``latest.pt``, ``best.pt``, the picture and a periodic checkpoint
-due at that frame. It sends the evaluation back and exits. Training goes on in the
-parent, which takes the result in at its first batch ``N`` frames later (waiting for it
-if the child is not done) and logs it at the frame it was made at. So a run writes the
-numbers and checkpoints of evaluations between batches, and a run that stops at its
+due at that frame. It sends the evaluation back as soon as the rollout is counted, then
+writes those files and exits. Training goes on in the parent, which takes the result in
+at its first batch ``N`` frames later (waiting for it if the child is not done) and logs
+it at the frame it was made at; it waits for the child's files only where it writes
+files itself (a periodic checkpoint, the next evaluation, the run's end). So a run
+writes the numbers and checkpoints of evaluations between batches, and a run that stops at its
 first success (``train.stop_when``) stops ``N`` frames after it, or at the next
 evaluation point if that comes sooner. (A run killed with SIGKILL while a result is out
 loses the log lines held for it; a resume goes on from the checkpoints, which the child
@@ -30,7 +32,7 @@ import sys
 import traceback
 import warnings
 from collections.abc import Callable
-from typing import Any
+from typing import Any, BinaryIO
 
 from omegaconf import DictConfig
 
@@ -45,14 +47,24 @@ def overlap_frames(cfg: DictConfig) -> int | None:
 
 
 class ForkedEvaluation:
-    """``evaluate()`` run in a forked child; :meth:`result` waits for its return value.
+    """``evaluate()`` run in a forked child, then ``then(value)`` there on its return value.
 
-    ``frames`` and ``episodes`` are the run's counters at the fork, ``due`` the frames
-    at which the trainer takes the result in. An exception in the child is raised
-    again by :meth:`result` (as a ``RuntimeError`` naming it, if it does not pickle).
+    :meth:`result` waits for the return value, which the child sends as soon as
+    ``evaluate`` returns; :meth:`finish` waits for ``then`` (the evaluation's files) and
+    the child's exit. ``frames`` and ``episodes`` are the run's counters at the fork,
+    ``due`` the frames at which the trainer takes the result in. An exception in the
+    child is raised again by :meth:`result` (in ``evaluate``) or :meth:`finish` (in
+    ``then``), as a ``RuntimeError`` naming it if it does not pickle.
     """
 
-    def __init__(self, evaluate: Callable[[], Any], frames: int, episodes: int, due: int) -> None:
+    def __init__(
+        self,
+        evaluate: Callable[[], Any],
+        frames: int,
+        episodes: int,
+        due: int,
+        then: Callable[[Any], None] | None = None,
+    ) -> None:
         self.frames, self.episodes, self.due = frames, episodes, due
         read, write = os.pipe()
         with warnings.catch_warnings():
@@ -62,61 +74,85 @@ class ForkedEvaluation:
             pid = os.fork()
         if pid == 0:  # the child: the run as it is at ``frames``
             os.close(read)
-            _run_child(evaluate, write)
+            _run_child(evaluate, then or (lambda value: None), write)
         os.close(write)
-        self._pid, self._read = pid, read
-        self._done = False
+        self._pid, self._pipe = pid, os.fdopen(read, "rb")
+        self._result_read = self._exited = False
 
-    def result(self) -> Any:
-        """The child's return value, once it has exited."""
-        if self._done:
-            raise RuntimeError("the result of this evaluation was taken already")
-        self._done = True
-        with os.fdopen(self._read, "rb") as pipe:
-            data = pipe.read()
-        _, status = os.waitpid(self._pid, 0)
-        if not data:
+    def _message(self, what: str) -> Any:
+        """The child's next message, ``(failed, value)``; its failure raised."""
+        try:
+            failed, value = pickle.load(self._pipe)
+        except EOFError:
+            status = self._reap()
             raise RuntimeError(
                 f"the evaluation at {self.frames} frames (process {self._pid}) ended "
-                f"without a result (wait status {status})"
-            )
-        failed, value = pickle.loads(data)
+                f"without {what} (wait status {status})"
+            ) from None
         if failed:
+            self._reap()
             raise value
         return value
 
+    def _reap(self) -> int:
+        self._exited = True
+        self._pipe.close()
+        return os.waitpid(self._pid, 0)[1]
+
+    def result(self) -> Any:
+        """The return value of ``evaluate``, once the child has sent it."""
+        if self._result_read:
+            raise RuntimeError("the result of this evaluation was taken already")
+        self._result_read = True
+        return self._message("a result")
+
+    def finish(self) -> None:
+        """Wait until the child has done ``then`` and exited (after :meth:`result`)."""
+        if not self._exited:
+            self._message("writing its files")
+            self._reap()
+
     def wait(self) -> None:
-        """Let the child finish and reap it, its result unread (the run is failing)."""
-        if not self._done:
-            self._done = True
-            os.close(self._read)
-            os.waitpid(self._pid, 0)
+        """Let the child finish and reap it, what it sends unread (the run is failing)."""
+        if not self._exited:
+            self._reap()
 
 
-def _run_child(evaluate: Callable[[], Any], write: int) -> None:
-    """Evaluate, send ``(failed, value)`` down the pipe, exit without the parent's
-    exit handlers (its logger, its collector, buffered output belong to the parent)."""
-    code = 0
+def _run_child(evaluate: Callable[[], Any], then: Callable[[Any], None], write: int) -> None:
+    """Evaluate and send ``(failed, value)`` down the pipe, then do ``then(value)`` and
+    send ``(failed, None)``; exit without the parent's exit handlers (its logger, its
+    collector, buffered output belong to the parent)."""
+    failed = True
     try:
-        _leave_the_parents_io()
-        # A Ctrl-C reaches the whole process group: the parent stops after its
-        # batch and waits for this evaluation, which finishes its files first.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        payload: tuple[bool, Any] = (False, evaluate())
+        with os.fdopen(write, "wb") as pipe:
+            _leave_the_parents_io()
+            # A Ctrl-C reaches the whole process group: the parent stops after its
+            # batch and waits for this evaluation, which finishes its files first.
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            failed, value = _send(pipe, evaluate)
+            if not failed:
+                failed, _ = _send(pipe, lambda: then(value))
+    finally:
+        os._exit(1 if failed else 0)
+
+
+def _send(pipe: BinaryIO, step: Callable[[], Any]) -> tuple[bool, Any]:
+    """Run ``step`` and send ``(False, its value)`` down ``pipe``, or ``(True, its
+    exception)``; returns what it sent."""
+    try:
+        payload: tuple[bool, Any] = (False, step())
     except BaseException as error:
         error.add_note(f"in the forked evaluation:\n{traceback.format_exc()}")
-        payload, code = (True, error), 1
+        payload = (True, error)
     try:
         data = pickle.dumps(payload)
     except Exception:
-        data = pickle.dumps((True, RuntimeError(f"the evaluation failed: {payload[1]!r}")))
-        code = 1
-    try:
-        with os.fdopen(write, "wb") as pipe:
-            pipe.write(data)
-    finally:
-        os._exit(code)
+        payload = (True, RuntimeError(f"the evaluation failed: {payload[1]!r}"))
+        data = pickle.dumps(payload)
+    pipe.write(data)
+    pipe.flush()
+    return payload
 
 
 def _leave_the_parents_io() -> None:

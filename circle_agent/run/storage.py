@@ -20,9 +20,12 @@ class StorageError(OSError):
     """A file of the run could not be written; ``str()`` is one line naming it."""
 
     def __init__(self, target: Path, error: OSError):
-        reason = error.strerror or str(error) or type(error).__name__
-        super().__init__(error.errno, f"cannot write {target}: {reason}")
+        self.reason = error.strerror or str(error) or type(error).__name__
+        super().__init__(error.errno, f"cannot write {target}: {self.reason}")
         self.target = Path(target)
+
+    def __reduce__(self):  # pickled: a forked evaluation sends it to the trainer
+        return type(self), (self.target, OSError(self.errno, self.reason)), self.__dict__
 
     def __str__(self) -> str:
         return self.strerror

@@ -4,12 +4,16 @@ the files and numbers of evaluations between batches."""
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
 import pytest
 import torch
 
+from circle_agent.run.checkpoint import CheckpointHook
 from circle_agent.run.checkpoint_reader import load_policy, read_progress
+from circle_agent.run.forked_evaluation import ForkedEvaluation
+from circle_agent.run.storage import StorageError
 from circle_agent.run.trainer import train
 from circle_agent.tasks.turtlebot.task import MujocoEvaluator
 from tests.conftest import TINY_RUN, compose_config
@@ -108,3 +112,44 @@ def test_a_failing_forked_evaluation_fails_the_run(tmp_path, monkeypatch):
         run(tmp_path, "forked", OVERLAP)
     assert any("in the forked evaluation" in note for note in caught.value.__notes__)
     assert not (tmp_path / "forked" / "checkpoints" / "latest.pt").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="forked evaluations need os.fork")
+def test_the_result_comes_back_before_the_child_writes_its_files():
+    """The child sends ``evaluate``'s value and only then runs ``then``: here ``then``
+    waits for the parent, which could not read the result if it came at the exit."""
+    gate_read, gate_write = os.pipe()
+
+    def then(value):
+        os.read(gate_read, 1)  # blocks until the parent has the result
+
+    child = ForkedEvaluation(lambda: {"error": 0.5}, 1024, 2, 2048, then)
+    os.close(gate_read)
+    assert child.result() == {"error": 0.5}
+    os.write(gate_write, b"x")
+    child.finish()
+    os.close(gate_write)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="forked evaluations need os.fork")
+def test_a_failure_while_the_child_writes_its_files_is_raised_by_finish():
+    def then(value):
+        raise OSError("the disk is full")
+
+    child = ForkedEvaluation(lambda: 3, 1024, 2, 2048, then)
+    assert child.result() == 3
+    with pytest.raises(OSError, match="the disk is full") as caught:
+        child.finish()
+    assert any("in the forked evaluation" in note for note in caught.value.__notes__)
+
+
+def test_a_forked_evaluation_that_cannot_write_its_checkpoint_fails_the_run(
+    tmp_path, monkeypatch
+):
+    def broken(self, state, is_best, draw):
+        raise StorageError(Path("latest.pt"), OSError(28, "No space left on device"))
+
+    monkeypatch.setattr(CheckpointHook, "save_evaluated", broken)
+    with pytest.raises(StorageError, match="cannot write latest.pt: No space left") as caught:
+        run(tmp_path, "forked", OVERLAP)
+    assert any("in the forked evaluation" in note for note in caught.value.__notes__)
