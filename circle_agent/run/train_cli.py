@@ -90,10 +90,8 @@ def hydra_main(cfg: DictConfig) -> float | None:
     from circle_agent.run.lock import RunDirLocked
     from circle_agent.run.resume import ResumeError, prepare_resume
     from circle_agent.run.storage import StorageError
-    from circle_agent.run.trainer import train
-    from circle_agent.run.workarounds import pandas_probe_skipped
+    from circle_agent.run.workarounds import pandas_probe_skipped, ray_left_out
 
-    quiet_library_loggers()  # torchrl sets its own level when it is imported
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     resuming = bool(cfg.resume)
@@ -112,8 +110,13 @@ def hydra_main(cfg: DictConfig) -> float | None:
         print(resume.finished())
         return None
     run_name = hydra_cfg.job.override_dirname or "default"
+    # One run without Ray's collector: the only job of this process, and it needs no Ray.
+    rayless = hydra_cfg.mode == RunMode.RUN and cfg.collector.kind != "ray"
     try:
-        with pandas_probe_skipped():
+        with pandas_probe_skipped(), ray_left_out(rayless):
+            from circle_agent.run.trainer import train
+
+            quiet_library_loggers()  # torchrl sets its own level when it is imported
             summary = train(cfg, run_dir, run_name, resume=resuming)
     except (RunDirLocked, CheckpointLoadError) as error:
         _discard_resume_files(hydra_cfg)

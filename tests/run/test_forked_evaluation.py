@@ -150,6 +150,6 @@ def test_a_forked_evaluation_that_cannot_write_its_checkpoint_fails_the_run(
         raise StorageError(Path("latest.pt"), OSError(28, "No space left on device"))
 
     monkeypatch.setattr(CheckpointHook, "save_evaluated", broken)
-    with pytest.raises(StorageError, match="cannot write latest.pt: No space left") as caught:
+    with pytest.raises(StorageError, match=r"cannot write latest\.pt: No space left") as caught:
         run(tmp_path, "forked", OVERLAP)
     assert any("in the forked evaluation" in note for note in caught.value.__notes__)

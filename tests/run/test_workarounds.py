@@ -11,8 +11,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from circle_agent.run.workarounds import pandas_probe_skipped
-from tests.conftest import REPO_ROOT
+from circle_agent.run.workarounds import pandas_probe_skipped, ray_left_out
+from tests.conftest import REPO_ROOT, TINY_RUN, run_module
 
 
 def test_tensordict_outputs_do_not_search_sys_path_for_pandas_while_training(monkeypatch):
@@ -95,3 +95,43 @@ def test_an_offline_wandb_run_starts_without_wandb_launch(tmp_path):
         "assert not launch, launch\n"
     )
     assert list((tmp_path / "wandb").glob("offline-run-*"))
+
+
+def test_ray_is_left_out_only_when_asked_and_comes_back_after(monkeypatch):
+    monkeypatch.delitem(sys.modules, "ray", raising=False)
+    with ray_left_out(False) as marked:
+        assert not marked and "ray" not in sys.modules
+    with ray_left_out(True) as marked:
+        assert marked
+        assert importlib.util.find_spec("ray") is None  # what torchrl asks at import
+        with pytest.raises(ImportError):
+            import ray  # noqa: F401
+    assert "ray" not in sys.modules  # the marker is gone again
+
+
+def test_ray_imported_before_is_left_alone(monkeypatch):
+    stand_in = type(sys)("ray")
+    monkeypatch.setitem(sys.modules, "ray", stand_in)
+    with ray_left_out(True) as marked:
+        assert not marked
+        assert sys.modules["ray"] is stand_in
+
+
+def imported(result) -> set[str]:
+    """The modules a ``PYTHONPROFILEIMPORTTIME=1`` process imported (from its stderr)."""
+    lines = (line.split("|")[-1].strip() for line in result.stderr.splitlines())
+    return {name for name in lines if name and " " not in name}
+
+
+def test_a_single_run_without_the_ray_collector_leaves_ray_out(tmp_path):
+    """torchrl imports Ray wherever it is installed; a train process whose one run
+    collects without it leaves it out (``tests/run/test_ray.py`` trains with Ray's
+    collector through the same command)."""
+    args = [*TINY_RUN, "logger=none", f"hydra.run.dir={tmp_path / 'run'}"]
+    result = run_module("circle_agent.train", args, REPO_ROOT, env={"PYTHONPROFILEIMPORTTIME": "1"})
+    assert result.returncode == 0, result.stderr[-2000:]
+    modules = imported(result)
+    assert {"torchrl", "torchrl.collectors", "torchrl.data"} <= modules
+    # torchrl's tries of ``import ray`` are listed too; Ray's own modules load only if one
+    # of them succeeds (``ray._raylet`` among the first).
+    assert not [name for name in modules if name.startswith("ray.")]

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -106,3 +110,21 @@ def test_batched_make_env_gives_each_robot_the_single_robot_numbers(reward):
             torch.testing.assert_close(
                 batched_steps[key][:, robot], single_steps[key], rtol=0, atol=0
             )
+
+
+def test_the_batched_env_is_built_without_the_dm_control_suite():
+    """In a fresh interpreter: the default training env (32 robots) builds and steps
+    without ``dm_control.suite``, whose package init imports every suite domain."""
+    code = """
+import sys
+from tests.conftest import compose_config
+from circle_agent.tasks.registry import make_task
+env = make_task(compose_config([])).make_env()
+env.rollout(3)
+print(sorted(m for m in ("dm_control.suite", "scipy") if m in sys.modules))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120,
+        cwd=Path(__file__).parents[2],
+    )
+    assert out.stdout.strip().splitlines()[-1] == "[]"

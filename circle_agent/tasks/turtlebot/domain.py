@@ -8,9 +8,9 @@ kinematic shortcut, moves the robot. Episodes start at the origin and end
 truncates them (discount 1).
 
 Written in the shape of ``dm_control/suite/point_mass.py``: a ``Physics``
-subclass with named read-outs (``model.py``), a ``base.Task`` subclass, and
-``load()``. :class:`MultiRobotCircleTask` drives ``num_robots`` copies of the
-robot with one action per robot; the single-robot :class:`CircleTask` is the
+subclass with named read-outs (``model.py``), a task, and ``load()``.
+:class:`MultiRobotCircleTask` drives ``num_robots`` copies of the robot with one action
+per robot; the single-robot :class:`CircleTask` is the
 reference, which ``make_env`` adapts to TorchRL with transforms
 (``task.py``), and ``robots.py`` steps the multi-robot task for the batched
 env, the greedy rollout and the Gymnasium face.
@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 from dm_control.rl import control
-from dm_control.suite import base
 from dm_env import specs
 
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY, CircleGoals
@@ -124,8 +123,15 @@ def load(
     return control.Environment(physics, task, time_limit=time_limit, n_sub_steps=n_sub_steps)
 
 
-class MultiRobotCircleTask(base.Task):
+class MultiRobotCircleTask(control.Task):
     """Drive ``num_robots`` robots at constant speed; the action is one omega per robot.
+
+    A ``control.Task`` with the ``random`` state that the suite's ``base.Task`` adds
+    (seeded from ``random``: a seed or a ``RandomState``), and none of that class's reward
+    colouring, which this model has no materials for. It does not subclass ``base.Task``:
+    importing it runs ``dm_control.suite``'s package init, which imports all of the
+    suite's domains (SciPy with one of them), half a second of every run's start-up
+    (BENCHMARKS.md).
 
     Observations, rewards and the "outside the workspace" test have one row
     per robot. :meth:`reset_robots` restarts any subset at the origin, which is
@@ -160,7 +166,14 @@ class MultiRobotCircleTask(base.Task):
         self.goals = np.tile(self.goal_source.goal, (self.num_robots, 1))
         self.speed_scale: np.ndarray | None = None
         """Each robot's factor on ``linear_speed`` (``env.randomize.speed_error``); ``None``: 1."""
-        super().__init__(random=random)
+        if not isinstance(random, np.random.RandomState):
+            random = np.random.RandomState(random)
+        self._random = random
+
+    @property
+    def random(self) -> np.random.RandomState:
+        """The task's random state: the start states and the goals it draws."""
+        return self._random
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         """One continuous action per robot: omega in ``omega_range`` (rad/s)."""
@@ -189,7 +202,6 @@ class MultiRobotCircleTask(base.Task):
 
     def initialize_episode(self, physics: Physics) -> None:
         self.reset_robots(physics, np.arange(self.num_robots))
-        super().initialize_episode(physics)
 
     def before_step(self, action, physics: Physics) -> None:
         low, high = self.omega_range
