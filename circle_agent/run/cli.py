@@ -17,6 +17,7 @@ import sys
 from collections.abc import Callable
 
 from circle_agent.run import help as _help  # the resolver of the --help templates
+from circle_agent.run.schema_keys import no_such_key
 
 _held: dict[str, object] = {}
 _NOISE = ("Set the environment variable HYDRA_FULL_ERROR", "To append to your config use")
@@ -76,42 +77,6 @@ def override_error(error: BaseException) -> str:
     text = "\n".join([str(error), *([str(cause)] if isinstance(
         cause, OmegaConfBaseException) else [])])
     return explain(condense(text))
-
-
-def schema_keys(schema: str) -> list[str]:
-    """The keys of the structured config named ``schema`` among those the app registered
-    with Hydra's ``ConfigStore`` (every group option's schema and the root's)."""
-    from hydra.core.config_store import ConfigStore
-    from omegaconf import DictConfig, OmegaConf
-
-    keys: set[str] = set()
-    pending: list = [ConfigStore.instance().repo]
-    while pending:
-        item = pending.pop()
-        if isinstance(item, dict):
-            pending.extend(item.values())
-        elif isinstance(item, DictConfig):  # a schema, or a dataclass field of one
-            kind = OmegaConf.get_type(item)
-            if kind is not None and kind.__name__ == schema:
-                keys.update(str(key) for key in item)
-            pending.extend(
-                item._get_node(key) for key in item if OmegaConf.is_dict(item._get_node(key))
-            )
-        elif (node := getattr(item, "node", None)) is not None:
-            pending.append(node)
-    return sorted(keys)
-
-
-def no_such_key(key: str, schema: str) -> str:
-    """``key`` (dotted, e.g. ``optim.lrr``) is not a field of the structured config named
-    ``schema``: the key, its near miss and the keys there are."""
-    parent, _, leaf = key.rpartition(".")
-    known = schema_keys(schema)
-    where = f" in {parent}" if parent else ""
-    text = f"{key}: no such key{where}"
-    if close := difflib.get_close_matches(leaf, known, n=1):
-        text += f" (did you mean {parent + '.' if parent else ''}{close[0]}?)"
-    return f"{text}; the keys{where}: {', '.join(known)}" if known else text
 
 
 def explain(message: str) -> str:

@@ -29,8 +29,8 @@ from circle_agent.dqn.network import NETWORKS, NetworkConfig
 from circle_agent.dqn.replay_buffer import REPLAY_BUFFERS, ReplayBufferConfig
 from circle_agent.reporting.run_figures import FiguresConfig, check_figures
 from circle_agent.run.checkpoint import CHECKPOINTS, CheckpointConfig
-from circle_agent.run.cli import no_such_key
 from circle_agent.run.loggers import LOGGERS, LoggerConfig
+from circle_agent.run.schema_keys import no_such_key
 from circle_agent.tasks.base import EnvConfig
 from circle_agent.tasks.evaluation import EVAL, EvalConfig
 from circle_agent.tasks.registry import (

@@ -41,7 +41,7 @@ from circle_agent.dqn.network import q_value_actor, q_value_net
 from circle_agent.run.checkpoint import CheckpointLoadError, resolve_checkpoint
 from circle_agent.run.checkpoint_reader import load_policy, read_config
 from circle_agent.run.cli import override_error
-from circle_agent.run.config import CONF_DIR, ConfigError, validate
+from circle_agent.run.config import CONF_DIR, GROUPS, ConfigError, validate
 from circle_agent.run.help import command_parser
 from circle_agent.tasks.registry import make_task
 
@@ -91,7 +91,7 @@ def _refuse_what_a_run_fixed(overrides: list[str]) -> None:
     """Refuse, in one line, an override a trained run's config cannot take: the choice of a
     config group's option (``loss=dqn``: the run chose it when it was composed) and Hydra's
     adding and deleting forms (``+key=``, ``~key``)."""
-    groups = {path.name for path in CONF_DIR.iterdir() if path.is_dir()} - {"hydra", "study"}
+    groups = {group.name for group in GROUPS}
     for arg in overrides:
         key, _, value = arg.partition("=")
         if key.startswith(("+", "~")):
