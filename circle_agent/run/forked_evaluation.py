@@ -113,8 +113,10 @@ class ForkedEvaluation:
             self._reap()
 
     def wait(self) -> None:
-        """Let the child finish and reap it, what it sends unread (the run is failing)."""
+        """Let the child finish its files and reap it, what it sends read to its exit and
+        dropped (the run is failing): a child left on a full pipe would die unwritten."""
         if not self._exited:
+            self._pipe.read()
             self._reap()
 
 

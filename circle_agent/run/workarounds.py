@@ -47,14 +47,14 @@ def ray_left_out(leave_out: bool) -> Iterator[bool]:
     """With ``leave_out``, mark Ray as not importable for the block; yields whether it did.
 
     torchrl 0.14.1's ``torchrl.data`` imports ``ray`` wherever it is installed (its Ray
-    replay buffer's module), which this project's dependencies always install: a quarter
-    of a second of a run's start-up here and about 40 MB of the trainer's memory, which
-    each forked evaluation inherits (BENCHMARKS.md). The train CLI imports the training
-    loop, and with it torchrl, inside this block for a single run whose collector is not
-    ``collector=ray``. torchrl's modules imported meanwhile take Ray as missing for the
-    rest of the process, so the block is never used where a later job of the process
-    could want Ray (a multirun's jobs). The marker is taken away afterwards; where Ray is
-    imported already nothing changes.
+    replay buffer's module), which this project's dependencies always install: start-up
+    time, and memory of the trainer that each forked evaluation inherits (BENCHMARKS.md,
+    issue 37). The train CLI imports the training loop, and with it torchrl, and runs it
+    inside this block for a single run whose collector is not ``collector=ray``. torchrl's
+    modules imported meanwhile take Ray as missing for the rest of the process, so the
+    block is never used where a later job of the process could want Ray (a multirun's
+    jobs). The marker is taken away afterwards; where Ray is imported already nothing
+    changes.
     """
     if not leave_out or "ray" in sys.modules:
         yield False

@@ -153,3 +153,17 @@ def test_a_forked_evaluation_that_cannot_write_its_checkpoint_fails_the_run(
     with pytest.raises(StorageError, match=r"cannot write latest\.pt: No space left") as caught:
         run(tmp_path, "forked", OVERLAP)
     assert any("in the forked evaluation" in note for note in caught.value.__notes__)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="forked evaluations need os.fork")
+def test_a_child_whose_result_is_never_read_still_writes_its_files(tmp_path):
+    """A failing run leaves the result unread (``wait``); a result larger than the pipe
+    must not keep the child from its files."""
+    written = tmp_path / "latest.pt"
+
+    def then(value):
+        written.write_text("saved")
+
+    child = ForkedEvaluation(lambda: b"x" * (1 << 20), 1024, 2, 2048, then)
+    child.wait()
+    assert written.read_text() == "saved"

@@ -10,10 +10,9 @@ truncates them (discount 1).
 Written in the shape of ``dm_control/suite/point_mass.py``: a ``Physics``
 subclass with named read-outs (``model.py``), a task, and ``load()``.
 :class:`MultiRobotCircleTask` drives ``num_robots`` copies of the robot with one action
-per robot; the single-robot :class:`CircleTask` is the
-reference, which ``make_env`` adapts to TorchRL with transforms
-(``task.py``), and ``robots.py`` steps the multi-robot task for the batched
-env, the greedy rollout and the Gymnasium face.
+per robot; the single-robot :class:`CircleTask` is the reference, which ``make_env`` adapts
+to TorchRL with transforms (``task.py``), and ``robots.py`` steps the multi-robot task for
+the batched env, the greedy rollout and the Gymnasium face.
 """
 
 from __future__ import annotations
@@ -130,8 +129,8 @@ class MultiRobotCircleTask(control.Task):
     (seeded from ``random``: a seed or a ``RandomState``), and none of that class's reward
     colouring, which this model has no materials for. It does not subclass ``base.Task``:
     importing it runs ``dm_control.suite``'s package init, which imports all of the
-    suite's domains (SciPy with one of them), half a second of every run's start-up
-    (BENCHMARKS.md).
+    suite's domains (SciPy with one of them), a cost of every run's start-up
+    (BENCHMARKS.md, issue 37).
 
     Observations, rewards and the "outside the workspace" test have one row
     per robot. :meth:`reset_robots` restarts any subset at the origin, which is
