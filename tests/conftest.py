@@ -129,6 +129,25 @@ def make_cfg() -> Callable[..., DictConfig]:
     return compose_config
 
 
+def command_env(extra: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of a command a test starts, as a user's shell would give it.
+
+    wandb keeps the address of this process's wandb service in ``WANDB_SERVICE`` after
+    an in-process run of a test, and a command that inherits it logs through that
+    service: a run killed with SIGKILL then stays open there, and its resume is refused
+    ("run ID ... is in use"). A command started here gets a service of its own.
+    """
+    env = {
+        **os.environ,
+        "RL_WARNINGS": "False",
+        "WANDB_MODE": "offline",
+        "WANDB_SILENT": "true",
+        **(extra or {}),
+    }
+    env.pop("WANDB_SERVICE", None)
+    return env
+
+
 def run_module(
     module: str,
     args: list[str],
@@ -137,17 +156,10 @@ def run_module(
     env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess:
     """Run ``python -m module args`` as a user would, from ``cwd`` (``env`` adds variables)."""
-    env = {
-        **os.environ,
-        "RL_WARNINGS": "False",
-        "WANDB_MODE": "offline",
-        "WANDB_SILENT": "true",
-        **(env or {}),
-    }
     return subprocess.run(
         [sys.executable, "-m", module, *args],
         cwd=cwd,
-        env=env,
+        env=command_env(env),
         capture_output=True,
         text=True,
         timeout=timeout,

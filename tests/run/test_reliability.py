@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,7 +16,7 @@ from torchrl.checkpoint import Checkpoint
 from circle_agent.run.checkpoint import RunCheckpoints
 from circle_agent.run.lock import LOCK_FILE
 from circle_agent.run.trainer import NonFiniteError, Trainer, train
-from tests.conftest import REPO_ROOT, compose_config, q_network_for, run_module
+from tests.conftest import REPO_ROOT, command_env, compose_config, q_network_for, run_module
 
 BUDGET = 12_288
 RUN = [
@@ -33,11 +32,10 @@ RUN = [
 
 
 def start_training(run_dir: Path) -> subprocess.Popen:
-    env = dict(os.environ, RL_WARNINGS="False", WANDB_MODE="offline", WANDB_SILENT="true")
     return subprocess.Popen(
         [sys.executable, "-m", "circle_agent.train", *RUN, f"hydra.run.dir={run_dir}"],
         cwd=REPO_ROOT,
-        env=env,
+        env=command_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
