@@ -31,15 +31,8 @@ def pandas_probe_skipped() -> Iterator[bool]:
     ``spawn`` do not, and pay the search. Where pandas is already imported
     nothing changes.
     """
-    if "pandas" in sys.modules:
-        yield False
-        return
-    sys.modules["pandas"] = None
-    try:
-        yield True
-    finally:
-        if sys.modules.get("pandas", 0) is None:
-            del sys.modules["pandas"]
+    with _unimportable("pandas") as marked:
+        yield marked
 
 
 @contextlib.contextmanager
@@ -56,15 +49,27 @@ def ray_left_out(leave_out: bool) -> Iterator[bool]:
     jobs). The marker is taken away afterwards; where Ray is imported already nothing
     changes.
     """
-    if not leave_out or "ray" in sys.modules:
+    if not leave_out:
         yield False
         return
-    sys.modules["ray"] = None
+    with _unimportable("ray") as marked:
+        yield marked
+
+
+@contextlib.contextmanager
+def _unimportable(module: str) -> Iterator[bool]:
+    """``module`` marked as not importable for the block (a ``None`` entry in
+    ``sys.modules``, Python's own marker), unless it is imported already; yields whether
+    it was marked, and takes the marker away afterwards."""
+    if module in sys.modules:
+        yield False
+        return
+    sys.modules[module] = None
     try:
         yield True
     finally:
-        if sys.modules.get("ray", 0) is None:
-            del sys.modules["ray"]
+        if sys.modules.get(module, 0) is None:
+            del sys.modules[module]
 
 
 def wandb_launch_inputs_read_only_when_staged() -> None:
