@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from torchrl.modules import MLP
 
 from circle_agent.dqn.network import q_value_net
-from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout
+from circle_agent.tasks.turtlebot.greedy_rollout import GreedyRollout, layer_calls
 from circle_agent.tasks.turtlebot.observation import OBSERVATION_MODES
 from tests.conftest import compose_config, constant_q_network_for, q_network_for, task_for
 
@@ -83,3 +84,35 @@ def test_direct_rollout_reports_leaving_the_arena():
     # From the origin facing +x, turning left at v / omega = 3 m: centre (0, 3).
     radii = np.linalg.norm(turning.positions - np.array([0.0, 3.0]), axis=1)
     assert radii[100:].mean() == pytest.approx(3.0, abs=0.05)
+
+
+@pytest.mark.parametrize("activation", [torch.nn.ReLU, torch.nn.Tanh, torch.nn.ELU])
+@pytest.mark.parametrize("layer_norm", [False, True])
+def test_layer_calls_give_the_networks_numbers_exactly(activation, layer_norm):
+    torch.manual_seed(0)
+    norm = {"norm_class": torch.nn.LayerNorm, "norm_kwargs": {"normalized_shape": 100}}
+    network = MLP(in_features=4, out_features=21, num_cells=[100, 100],
+                  activation_class=activation, **(norm if layer_norm else {}))
+    if layer_norm:  # LayerNorm's own parameters away from their identity start
+        with torch.no_grad():
+            for layer in network:
+                if isinstance(layer, torch.nn.LayerNorm):
+                    layer.weight.uniform_(0.5, 1.5)
+                    layer.bias.uniform_(-0.5, 0.5)
+    calls = layer_calls(network)
+    assert calls is not network
+    for x in (torch.randn(4), torch.randn(7, 4)):
+        assert torch.equal(calls(x), network(x))
+    with torch.no_grad():  # the calls read the parameters as they are at each call
+        network[0].weight.mul_(2.0)
+    assert torch.equal(calls(x), network(x))
+
+
+def test_layer_calls_leave_other_modules_and_hooked_ones_alone():
+    dropout = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.Dropout(0.5))
+    assert layer_calls(dropout) is dropout
+    hooked = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.ReLU())
+    hooked[1].register_forward_hook(lambda module, args, out: out * 0)
+    assert layer_calls(hooked) is hooked
+    function = torch.nn.functional.relu
+    assert layer_calls(function) is function

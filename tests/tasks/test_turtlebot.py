@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from circle_agent.tasks.turtlebot import domain as turtlebot
 from circle_agent.tasks.turtlebot.metrics import fit_circle
+from circle_agent.tasks.turtlebot.model import make_physics
 
 
 def drive(env, omega: float, steps: int) -> np.ndarray:
@@ -150,3 +152,22 @@ def test_target_circle_and_workspace_are_drawn_and_visual_only():
         assert np.hypot(*model.geom_pos[index, :2]) == pytest.approx(2.0)
     for index in ring + border:
         assert model.geom_contype[index] == 0 and model.geom_conaffinity[index] == 0
+
+
+@pytest.mark.parametrize("num_robots", [1, 32])
+def test_target_ring_segments_lie_along_the_circle_and_close_it(num_robots):
+    model = make_physics(radius=2.5, num_robots=num_robots).model
+    names = [model.id2name(i, "geom") for i in range(model.ngeom)]
+    ring = [i for i, name in enumerate(names) if name.startswith("target_ring")]
+    robots = {name.rsplit("_", 1)[-1] for name in names if name and name.startswith("chassis")}
+    assert len(robots) == num_robots
+    # Each capsule's axis (its local z) is the circle's tangent at its centre.
+    for index in ring:
+        x, y = model.geom_pos[index, :2]
+        tangent = np.array([-y, x]) / np.hypot(x, y)
+        z_axis = np.empty(3)
+        mujoco.mju_rotVecQuat(z_axis, np.array([0.0, 0.0, 1.0]), model.geom_quat[index])
+        assert abs(float(np.dot(z_axis[:2], tangent))) == pytest.approx(1.0, abs=1e-9)
+    # The half-lengths add up to the circumference.
+    assert len(ring) == 96
+    assert 2 * model.geom_size[ring, 1].sum() == pytest.approx(2 * math.pi * 2.5)

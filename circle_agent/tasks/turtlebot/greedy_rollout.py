@@ -7,8 +7,10 @@ the evaluations took a large share of a run's wall clock (BENCHMARKS.md).
 :class:`GreedyRollout` drives one robot through the same step path as the
 batched env (:class:`~.robots.Robots`), builds the observation with the same
 :class:`~.observation.PolicyObservation` and calls the policy's action-value
-function on a plain tensor. ``tests/tasks/test_greedy_rollout.py`` checks
-that it drives exactly the trajectory of the TorchRL rollout.
+function on a plain tensor, a network of ``Linear``, ``LayerNorm`` and
+activation layers as the functional calls of its layers (:func:`layer_calls`).
+``tests/tasks/test_greedy_rollout.py`` checks that it drives exactly the
+trajectory of the TorchRL rollout.
 """
 
 from __future__ import annotations
@@ -18,11 +20,61 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch import nn
+from torch.nn import functional as F
+from torchrl.modules import MLP
 
 from circle_agent.tasks.turtlebot.goals import GOAL_KEY
 from circle_agent.tasks.turtlebot.observation import FrameHistory, PolicyObservation
 from circle_agent.tasks.turtlebot.perturbations import Perturbation, PerturbedSteps
 from circle_agent.tasks.turtlebot.robots import Robots
+
+
+def _layer_call(layer: nn.Module) -> Callable[[torch.Tensor], torch.Tensor] | None:
+    """The functional op that ``layer.forward`` calls, bound to its parameters (``None``:
+    not one of these layers, or one with a hook)."""
+    if layer._forward_hooks or layer._forward_pre_hooks:
+        return None
+    kind = type(layer)
+    if kind is nn.Linear:
+        return lambda x: F.linear(x, layer.weight, layer.bias)
+    if kind is nn.LayerNorm:
+        return lambda x: F.layer_norm(x, layer.normalized_shape, layer.weight, layer.bias,
+                                      layer.eps)
+    if kind is nn.ReLU and not layer.inplace:
+        return F.relu
+    if kind is nn.Tanh:
+        return torch.tanh
+    if kind is nn.ELU and not layer.inplace:
+        return lambda x: F.elu(x, layer.alpha)
+    return None
+
+
+def layer_calls(
+    action_values: Callable[[torch.Tensor], torch.Tensor],
+) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``action_values``, an ``nn.Sequential`` (torchrl's ``MLP`` among them) of
+    ``Linear``, ``LayerNorm``, ``ReLU``, ``Tanh`` and ``ELU`` layers, as the chain of the
+    functional ops their ``forward`` methods call, on the same parameters: the same
+    numbers without ``nn.Module``'s call machinery, a tenth of a greedy rollout's time
+    per step on one observation (BENCHMARKS.md). Anything else, or a module with hooks,
+    is returned as it is."""
+    if type(action_values) not in (nn.Sequential, MLP):
+        return action_values
+    if action_values._forward_hooks or action_values._forward_pre_hooks:
+        return action_values
+    if getattr(action_values, "_reshape_out", False):  # an MLP with shaped outputs
+        return action_values
+    calls = [_layer_call(layer) for layer in action_values]
+    if not calls or any(call is None for call in calls):
+        return action_values
+
+    def forward(x: torch.Tensor) -> torch.Tensor:
+        for call in calls:
+            x = call(x)
+        return x
+
+    return forward
 
 
 @dataclass(frozen=True)
@@ -84,6 +136,7 @@ class GreedyRollout:
         """Drive ``steps`` greedy steps (fewer if the robot leaves the workspace);
         ``action_values`` maps an observation to one value per action."""
         robots = self._robots
+        action_values = layer_calls(action_values)
         robots.reset()
         positions = np.empty((steps + 1, 2))
         headings = np.empty((steps + 1, 2))

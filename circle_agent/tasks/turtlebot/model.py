@@ -1,7 +1,7 @@
 """The TurtleBot's MuJoCo model (``turtlebot.xml``) and its :class:`Physics`.
 
 The same model can hold ``num_robots`` independent copies of the robot
-(:func:`get_model`): they share the floor but never touch each other.
+(:func:`model_xml`): they share the floor but never touch each other.
 :class:`Physics` reads the robots' planar states out by name, the
 dm_control suite's way (``dm_control/suite/point_mass.py``).
 """
@@ -16,7 +16,7 @@ import pathlib
 import xml.etree.ElementTree as ET
 
 import numpy as np
-from dm_control import mjcf, mujoco
+from dm_control import mujoco
 
 _XML_PATH = pathlib.Path(__file__).with_name("turtlebot.xml")
 
@@ -40,14 +40,13 @@ def robot_name(name: str, index: int, num_robots: int) -> str:
     return name if num_robots == 1 else f"{name}_{index}"
 
 
-def _replicate_robot(xml: str, num_robots: int) -> str:
-    """The model XML with its robot (body and motors) copied ``num_robots`` times.
+def _replicate_robot(root: ET.Element, num_robots: int) -> None:
+    """Copy the model's robot (body and motors) ``num_robots`` times, in place.
 
     Copies get the suffix ``_i`` on every name and joint reference. Their
     collision geoms get ``contype=2, conaffinity=1``: each collides with the
     floor (contype 1) but no two robots collide with each other.
     """
-    root = ET.fromstring(xml)
     worldbody, actuator = root.find("worldbody"), root.find("actuator")
     robot = worldbody.find("body[@name='robot']")
     motors = list(actuator)
@@ -68,30 +67,40 @@ def _replicate_robot(xml: str, num_robots: int) -> str:
             for key in ("name", "joint"):
                 clone.set(key, robot_name(clone.get(key), index, num_robots))
             actuator.append(clone)
-    return ET.tostring(root, encoding="unicode")
 
 
-def get_model(radius: float = DEFAULT_RADIUS, num_robots: int = 1) -> mjcf.RootElement:
-    """The MJCF model with ``num_robots`` robots and the target circle of ``radius``."""
-    xml = _XML_PATH.read_text()
+def _numbers(*values: float) -> str:
+    # Every digit of a float64, as MuJoCo's own XML writer keeps them.
+    return " ".join(f"{value:.17g}" for value in values)
+
+
+def model_xml(radius: float = DEFAULT_RADIUS, num_robots: int = 1) -> str:
+    """The MJCF model with ``num_robots`` robots and the target circle of ``radius``.
+
+    The circle is ``_RING_SEGMENTS`` visual capsules (``target_ring_i``) added to the
+    world body. The model is edited as XML with the standard library, not through
+    dm_control's ``mjcf`` object model, which is about ten times slower to build and
+    write the 32-robot model (BENCHMARKS.md) and whose name scoping and assets nothing
+    here needs.
+    """
+    root = ET.fromstring(_XML_PATH.read_text())
     if num_robots > 1:
-        xml = _replicate_robot(xml, num_robots)
-    model = mjcf.from_xml_string(xml)
+        _replicate_robot(root, num_robots)
+    worldbody = root.find("worldbody")
     half_length = math.pi * radius / _RING_SEGMENTS
     for index in range(_RING_SEGMENTS):
         angle = 2 * math.pi * (index + 0.5) / _RING_SEGMENTS
-        model.worldbody.add(
-            "geom",
-            name=f"target_ring_{index}",
-            dclass=model.default.find("default", "visual"),
-            type="capsule",
-            material="target",
-            size=[0.03, half_length],
-            pos=[radius * math.cos(angle), radius * math.sin(angle), 0.003],
+        ET.SubElement(worldbody, "geom", {
+            "name": f"target_ring_{index}",
+            "class": "visual",
+            "type": "capsule",
+            "material": "target",
+            "size": _numbers(0.03, half_length),
+            "pos": _numbers(radius * math.cos(angle), radius * math.sin(angle), 0.003),
             # Capsules lie along their local z: point it along the circle.
-            zaxis=[-math.sin(angle), math.cos(angle), 0.0],
-        )
-    return model
+            "zaxis": _numbers(-math.sin(angle), math.cos(angle), 0.0),
+        })
+    return ET.tostring(root, encoding="unicode")
 
 
 def make_physics(
@@ -100,8 +109,7 @@ def make_physics(
     physics_timestep: float = DEFAULT_PHYSICS_TIMESTEP,
 ) -> Physics:
     """Compile the model into a :class:`Physics` with the given integration step."""
-    model = get_model(radius, num_robots)
-    physics = Physics.from_xml_string(model.to_xml_string(), model.get_assets())
+    physics = Physics.from_xml_string(model_xml(radius, num_robots))
     physics.model.opt.timestep = physics_timestep
     return physics
 
@@ -186,7 +194,7 @@ class Physics(mujoco.Physics):
 
     def place_target_ring(self, radius: float, center: tuple[float, float] = (0.0, 0.0)) -> None:
         """Move the drawn target circle (the ``target_ring_*`` capsules of
-        :func:`get_model`) to the circle of ``radius`` about ``center``: a picture of
+        :func:`model_xml`) to the circle of ``radius`` about ``center``: a picture of
         another commanded circle. Visual geoms only; the dynamics do not change."""
         model = self.model
         for index in range(_RING_SEGMENTS):
