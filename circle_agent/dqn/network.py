@@ -21,6 +21,8 @@ if TYPE_CHECKING:  # torchrl is imported when a network is built: the config loa
     from torchrl.data import Categorical
     from torchrl.modules import QValueActor
 
+    from circle_agent.tasks.base import Task
+
 POLICY_OBSERVATION_KEY = "observation"
 """What the Q network reads (every task's env writes it)."""
 
@@ -152,6 +154,12 @@ def q_value_actor(action_values: nn.Module, n_actions: int) -> QValueActor:
         in_keys=[POLICY_OBSERVATION_KEY],
         spec=Composite(action=action_spec(n_actions)),
     )
+
+
+def oracle_actor(task: Task) -> QValueActor:
+    """The task's oracle (``task.oracle()``, which raises where the task has none) as a
+    greedy policy."""
+    return q_value_actor(task.oracle(), task.n_actions)
 
 
 NETWORKS = OptionGroup(

@@ -65,6 +65,10 @@ _BAD_TYPE = re.compile(
     r"|is not a valid (?P<bool>bool))[^;]*; full_key: (?P<full_key>[\w.]+)"
 )
 _TYPE_WORDS = {"Integer": "an integer", "Float": "a number", "bool": "true or false"}
+_NO_DELETION = re.compile(
+    r"override ~(?P<override>\S+?)(?:=\S*)?; \w+ \(DictConfig\) does not support deletion"
+    r"; full_key: (?P<full_key>[\w.]+)"
+)
 
 
 def override_error(error: BaseException) -> str:
@@ -99,6 +103,10 @@ def explain(message: str) -> str:
     if match := _BAD_TYPE.search(message):
         words = _TYPE_WORDS.get(match["type"] or match["bool"], match["type"])
         return f"{match['full_key']}={match['value']}: not {words}"
+    if match := _NO_DELETION.search(message):
+        key = match["full_key"]
+        return f"~{match['override']}: {key} cannot be deleted (every key of its group has a " \
+            f"value; set it instead, e.g. {key}=VALUE)"
     return message
 
 

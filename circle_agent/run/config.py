@@ -166,6 +166,11 @@ def validate(cfg: DictConfig, overrides: list[str] | None = None) -> DictConfig:
     ``overrides`` (the command line's): one of a group the task is not built from
     (``reward`` or ``goal`` for the maze) is refused by name.
     """
+    missing = [key for key in (*(group.name for group in GROUPS), "seed", "train", "figures")
+               if key not in cfg or OmegaConf.is_missing(cfg, key)]
+    if missing:  # deleted on the command line (~optim, ~seed)
+        raise ConfigError(f"{missing[0]}: missing; it needs a value (was it deleted with "
+                          f"~{missing[0]}?)")
     refuse_unread_groups(cfg.env, overrides or [])
     refuse_added_keys(cfg, overrides or [])
     for group in GROUPS:

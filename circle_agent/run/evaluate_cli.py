@@ -37,7 +37,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from circle_agent.dqn.network import q_value_actor, q_value_net
+from circle_agent.dqn.network import oracle_actor, q_value_net
 from circle_agent.run.checkpoint import CheckpointLoadError, resolve_checkpoint
 from circle_agent.run.checkpoint_reader import load_policy, read_config
 from circle_agent.run.cli import override_error
@@ -111,12 +111,12 @@ def load(own: dict[str, str], overrides: list[str]):
         cfg = validate(compose_config(overrides), overrides)
         task = make_task(cfg)
         try:
-            oracle = task.oracle()
+            oracle = oracle_actor(task)
         except ValueError as error:
             raise ConfigError(str(error)) from None
         out = Path(own.get("out", ORACLE_OUT))
         out.mkdir(parents=True, exist_ok=True)
-        return q_value_actor(oracle, task.n_actions), cfg, task, out, "oracle"
+        return oracle, cfg, task, out, "oracle"
     path = resolve_checkpoint(own["checkpoint"])
     _refuse_what_a_run_fixed(overrides)
     cfg = OmegaConf.merge(read_config(path), OmegaConf.from_dotlist(overrides))

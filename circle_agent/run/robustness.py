@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from circle_agent.dqn.network import q_value_actor, q_value_net
+from circle_agent.dqn.network import oracle_actor, q_value_net
 from circle_agent.tasks.base import Task
 
 NO_PERTURBATION = ("none", "-")
@@ -38,7 +38,7 @@ def robustness_rows(task: Task, policy: Any, with_oracle: bool = True) -> list[d
     oracle = None
     if with_oracle:
         try:
-            oracle = q_value_actor(task.oracle(), task.n_actions)
+            oracle = oracle_actor(task)
         except (AttributeError, ValueError, NotImplementedError):
             oracle = None
     levels = [(*NO_PERTURBATION, None)]

@@ -14,7 +14,7 @@ from typing import Any
 
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 
 class SweepFailures(Callback):
@@ -28,11 +28,14 @@ class SweepFailures(Callback):
         if job_return.status != JobStatus.FAILED:
             return
         job = config.hydra.job
+        num = OmegaConf.select(job, "num", default=None)  # unset outside a multirun
+        if num is None:  # a single run: its error is printed as it is
+            return
         error = job_return._return_value
         message = str(error).splitlines()[0] if str(error) else type(error).__name__
         overrides = job.override_dirname or "(no overrides)"
-        self.failures.append((job.num, overrides, f"{type(error).__name__}: {message}"))
-        print(f"job {job.num} ({overrides}) failed: {message}", file=sys.stderr)
+        self.failures.append((num, overrides, f"{type(error).__name__}: {message}"))
+        print(f"job {num} ({overrides}) failed: {message}", file=sys.stderr)
         if not self._registered:
             atexit.register(self._report)
             self._registered = True

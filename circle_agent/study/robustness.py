@@ -73,13 +73,13 @@ ORACLE = "oracle"
 def oracle_rows() -> list[dict[str, Any]]:
     """The robustness rows of the task's oracle on the default config's task (arm
     ``oracle``, seed 0)."""
-    from circle_agent.dqn.network import q_value_actor
+    from circle_agent.dqn.network import oracle_actor
     from circle_agent.run.evaluate_cli import compose_config
     from circle_agent.run.robustness import robustness_rows
     from circle_agent.tasks.registry import make_task
 
     task = make_task(compose_config([]))
-    rows = robustness_rows(task, q_value_actor(task.oracle(), task.n_actions), with_oracle=False)
+    rows = robustness_rows(task, oracle_actor(task), with_oracle=False)
     return [
         {"arm": ORACLE, "seed": 0, "perturbation": row["perturbation"],
          "strength": row["strength"], **row["policy"]}

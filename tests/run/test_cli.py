@@ -162,6 +162,9 @@ def test_csv_and_none_loggers(tmp_path):
         ("optim.lr=0", "optim.lr"),
         ("loss.gamma=1.0", "loss.gamma"),
         ("eval.interval=0", "eval.interval"),
+        ("~optim.lr", "~optim.lr: optim.lr cannot be deleted"),  # a key of a schema
+        ("~optim", "optim: missing"),  # a whole group
+        ("~seed", "seed: missing"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):

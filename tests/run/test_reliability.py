@@ -227,3 +227,20 @@ def test_a_failing_job_does_not_stop_the_sweep(tmp_path):
     assert not (sweep_dir / "1" / "summary.json").exists()
     assert "1 job(s) failed:" in result.stderr
     assert "optim.lr=-1" in result.stderr and "optim.lr must be > 0" in result.stderr
+
+
+def test_the_sweep_callback_leaves_a_single_runs_failure_alone(capsys):
+    from hydra.core.utils import JobReturn, JobStatus
+    from omegaconf import MISSING, OmegaConf
+
+    from circle_agent.run.sweeps import SweepFailures
+
+    failures = SweepFailures()
+    failed = JobReturn(status=JobStatus.FAILED, _return_value=RuntimeError("boom"))
+    single = OmegaConf.create({"hydra": {"job": {"num": MISSING, "override_dirname": ""}}})
+    failures.on_job_end(single, failed)  # a single run has no job number
+    assert failures.failures == [] and capsys.readouterr().err == ""
+    swept = OmegaConf.create({"hydra": {"job": {"num": 3, "override_dirname": "seed=1"}}})
+    failures.on_job_end(swept, failed)
+    assert failures.failures == [(3, "seed=1", "RuntimeError: boom")]
+    assert "job 3 (seed=1) failed: boom" in capsys.readouterr().err
