@@ -54,6 +54,7 @@ from circle_agent.run.loggers import RunLog, make_logger
 from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import EvaluationHistory, Progress, RunState, StopRequest
+from circle_agent.run.startup import collection_resumed
 from circle_agent.run.storage import write_text
 from circle_agent.run.summary import SUMMARY_JSON, run_summary
 
@@ -111,6 +112,9 @@ class Trainer:
         self.state = RunState(
             progress, history, budget, self.task.num_envs, saved, started - progress.wall_time_s
         )
+        # Before the first fork: the worker and the forked evaluations inherit a heap
+        # that their collections leave alone (run/startup.py).
+        collection_resumed()
         # Started first: a worker process (collector=async) builds its env while this
         # process builds the rest (the logger's import of wandb takes seconds).
         self.collector = make_collector(
