@@ -1,15 +1,18 @@
 """``python -m circle_agent.train``: train DQN on the configured task (``run/train_cli.py``).
 
-Importing this module, the command's first, pauses Python's automatic garbage collection
-through the imports; the trainer turns it on again once it is built (``run/startup.py``).
+Run as the program, this module pauses Python's automatic garbage collection through the
+imports, and the trainer turns it on again (``run/startup.py``). Imported by name (the
+launchers' workers, a process that ``multiprocessing`` spawns, which runs it as
+``__mp_main__``), it changes nothing.
 """
 
 from circle_agent.run.startup import collection_paused
 
-collection_paused()  # before torch's import, until the trainer is built (run/startup.py)
+if __name__ == "__main__":
+    collection_paused()  # before torch's import, until the trainer resumes it
 
-from circle_agent.run.cli import run_by_name  # noqa: E402
-from circle_agent.run.train_cli import main  # noqa: E402
+from circle_agent.run.cli import run_by_name
+from circle_agent.run.train_cli import main
 
 __all__ = ["main"]
 

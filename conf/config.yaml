@@ -40,6 +40,8 @@ hydra:
   callbacks:
     sweep_failures:
       _target_: circle_agent.run.sweeps.SweepFailures
+    collection_resumed:   # garbage collection back on for a multirun (run/startup.py)
+      _target_: circle_agent.run.sweeps.CollectionResumedForSweeps
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}

@@ -105,8 +105,8 @@ def explain(message: str) -> str:
         return f"{match['full_key']}={match['value']}: not {words}"
     if match := _NO_DELETION.search(message):
         key = match["full_key"]
-        return f"~{match['override']}: {key} cannot be deleted (every key of its group has a " \
-            f"value; set it instead, e.g. {key}=VALUE)"
+        return f"~{match['override']}: {key} cannot be deleted (a key of the config's " \
+            f"schema; set it instead, e.g. {key}=VALUE)"
     return message
 
 

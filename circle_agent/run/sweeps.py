@@ -1,4 +1,5 @@
-"""A Hydra callback that keeps a sweep going past failed jobs and names them at the end.
+"""Hydra callbacks of a sweep: one keeps it going past failed jobs and names them at the
+end; one turns garbage collection on as a multirun starts.
 
 Hydra's basic launcher runs every job of a sweep even when one raises; the
 sweeper then re-raises the first failure, so the process exits non-zero.
@@ -15,6 +16,8 @@ from typing import Any
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
+
+from circle_agent.run.startup import collection_resumed
 
 
 class SweepFailures(Callback):
@@ -44,3 +47,11 @@ class SweepFailures(Callback):
         print(f"{len(self.failures)} job(s) failed:", file=sys.stderr)
         for num, overrides, error in self.failures:
             print(f"  #{num} {overrides}: {error}", file=sys.stderr)
+
+
+class CollectionResumedForSweeps(Callback):
+    """A multirun turns garbage collection on before its first job, where the command
+    paused it (``run/startup.py``)."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        collection_resumed()

@@ -1,5 +1,6 @@
 """The garbage collector through a training command's start-up: paused from the command's
-first import, on again (with the start-up's objects frozen) before the trainer forks."""
+first import when it runs as the program, on again (with the start-up's objects frozen)
+before the trainer forks, and on from the start of a multirun."""
 
 from __future__ import annotations
 
@@ -12,23 +13,71 @@ import pytest
 from tests.conftest import REPO_ROOT, TINY_RUN, command_env, compose_config
 
 
-def test_the_train_command_pauses_collection_until_it_is_resumed():
-    code = "\n".join([
+def _python(*lines: str) -> None:
+    done = subprocess.run([sys.executable, "-c", "\n".join(lines)], cwd=REPO_ROOT,
+                          env=command_env(), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_the_command_run_as_the_program_pauses_collection():
+    _python(
+        "import gc, runpy, sys",
+        "sys.argv = ['circle_agent.train', '--help']",  # runs the module, exits after help
+        "try:",
+        "    runpy.run_module('circle_agent.train', run_name='__main__')",
+        "except SystemExit as done:",
+        "    assert done.code in (0, None), done.code",
+        "assert 'torch' in sys.modules",
+        "assert not gc.isenabled(), 'collection ran through the imports'",
+    )
+
+
+@pytest.mark.parametrize("how", ["import circle_agent.train",
+                                 "import runpy; runpy.run_module('circle_agent.train', "
+                                 "run_name='__mp_main__')"],
+                         ids=["by name", "as a spawned process's main"])
+def test_the_module_imported_otherwise_leaves_collection_on(how):
+    _python("import gc", how, "assert gc.isenabled()", "assert gc.get_freeze_count() == 0")
+
+
+def test_resuming_collects_freezes_and_turns_collection_on_once():
+    _python(
         "import gc",
-        "import circle_agent.train",  # the command's module: torch and Hydra imported
-        "assert not gc.isenabled(), 'collection runs through the imports'",
-        "assert gc.get_freeze_count() == 0",
-        "from circle_agent.run.startup import collection_resumed",
+        "from circle_agent.run.startup import collection_paused, collection_resumed",
+        "import torch",
+        "collection_paused()",
         "garbage = [[]]; garbage[0].append(garbage); del garbage",  # a cycle, unreachable
+        "assert not gc.isenabled()",
         "collection_resumed()",
         "assert gc.isenabled()",
-        "assert gc.get_freeze_count() > 10_000, gc.get_freeze_count()",
-        "collection_resumed()",  # a second call (a sweep's next job) changes nothing
-        "assert gc.isenabled()",
-    ])
-    done = subprocess.run([sys.executable, "-c", code], cwd=REPO_ROOT, env=command_env(),
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
+        "frozen = gc.get_freeze_count()",
+        "assert frozen > 10_000, frozen",
+        "collection_resumed()",  # again (a sweep's next job): nothing more
+        "assert gc.isenabled() and gc.get_freeze_count() == frozen",
+    )
+
+
+def test_a_multirun_turns_collection_on_as_it_starts():
+    _python(
+        "import gc",
+        "from omegaconf import OmegaConf",
+        "from circle_agent.run.startup import collection_paused",
+        "from circle_agent.run.sweeps import CollectionResumedForSweeps",
+        "collection_paused()",
+        "CollectionResumedForSweeps().on_multirun_start(OmegaConf.create({}))",
+        "assert gc.isenabled() and gc.get_freeze_count() > 0",
+    )
+
+
+def test_the_train_config_registers_the_multirun_callback():
+    from hydra import compose, initialize_config_dir
+
+    from circle_agent.run.config import CONF_DIR
+
+    with initialize_config_dir(str(CONF_DIR), version_base=None):
+        cfg = compose("config", return_hydra_config=True)
+    targets = [callback._target_ for callback in cfg.hydra.callbacks.values()]
+    assert "circle_agent.run.sweeps.CollectionResumedForSweeps" in targets
 
 
 def test_resuming_what_was_not_paused_changes_nothing():
@@ -57,6 +106,7 @@ def test_the_trainer_resumes_collection_before_it_builds_its_collector(tmp_path,
             trainer.Trainer(compose_config([*TINY_RUN, f"collector={collector}"]), tmp_path, "run")
     finally:
         enabled_after = gc.isenabled()
+        startup._paused = False  # this worker's later tests start as they would have
         gc.enable()
         gc.unfreeze()
     assert len(seen) == 1 and seen[0][0] and seen[0][1] > 0  # on, the heap frozen

@@ -56,7 +56,7 @@ def layer_calls(
     """``action_values``, an ``nn.Sequential`` (torchrl's ``MLP`` among them) of
     ``Linear``, ``LayerNorm``, ``ReLU``, ``Tanh`` and ``ELU`` layers, as the chain of the
     functional ops their ``forward`` methods call, on the same parameters: the same
-    numbers without ``nn.Module``'s call machinery, a tenth of a greedy rollout's time
+    numbers without ``nn.Module``'s call machinery, about a tenth of a greedy rollout's time
     per step on one observation (BENCHMARKS.md). Anything else, or a module with hooks,
     is returned as it is."""
     if type(action_values) not in (nn.Sequential, MLP):

@@ -70,7 +70,7 @@ def _replicate_robot(root: ET.Element, num_robots: int) -> None:
 
 
 def _numbers(*values: float) -> str:
-    # Every digit of a float64, as MuJoCo's own XML writer keeps them.
+    # Every digit of a float64, as dm_control's mjcf writer kept them.
     return " ".join(f"{value:.17g}" for value in values)
 
 

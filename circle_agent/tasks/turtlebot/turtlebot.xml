@@ -9,7 +9,7 @@
 
   The workspace border and the target circle are visual only
   (contype = conaffinity = 0); the circle's segments are added in Python
-  because its radius is a task option (see turtlebot.py).
+  because its radius is a task option (see model.py, model_xml).
 -->
 <mujoco model="turtlebot_circle">
   <compiler angle="radian" autolimits="true"/>
