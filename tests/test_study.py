@@ -70,14 +70,24 @@ def test_ablation_arms_are_the_leave_one_out_changes():
         "env.random_heading=false", "env.start_radius=0.0"
     )
     assert arms["one_robot"].overrides[1:] == ("env.num_robots=1",)
-    assert arms["one_robot"].seeds == 5
     assert arms["n_step_1"].overrides[1:] == ("loss.n_steps=1",)  # the report's one-step target
     # Today's departures from the report, each put back alone.
     assert arms["no_layer_norm"].overrides[1:] == ("network.layer_norm=false",)
     assert arms["online_policy"].overrides[1:] == ("optim.ema=null",)
     assert arms["constant_lr"].overrides[1:] == ("optim.lr_end=null",)
-    assert {arm.seeds for name, arm in arms.items() if name != "one_robot"} == {10}
+    assert {arm.seeds for arm in arms.values()} == {10}
     assert len(arms) == 15
+
+
+def test_an_arm_can_run_fewer_seeds_than_its_study(tmp_path, monkeypatch):
+    monkeypatch.setattr(spec, "STUDY_CONF_DIR", tmp_path)
+    (tmp_path / "few.yaml").write_text(
+        "seeds: 4\narms: {a: [], b: {overrides: [optim.lr=0.01], seeds: 2}}\n"
+    )
+    arms = {arm.name: arm for arm in load_study("few").arms}
+    assert arms["a"].seeds == 4 and list(arms["a"].seed_range) == [0, 1, 2, 3]
+    assert arms["b"].seeds == 2 and list(arms["b"].seed_range) == [0, 1]
+    assert arms["b"].overrides == ("optim.lr=0.01",)
 
 
 def test_study_overrides_come_first_in_every_arm():

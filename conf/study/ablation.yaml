@@ -1,6 +1,5 @@
 # Leave one out: the default config, and each of its departures from the report's setup
 # put back to the report's choice, one at a time (python -m circle_agent.study ablation).
-# One robot collects one frame per env step instead of 32, so it runs slower: 5 seeds there.
 # Runs stop at their first circling evaluation (train.stop_when=circling): the question is
 # whether and when an arm circles, and a run that circles has nothing left to show here.
 seeds: 10
@@ -13,7 +12,7 @@ arms:
   reward_inverse_cap10: [reward=inverse_cap10]           # tangential_smooth -> the report's rewards
   reward_inverse_cap2_floor: [reward=inverse_cap2_floor]
   origin_start: [env.random_heading=false, env.start_radius=0.0]  # random starts -> origin, +x
-  one_robot: {overrides: [env.num_robots=1], seeds: 5}   # 32 robots -> 1, same frames
+  one_robot: [env.num_robots=1]                          # 32 robots -> 1, same frames
   episodes_5000: [env.max_steps=5000]                    # 500-step episodes -> 5000
   gamma_0.99: [loss.gamma=0.99]
   position_scale_10: [env.position_scale=10]             # positions over the radius -> the arena
