@@ -229,13 +229,15 @@ def test_a_failing_job_does_not_stop_the_sweep(tmp_path):
     assert "optim.lr=-1" in result.stderr and "optim.lr must be > 0" in result.stderr
 
 
-def test_the_sweep_callback_leaves_a_single_runs_failure_alone(capsys):
+def test_the_sweep_callback_leaves_a_single_runs_failure_alone(capsys, monkeypatch):
     from hydra.core.utils import JobReturn, JobStatus
     from omegaconf import MISSING, OmegaConf
 
-    from circle_agent.run.sweeps import SweepFailures
+    from circle_agent.run import sweeps
 
-    failures = SweepFailures()
+    at_exit = []
+    monkeypatch.setattr(sweeps.atexit, "register", at_exit.append)  # not at pytest's exit
+    failures = sweeps.SweepFailures()
     failed = JobReturn(status=JobStatus.FAILED, _return_value=RuntimeError("boom"))
     single = OmegaConf.create({"hydra": {"job": {"num": MISSING, "override_dirname": ""}}})
     failures.on_job_end(single, failed)  # a single run has no job number
@@ -244,3 +246,4 @@ def test_the_sweep_callback_leaves_a_single_runs_failure_alone(capsys):
     failures.on_job_end(swept, failed)
     assert failures.failures == [(3, "seed=1", "RuntimeError: boom")]
     assert "job 3 (seed=1) failed: boom" in capsys.readouterr().err
+    assert at_exit == [failures._report]  # the summary is due at exit
