@@ -44,6 +44,41 @@ from circle_agent.dqn.network import QNET_PREFIX
 CLIP_EPS = 1e-6
 """What ``torch.nn.utils.clip_grad_norm_`` adds to the norm before dividing."""
 
+ONEDNN_MIN_DEPTH = 32
+"""The shortest sum (inputs of a layer in the forward pass, outputs of a layer in the
+backward pass to its input) that :func:`_product` sends to oneDNN."""
+
+
+def _onednn_linear() -> Callable[..., torch.Tensor] | None:
+    """oneDNN's linear layer as torch's inductor calls it on the CPU
+    (``torch.ops.mkldnn._linear_pointwise``), where this build of torch has it."""
+    if not torch.backends.mkldnn.is_available():
+        return None
+    try:
+        return torch.ops.mkldnn._linear_pointwise
+    except (AttributeError, RuntimeError):
+        return None
+
+
+_LINEAR = _onednn_linear()
+
+
+def _product(
+    x: torch.Tensor, weight: torch.Tensor, weight_t: torch.Tensor, bias: torch.Tensor | None,
+    onednn: bool,
+) -> torch.Tensor:
+    """``x @ weight.t() (+ bias)``: oneDNN's linear kernel where ``onednn`` (and torch has
+    it), else ``addmm``/``mm`` on ``weight_t`` (the transposed view of ``weight``).
+
+    Both are the same float32 product, one through oneDNN and one through MKL's sgemm. At
+    the Q network's shapes (a batch of 256 or 512 rows, sums over 100 values) oneDNN's
+    kernel takes 0.6-0.75x the time of MKL's on the development machine's AMD EPYC
+    (BENCHMARKS.md); over a first layer's 4 inputs MKL's is the faster one.
+    """
+    if onednn:
+        return _LINEAR(x, weight, bias, "none", [], "")
+    return torch.mm(x, weight_t) if bias is None else torch.addmm(bias, x, weight_t)
+
 
 @dataclass
 class _Norm:
@@ -82,6 +117,11 @@ class _Layer:
         # x.t() @ grad, transposed into place: MKL's product the other way round
         # is several times slower for such shapes (the first layer's 4 inputs).
         self.narrow = self.weight.shape[1] < self.weight.shape[0]
+        # The products through oneDNN: the forward pass's over the layer's inputs, the
+        # backward pass's to the layer's input over its outputs (_product).
+        outputs, inputs = self.weight.shape
+        self.onednn_forward = _LINEAR is not None and inputs >= ONEDNN_MIN_DEPTH
+        self.onednn_backward = _LINEAR is not None and outputs >= ONEDNN_MIN_DEPTH
 
 
 _ACTIVATIONS = {nn.ReLU: "relu", nn.Tanh: "tanh", nn.ELU: "elu"}
@@ -383,9 +423,12 @@ class FusedUpdate:
         for layer in self._layers:
             if keep is not None:
                 keep.append(x)
-            weight_t = layer.target_weight_t if target else layer.weight_t
-            bias = layer.target_bias if target else layer.bias
-            x = torch.mm(x, weight_t) if bias is None else torch.addmm(bias, x, weight_t)
+            if target:
+                weight, weight_t, bias = layer.target_weight, layer.target_weight_t, \
+                    layer.target_bias
+            else:
+                weight, weight_t, bias = layer.weight, layer.weight_t, layer.bias
+            x = _product(x, weight, weight_t, bias, layer.onednn_forward)
             norm = layer.norm
             if norm is not None:  # aten's op, as autograd runs nn.LayerNorm
                 pre = x
@@ -414,7 +457,7 @@ class FusedUpdate:
             if layer.grad_bias is not None:
                 torch.sum(grad, 0, out=layer.grad_bias)
             if position:
-                grad = torch.mm(grad, layer.weight)
+                grad = _product(grad, layer.weight_t, layer.weight, None, layer.onednn_backward)
                 previous = self._layers[position - 1]
                 grad = _activation_backward(grad, x, previous.activation)
                 if previous.norm is not None:

@@ -96,7 +96,8 @@ def store(buffer: Any, data: TensorDictBase, n_step: NStepTransitions | None = N
 
 @dataclass
 class ReplayBufferConfig:
-    """``replay_buffer=uniform``: ``TensorDictReplayBuffer`` on ``LazyTensorStorage``."""
+    """``replay_buffer=uniform``: ``TensorDictReplayBuffer`` on ``LazyTensorStorage``
+    (``GatheringStorage``, which gathers sampled rows with ``index_select``)."""
 
     kind: str = "uniform"
     size: int = 100_000
@@ -150,10 +151,12 @@ def _check_her(rb: DictConfig) -> None:
 
 
 def _buffer(rb_cfg: DictConfig, sampler: Sampler | None = None) -> TensorDictReplayBuffer:
-    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+    from torchrl.data import TensorDictReplayBuffer
+
+    from circle_agent.dqn.gathering_storage import GatheringStorage
 
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(max_size=rb_cfg.size),
+        storage=GatheringStorage(max_size=rb_cfg.size),
         sampler=sampler,
         batch_size=rb_cfg.batch_size,
         priority_key=PRIORITY_KEY,

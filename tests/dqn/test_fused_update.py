@@ -103,6 +103,23 @@ def test_steps_at_once_are_the_steps_one_by_one():
     assert_same_state(one_by_one, at_once)
 
 
+@pytest.mark.skipif(not torch.backends.mkldnn.is_available(), reason="torch without oneDNN")
+def test_the_products_over_many_values_go_through_onednn_to_the_same_steps():
+    _, through_onednn = agents([])
+    _, through_mkl = agents([])
+    layers = through_onednn.fused._layers  # 4 -> 100 -> 100 -> 21
+    assert [layer.onednn_forward for layer in layers] == [False, True, True]
+    assert [layer.onednn_backward for layer in layers] == [True, True, False]
+    for layer in through_mkl.fused._layers:
+        layer.onednn_forward = layer.onednn_backward = False
+    for seed in range(6):
+        batches = [batch_for(through_mkl, seed) for _ in range(2)]
+        losses = step_both((through_mkl, through_onednn), batches)
+        torch.testing.assert_close(losses[1], losses[0])
+        torch.testing.assert_close(batches[1]["td_error"], batches[0]["td_error"])
+    assert_same_state(through_mkl, through_onednn)
+
+
 def test_the_network_and_adam_state_are_views_of_the_flat_buffers():
     _, agent = agents([])
     agent.update(batch_for(agent, 0))

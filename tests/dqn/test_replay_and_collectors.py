@@ -84,6 +84,27 @@ def test_batches_drawn_at_once_are_the_batches_drawn_one_by_one():
     assert not torch.equal(at_once[0]["index"], at_once[1]["index"])
 
 
+def test_the_storage_gathers_the_rows_torchrls_storage_gives():
+    from torchrl.data import LazyTensorStorage
+
+    from circle_agent.dqn.gathering_storage import GatheringStorage
+
+    stored = random_batch(300, 4, 21)
+    ours, torchrls = GatheringStorage(1000), LazyTensorStorage(1000)
+    ours.set(torch.arange(300), stored)
+    torchrls.set(torch.arange(300), stored)
+    index = torch.tensor([299, 0, 17, 17, 150])
+    rows = ours.get(index)
+    assert rows.batch_size == (5,) and rows["next"].batch_size == (5,)
+    assert set(rows.keys(True, True)) == set(stored.keys(True, True))
+    assert (rows == torchrls.get(index)).all()
+    assert (rows == stored[index]).all()
+    for other in (3, slice(2, 6), [4, 1]):  # torchrl's own path
+        assert (ours.get(other) == torchrls.get(other)).all()
+    with pytest.raises(IndexError):  # a row the storage does not hold yet
+        ours.get(torch.tensor([300]))
+
+
 def test_prioritized_batches_are_drawn_after_each_priority_update():
     cfg = compose_config(["replay_buffer=prioritized", "replay_buffer.batch_size=500"])
     buffer = make_replay_buffer(cfg.replay_buffer)
