@@ -55,7 +55,7 @@ def _onednn_linear() -> Callable[..., torch.Tensor] | None:
     if not torch.backends.mkldnn.is_available():
         return None
     try:
-        return torch.ops.mkldnn._linear_pointwise
+        return torch.ops.mkldnn._linear_pointwise.default
     except (AttributeError, RuntimeError):
         return None
 
@@ -125,6 +125,9 @@ class _Layer:
 
 
 _ACTIVATIONS = {nn.ReLU: "relu", nn.Tanh: "tanh", nn.ELU: "elu"}
+# aten's backward ops as autograd calls them, each overload looked up once.
+_THRESHOLD_BACKWARD = torch.ops.aten.threshold_backward.default
+_LAYER_NORM_BACKWARD = torch.ops.aten.native_layer_norm_backward.default
 
 
 def _activate_(x: torch.Tensor, kind: str | None) -> torch.Tensor:
@@ -140,7 +143,7 @@ def _activate_(x: torch.Tensor, kind: str | None) -> torch.Tensor:
 def _activation_backward(grad: torch.Tensor, out: torch.Tensor, kind: str) -> torch.Tensor:
     """The gradient through an activation, from its output ``out`` (as autograd does)."""
     if kind == "relu":
-        return torch.ops.aten.threshold_backward(grad, out, 0)
+        return _THRESHOLD_BACKWARD(grad, out, 0)
     if kind == "tanh":
         return torch.ops.aten.tanh_backward(grad, out)
     return torch.ops.aten.elu_backward(grad, 1.0, 1, 1, True, out)
@@ -432,7 +435,7 @@ class FusedUpdate:
             norm = layer.norm
             if norm is not None:  # aten's op, as autograd runs nn.LayerNorm
                 pre = x
-                x, mean, rstd = torch.ops.aten.native_layer_norm(
+                x, mean, rstd = torch.native_layer_norm(
                     pre, norm.shape, norm.target_weight if target else norm.weight,
                     norm.target_bias if target else norm.bias, norm.eps,
                 )
@@ -462,7 +465,7 @@ class FusedUpdate:
                 grad = _activation_backward(grad, x, previous.activation)
                 if previous.norm is not None:
                     norm, (pre, mean, rstd) = previous.norm, norms[position - 1]
-                    grad, grad_weight, grad_bias = torch.ops.aten.native_layer_norm_backward(
+                    grad, grad_weight, grad_bias = _LAYER_NORM_BACKWARD(
                         grad, pre, norm.shape, mean, rstd, norm.weight, norm.bias,
                         [True, True, True],
                     )
