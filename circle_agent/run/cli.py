@@ -71,6 +71,11 @@ _NO_DELETION = re.compile(
 )
 
 
+_NOTHING_TO_DELETE = re.compile(
+    r"Could not delete from config\. '(?P<key>[^']+)' does not exist\."
+)
+
+
 def override_error(error: BaseException) -> str:
     """One line in the project's words for an override that a compose or a merge refused:
     Hydra's message with OmegaConf's cause under it (as Hydra's own printer joins them), or
@@ -107,6 +112,12 @@ def explain(message: str) -> str:
         key = match["full_key"]
         return f"~{match['override']}: {key} cannot be deleted (a key of the config's " \
             f"schema; set it instead, e.g. {key}=VALUE)"
+    if match := _NOTHING_TO_DELETE.search(message):
+        # Hydra deletes only a key that holds a value: one that is null (resume) or
+        # not in the config at all gets this message.
+        key = match["key"]
+        return f"~{key}: nothing to delete ({key} is null or not in the config); " \
+            "leave the override out"
     return message
 
 

@@ -165,6 +165,8 @@ def test_csv_and_none_loggers(tmp_path):
         ("~optim.lr", "~optim.lr: optim.lr cannot be deleted"),  # a key of a schema
         ("~optim", "optim: missing"),  # a whole group
         ("~seed", "seed: missing"),
+        ("~resume", "~resume: nothing to delete (resume is null"),  # null unless set
+        ("~no_such", "~no_such: nothing to delete"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, override, named):
