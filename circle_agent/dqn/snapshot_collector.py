@@ -22,6 +22,15 @@ class SnapshotAsyncCollector(MultiAsyncCollector):
     which torchrl's iterator calls between two batches, while the worker
     waits (``update_at_each_batch``): every batch is collected with one set
     of weights, and the same seed gives the same run.
+
+    Where the snapshot's tensors are in shared memory (a CPU policy), the worker
+    reads the snapshot itself, so that write is the whole update. torchrl's
+    weight-sync scheme would copy the same values into the same memory again and
+    then wait for the worker's acknowledgement: 1.8 ms per batch on the trainer's
+    path (BENCHMARKS.md), which this collector leaves out. Elsewhere torchrl's
+    update runs as well. :meth:`shutdown` stops the schemes while the interpreter
+    still runs: a scheme that never sent stops its worker through a queue whose
+    feeder thread it starts then, which cannot start during the interpreter's exit.
     """
 
     def __init__(self, create_env_fn: list, policy: TensorDictModuleBase, **kwargs) -> None:
@@ -29,9 +38,23 @@ class SnapshotAsyncCollector(MultiAsyncCollector):
         snapshot = copy.deepcopy(policy)
         self._snapshot_weights = TensorDict.from_module(snapshot)
         super().__init__(create_env_fn, policy=snapshot, update_at_each_batch=True, **kwargs)
+        self._worker_reads_snapshot = all(
+            tensor.is_shared() and tensor.device.type == "cpu"
+            for tensor in self._snapshot_weights.values(True, True)
+        )
+        """Whether the worker's policy reads the snapshot's own (shared) memory."""
 
     def update_policy_weights_(self, *args, **kwargs) -> None:
         if not args and not kwargs:
             with torch.no_grad():
                 self._snapshot_weights.update_(self._learner_weights)
+            if getattr(self, "_worker_reads_snapshot", False):
+                return
         super().update_policy_weights_(*args, **kwargs)
+
+    def shutdown(self, *args, **kwargs) -> None:
+        try:
+            super().shutdown(*args, **kwargs)
+        finally:
+            for scheme in (getattr(self, "_weight_sync_schemes", None) or {}).values():
+                scheme.shutdown()

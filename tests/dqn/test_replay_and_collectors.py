@@ -148,6 +148,26 @@ def test_async_collector_acts_with_the_learners_weights():
     assert acts_with_the_learners_weights(["collector=async"])
 
 
+def test_async_weights_reach_the_worker_through_the_shared_snapshot_alone(monkeypatch):
+    """The learner's weights reach the worker by the write into the shared snapshot;
+    torchrl's weight-sync message (and its wait for the worker) is never sent."""
+    from torchrl.collectors import MultiAsyncCollector
+
+    sent = []
+    monkeypatch.setattr(
+        MultiAsyncCollector, "update_policy_weights_", lambda self, *a, **k: sent.append(a)
+    )
+    cfg = compose_config(["collector=async"])
+    collector = collector_for(cfg, q_network_for(cfg))
+    try:
+        assert collector._worker_reads_snapshot
+        collector.update_policy_weights_()
+    finally:
+        collector.shutdown()
+    assert sent == []
+    assert acts_with_the_learners_weights(["collector=async"])  # with nothing sent
+
+
 def test_async_worker_collects_each_batch_with_one_set_of_weights():
     """Weights changed while the worker collects a batch reach the next batch only."""
     from torchrl.envs import ExplorationType, set_exploration_type
