@@ -72,7 +72,7 @@ def _product(
 
     Both are the same float32 product, one through oneDNN and one through MKL's sgemm. At
     the Q network's shapes (a batch of 256 or 512 rows, sums over 100 values) oneDNN's
-    kernel takes 0.6-0.75x the time of MKL's on the development machine's AMD EPYC
+    kernel takes 0.55-0.75x the time of MKL's on the development machine's AMD EPYC
     (BENCHMARKS.md); over a first layer's 4 inputs MKL's is the faster one.
     """
     if onednn:
