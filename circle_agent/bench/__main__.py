@@ -29,7 +29,10 @@ Rows:
      the reference) and with ``optim.compile=true`` (compiled before timing),
      beside a plain-PyTorch double-DQN step of the same network and batch and,
      where ``jax`` and ``optax`` are installed (``.[peer]``), the same step jitted
-     by JAX with its sampling inside (``bench/jax_update.py``, ``update_jax_ms``);
+     by JAX with its sampling inside (``bench/jax_update.py``, ``update_jax_ms``),
+     in a process of its own that takes its turn in each round; ``update_jax_ratio``
+     is the median of the rounds' ratios of the project's step to it. Every step
+     samples from a buffer of ``replay_buffer.size`` made-up transitions;
   8. greedy evaluation rollouts through TorchRL and stepped on MuJoCo directly.
 
 Rows 1-5 take turns, one repeat of each per round, so that their ratios to row 1
@@ -47,9 +50,10 @@ import json
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import mujoco
@@ -70,6 +74,7 @@ from circle_agent.bench.env_rows import (
 from circle_agent.bench.loop_rows import compose_default, evaluation_rate, training_rate
 from circle_agent.bench.timing import (
     interleaved_ms,
+    interleaved_ms_rounds,
     interleaved_rates,
     median_rate,
     median_timed_rate,
@@ -99,17 +104,36 @@ def one_core() -> Iterator[None]:
         os.sched_setaffinity(0, allowed)
 
 
-def jax_update_floor(overrides: list[str], repeats: int) -> dict | None:
-    """Row 7's floor, ``bench/jax_update.py`` in a process of its own (XLA's flags are
-    read at its import); ``None`` without jax and optax."""
-    command = [sys.executable, "-m", "circle_agent.bench.jax_update", f"repeats={repeats}",
-               *overrides]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        if done.returncode != 3:
-            print(f"jax_update failed: {done.stderr[-500:]}", file=sys.stderr)
-        return None
-    return json.loads(done.stdout.strip().splitlines()[-1])
+@contextlib.contextmanager
+def jax_update_floor(overrides: list[str], steps: int) -> Iterator[tuple[Callable, dict] | None]:
+    """Row 7's floor, ``bench/jax_update.py serve=1`` in a process of its own (XLA's
+    flags are read at its import), waiting for its turns: ``(repeat, facts)``, where
+    ``repeat()`` has it time about ``steps`` steps and returns its ms per step;
+    ``None`` without jax and optax."""
+    command = [sys.executable, "-m", "circle_agent.bench.jax_update", "serve=1",
+               f"steps={steps}", *overrides]
+    server = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        ready = server.stdout.readline()
+        if not ready:
+            if server.wait() != 3:
+                print(f"jax_update failed: {server.stderr.read()[-500:]}", file=sys.stderr)
+            yield None
+            return
+
+        def repeat() -> float:
+            server.stdin.write("time\n")
+            server.stdin.flush()
+            return json.loads(server.stdout.readline())["ms"]
+
+        yield repeat, json.loads(ready)
+    finally:
+        if server.poll() is None:
+            server.stdin.close()
+            server.wait()
+        for stream in (server.stdout, server.stderr):
+            stream.close()
 
 
 def machine_facts() -> dict[str, object]:
@@ -239,13 +263,19 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
         "update_reference_ms": (project_update_step(cfg, reference=True), calls, per_batch),
         "plain_update_ms": (plain_update_step(cfg), calls * per_batch, 1),
     }
-    with one_core():  # as the JAX floor runs: one thread, one core
-        results.update(interleaved_ms(updates, max(repeats, 5)))
+    # One thread on one core, as the JAX floor runs; the floor takes its turn in each
+    # round, so that each round's ratio is of two timings a second apart.
+    with one_core(), jax_update_floor(overrides, calls * per_batch) as floor:
+        elsewhere = {} if floor is None else {"update_jax_ms": floor[0]}
+        rounds = interleaved_ms_rounds(updates, max(repeats, 9), elsewhere)
+    results.update({name: statistics.median(values) for name, values in rounds.items()})
+    if floor is not None:
+        extras.update(floor[1])
+        results["update_jax_ratio"] = statistics.median(
+            ours / floor_ms
+            for ours, floor_ms in zip(rounds["update_ms"], rounds["update_jax_ms"], strict=True)
+        )
     plain_ms = results["plain_update_ms"]
-    jax_floor = jax_update_floor(overrides, max(repeats, 5))
-    if jax_floor is not None:
-        results["update_jax_ms"] = jax_floor.pop("update_jax_ms")
-        extras.update(jax_floor)
     measure(
         "train_fps",
         "6a training loop (no evaluation)",
@@ -303,7 +333,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
         jax_ms = results["update_jax_ms"]
         print(
             f"{'7 update step (JAX jit, the floor)':<40} {jax_ms:>12.2f}  {'ms':<9}"
-            f" project {results['update_ms'] / jax_ms:.2f}x"
+            f" project {results['update_jax_ratio']:.2f}x (median of the rounds' ratios)"
         )
     else:
         print("7 update step (JAX jit): not measured (pip install -e .[peer])")

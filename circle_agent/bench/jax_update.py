@@ -1,5 +1,5 @@
-"""Row 7's floor: the project's update step jitted by JAX on one core,
-``python -m circle_agent.bench.jax_update [repeats=N] [calls=N] [key=value ...]``.
+"""Row 7's floor: the project's update step jitted by JAX on one core, ``python -m
+circle_agent.bench.jax_update [repeats=N] [calls=N] [steps=N] [serve=1] [key=value ...]``.
 
 The same mathematics as ``loss.fast=true`` on the default config: the
 ``network.num_cells`` ReLU MLP (with ``network.layer_norm``, a LayerNorm with its scale
@@ -14,6 +14,12 @@ uniformly from a full ``replay_buffer.size`` buffer inside the jitted function;
 thread and the process to one core. Prints one JSON line: ``update_jax_ms``, the
 median over ``repeats`` of the ms per step, and the versions. Needs ``jax`` and
 ``optax`` (``pip install -e .[peer]``); exit code 3 without them.
+
+``steps=N`` sets ``calls`` to the calls of N steps or more. With ``serve=1`` it times on
+request instead, so that the bench can take turns with it: once compiled it prints one JSON
+line of facts, then answers each line read from its input with one JSON line,
+``{"ms": ...}``, the ms per step of one repeat of ``calls`` calls; it ends at the end of
+its input.
 """
 
 from __future__ import annotations
@@ -133,7 +139,7 @@ def jitted_update(cfg, observation_size: int, n_actions: int):
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    options = {"repeats": 5, "calls": 200}
+    options = {"repeats": 5, "calls": 200, "serve": 0, "steps": 0}
     rest = []
     for arg in args:
         name, _, value = arg.partition("=")
@@ -150,29 +156,39 @@ def main(argv: list[str] | None = None) -> int:
     from circle_agent.bench.loop_rows import compose_default
     from circle_agent.tasks.registry import make_task
 
+    if options["steps"]:
+        options["calls"] = max(-(-options["steps"] // STEPS_PER_CALL), 1)
     cfg = compose_default(rest)
     task = make_task(cfg)
     core = pin_to_one_core()
     run, carry = jitted_update(cfg, task.observation_size, task.n_actions)
-    key = jax.random.PRNGKey(1)
-    carry, losses = run(carry, key)  # compiles
-    losses.block_until_ready()
-    per_step = []
-    for _ in range(options["repeats"]):
+    state = {"carry": carry, "key": jax.random.PRNGKey(1)}
+
+    def repeat(calls: int) -> float:
+        """ms per step over ``calls`` calls, the last one's result waited for."""
         started = time.perf_counter()
-        for _ in range(options["calls"]):
-            key, call_key = jax.random.split(key)
-            carry, losses = run(carry, call_key)
+        for _ in range(calls):
+            state["key"], call_key = jax.random.split(state["key"])
+            state["carry"], losses = run(state["carry"], call_key)
         losses.block_until_ready()
-        per_step.append((time.perf_counter() - started) / (options["calls"] * STEPS_PER_CALL))
-    print(json.dumps({
-        "update_jax_ms": round(statistics.median(per_step) * 1e3, 4),
+        return (time.perf_counter() - started) * 1e3 / (calls * STEPS_PER_CALL)
+
+    repeat(1)  # compiles
+    facts = {
         "update_jax_steps_per_call": STEPS_PER_CALL,
         "update_jax_layer_norm": bool(cfg.network.get("layer_norm")),
         "jax_core": core,
         "jax": jax.__version__,
         "optax": optax.__version__,
-    }))
+    }
+    if options["serve"]:
+        repeat(options["calls"])  # warmed up, as the bench warms its own steps
+        print(json.dumps(facts), flush=True)
+        for _ in sys.stdin:
+            print(json.dumps({"ms": repeat(options["calls"])}), flush=True)
+        return 0
+    per_step = [repeat(options["calls"]) for _ in range(options["repeats"])]
+    print(json.dumps({"update_jax_ms": round(statistics.median(per_step), 4), **facts}))
     return 0
 
 

@@ -51,14 +51,29 @@ def interleaved_ms(
     slow patch of this shared machine slows all of them alike and their
     ratios hold.
     """
+    rounds = interleaved_ms_rounds(steps, repeats)
+    return {name: statistics.median(values) for name, values in rounds.items()}
+
+
+def interleaved_ms_rounds(
+    steps: dict[str, tuple[Callable[[], None], int, int]],
+    repeats: int,
+    elsewhere: dict[str, Callable[[], float]] | None = None,
+) -> dict[str, list[float]]:
+    """Each round's ms per unit of work of every step, as in :func:`interleaved_ms`,
+    and of each ``elsewhere`` step, one that times itself (e.g. in another process)
+    and returns its ms per unit, taking its turn after the others in each round."""
     for step, _, per_call in steps.values():
         for _ in range(max(20 // per_call, 2)):
             step()
-    times: dict[str, list[float]] = {name: [] for name in steps}
+    elsewhere = elsewhere or {}
+    times: dict[str, list[float]] = {name: [] for name in [*steps, *elsewhere]}
     for _ in range(repeats):
         for name, (step, calls, per_call) in steps.items():
             start = time.perf_counter()
             for _ in range(calls):
                 step()
             times[name].append(1000.0 * (time.perf_counter() - start) / (calls * per_call))
-    return {name: statistics.median(values) for name, values in times.items()}
+        for name, timed_elsewhere in elsewhere.items():
+            times[name].append(timed_elsewhere())
+    return times

@@ -26,7 +26,7 @@ def plain_update_step(cfg: DictConfig) -> Callable[[], int]:
     online = torch.nn.Sequential(*layers[:-1])
     target = copy.deepcopy(online)
     optimizer = torch.optim.Adam(online.parameters(), lr=cfg.optim.lr)
-    size, batch = 50_000, cfg.replay_buffer.batch_size
+    size, batch = cfg.replay_buffer.size, cfg.replay_buffer.batch_size
     obs = torch.randn(size, sizes[0])
     next_obs = torch.randn(size, sizes[0])
     action = torch.randint(sizes[-1], (size,))
@@ -66,7 +66,7 @@ def project_update_step(cfg: DictConfig, reference: bool = False) -> Callable[[]
     task = make_task(cfg)
     agent = build_learner(cfg, task).agent
     buffer = make_replay_buffer(cfg.replay_buffer)
-    buffer.extend(random_transitions(50_000, task.observation_size, task.n_actions))
+    buffer.extend(random_transitions(cfg.replay_buffer.size, task.observation_size, task.n_actions))
     count = cfg.optim.updates_per_batch
 
     def step() -> None:

@@ -107,3 +107,35 @@ def test_sb3_is_given_the_projects_learning_rate_schedule():
     assert schedule(1.0) == pytest.approx(0.005)
     assert schedule(0.5) == pytest.approx(0.00275)
     assert schedule(0.0) == pytest.approx(0.0005)
+
+
+def test_the_jax_floor_times_each_turn_it_is_given():
+    """Served, the floor answers each request with one repeat's ms per step, and takes
+    no more requests once the bench is done with it."""
+    pytest.importorskip("jax")
+    pytest.importorskip("optax")
+    from circle_agent.bench.__main__ import jax_update_floor
+
+    with jax_update_floor([], steps=16) as floor:
+        repeat, facts = floor
+        times = [repeat() for _ in range(3)]
+    assert facts["update_jax_steps_per_call"] == 4 and facts["update_jax_layer_norm"]
+    assert all(0 < ms < 1000 for ms in times)
+    with pytest.raises(ValueError, match="closed file"):  # its input closed: no more turns
+        repeat()
+
+
+def test_the_floors_turns_come_after_the_steps_of_each_round():
+    from circle_agent.bench.timing import interleaved_ms_rounds
+
+    order = []
+    steps = {"a": (lambda: order.append("a"), 1, 1), "b": (lambda: order.append("b"), 2, 2)}
+
+    def elsewhere() -> float:
+        order.append("floor")
+        return 7.0
+
+    rounds = interleaved_ms_rounds(steps, 3, {"floor": elsewhere})
+    assert order[-(3 * 4):] == ["a", "b", "b", "floor"] * 3  # after the warm-up calls
+    assert rounds["floor"] == [7.0, 7.0, 7.0]
+    assert len(rounds["a"]) == len(rounds["b"]) == 3
