@@ -49,7 +49,6 @@ import contextlib
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -85,6 +84,7 @@ from circle_agent.run.build import build_learner
 from circle_agent.run.cli import condense
 from circle_agent.run.config import ConfigError, validate
 from circle_agent.run.help import plain
+from circle_agent.run.memory import peak_rss_mb
 from circle_agent.run.workarounds import pandas_probe_skipped
 from circle_agent.tasks.registry import load_domain, make_task
 
@@ -305,7 +305,7 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
     compiled_step = (project_update_step(compiled), calls, per_batch)
     results.update(interleaved_ms({"update_compiled_ms": compiled_step}, repeats))
     results["replay_buffer_mb"] = replay_buffer_mb(cfg)
-    results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    results["peak_rss_mb"] = peak_rss_mb()
 
     facts = machine_facts()
     print("machine: " + ", ".join(f"{key} {value}" for key, value in facts.items()))

@@ -54,6 +54,8 @@ class Evaluations(Hook):
         """The forked evaluation whose result is out."""
         self.writing: ForkedEvaluation | None = None
         """The forked evaluation taken in whose child is still writing its files."""
+        self.child_peak_mb: float | None = None
+        """The largest peak resident memory of a forked evaluation's process, in MB."""
         if overlap is not None:
             # Each forked child draws its picture with matplotlib: imported here, once,
             # every child inherits it instead of importing it again.
@@ -135,6 +137,7 @@ class Evaluations(Hook):
             writing, self.writing = self.writing, None
             with state.times("evaluation_wait"):
                 writing.finish()
+            self.child_peak_mb = max(self.child_peak_mb or 0.0, writing.peak_rss_mb)
 
     def at_end(self, state: RunState) -> None:
         """The final policy on each goal held out of training, and their picture together

@@ -78,6 +78,8 @@ class ForkedEvaluation:
         os.close(write)
         self._pid, self._pipe = pid, os.fdopen(read, "rb")
         self._result_read = self._exited = False
+        self.peak_rss_mb: float | None = None
+        """The child's peak resident memory in MB (the kernel's), once it is reaped."""
 
     def _message(self, what: str) -> Any:
         """The child's next message, ``(failed, value)``; its failure raised."""
@@ -97,7 +99,9 @@ class ForkedEvaluation:
     def _reap(self) -> int:
         self._exited = True
         self._pipe.close()
-        return os.waitpid(self._pid, 0)[1]
+        _, status, usage = os.wait4(self._pid, 0)
+        self.peak_rss_mb = usage.ru_maxrss / 1024  # Linux reports kilobytes
+        return status
 
     def result(self) -> Any:
         """The return value of ``evaluate``, once the child has sent it."""

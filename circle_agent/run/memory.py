@@ -1,14 +1,21 @@
 """Memory of a training job: the trainer and the processes it started.
 
-:func:`peak_rss_total_mb` adds the kernel's own peak figures, ``ru_maxrss`` of
-this process (``RUSAGE_SELF``) and of its largest finished child
-(``RUSAGE_CHILDREN``: the collector worker, once the collector has shut down
-and joined it). The kernel records each peak exactly, at no cost while the run
-goes. The sum is an upper bound of the two processes' simultaneous total:
-their peaks need not coincide, and the pages a forked worker still shares with
-the trainer (torch's libraries, the parent's heap before the fork) are counted
-in both. Children not yet joined, and Ray actors (children of Ray's own
-daemon), are not counted.
+:func:`peak_rss_total_mb` adds the kernel's peak figures of the trainer
+(its own ``VmHWM``, the kernel's record of its peak) and of its collector's worker processes
+(``VmHWM`` of each, read from ``/proc`` while it runs: :func:`workers_peak_mb`). Each
+peak is the kernel's own record, exact and free while the run goes. The sum is an
+upper bound of the two processes' simultaneous total: their peaks need not coincide,
+and the pages a forked worker still shares with the trainer (torch's libraries, the
+parent's heap before the fork) are counted in both. A forked evaluation's peak comes
+from ``os.wait4`` when it is reaped (``run/forked_evaluation.py``) and is reported
+beside the total, not in it. Ray's actors (children of Ray's own daemon) are not
+counted.
+
+The kernel's ``ru_maxrss`` is read only where ``/proc`` is missing: a process that
+``exec``s is recorded at the peak of the memory it left, which after a ``vfork`` (as
+``subprocess`` starts a program) is its parent's. So ``RUSAGE_CHILDREN`` counted a
+run's trainer a second time through wandb's service, and a trainer started by a
+large process (a test, a study runner) reported that process's peak as its own.
 
 :func:`resident_tree_mb` is the other view, taken at one moment: the
 proportional set size (``Pss`` of ``/proc/<pid>/smaps_rollup``) summed over
@@ -27,19 +34,34 @@ from pathlib import Path
 PROC = Path("/proc")
 
 
-def _maxrss_mb(who: int) -> float:
-    # Linux reports kilobytes.
-    return resource.getrusage(who).ru_maxrss / 1024
-
-
 def peak_rss_mb() -> float:
-    """This process's peak resident memory so far, in MB."""
-    return _maxrss_mb(resource.RUSAGE_SELF)
+    """This process's peak resident memory so far (its own ``VmHWM`` where ``/proc``
+    has it, else ``ru_maxrss``), in MB."""
+    own = process_peak_mb(os.getpid())
+    return own if own is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def peak_rss_total_mb() -> float:
-    """This process's peak plus that of its largest joined child process, in MB."""
-    return peak_rss_mb() + _maxrss_mb(resource.RUSAGE_CHILDREN)
+def process_peak_mb(pid: int) -> float | None:
+    """The peak resident memory of the live process ``pid`` so far (``VmHWM``), in MB;
+    ``None`` where it cannot be read (no ``/proc``, the process ended)."""
+    try:
+        lines = (PROC / str(pid) / "status").read_text().splitlines()
+    except OSError:
+        return None
+    return next((int(line.split()[1]) / 1024 for line in lines if line.startswith("VmHWM:")),
+                None)
+
+
+def workers_peak_mb(collector: object) -> float:
+    """The summed peaks of ``collector``'s live worker processes (``procs`` of torchrl's
+    multi-process collectors), in MB; 0 for a collector without them."""
+    peaks = (process_peak_mb(proc.pid) for proc in getattr(collector, "procs", None) or [])
+    return sum(peak for peak in peaks if peak is not None)
+
+
+def peak_rss_total_mb(worker_mb: float) -> float:
+    """This process's peak plus ``worker_mb`` (:func:`workers_peak_mb`), in MB."""
+    return peak_rss_mb() + worker_mb
 
 
 def _children(pid: int) -> list[int]:

@@ -36,6 +36,8 @@ def run_summary(
     process_at_start_s: float | None = None,
     resumed_from: Path | None,
     resident_mb: float | None,
+    worker_peak_mb: float,
+    evaluation_peak_mb: float | None,
 ) -> dict[str, Any]:
     """The summary of a run whose last evaluation is ``last``. ``times`` and the memory
     figures are this process's (a resumed run's earlier processes are not in them)."""
@@ -64,6 +66,8 @@ def run_summary(
     summary["process_at_start_s"] = process_at_start_s
     summary["resumed_from"] = None if resumed_from is None else str(resumed_from)
     summary["peak_rss_mb"] = peak_rss_mb()
-    summary["peak_rss_total_mb"] = peak_rss_total_mb()  # with the collector worker
+    summary["peak_rss_worker_mb"] = worker_peak_mb  # the collector's worker processes
+    summary["peak_rss_total_mb"] = peak_rss_total_mb(worker_peak_mb)  # the two together
+    summary["peak_rss_evaluation_mb"] = evaluation_peak_mb  # the largest forked evaluation
     summary["resident_total_mb"] = resident_mb  # the same processes, shared pages once
     return summary

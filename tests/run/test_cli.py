@@ -38,8 +38,12 @@ def test_training_run_leaves_wandb_run_checkpoints_and_trajectory(trained_run):
     assert (checkpoints / "latest_trajectory.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((trained_run / "summary.json").read_text())
     assert summary["frames"] >= 640 and summary["evaluations"] >= 2
-    # collector=async: the joined worker (torch, dm_control: well over 100 MB) is counted.
-    assert summary["peak_rss_total_mb"] >= summary["peak_rss_mb"] + 100
+    # collector=async: the worker's own peak (torch, dm_control: well over 100 MB) is
+    # counted with the trainer's; the forked evaluation at 320 frames is reported beside.
+    assert summary["peak_rss_worker_mb"] >= 100
+    assert summary["peak_rss_total_mb"] == pytest.approx(
+        summary["peak_rss_mb"] + summary["peak_rss_worker_mb"])
+    assert summary["peak_rss_evaluation_mb"] >= 100
     # The same processes with their shared pages once: less than the sum of their peaks,
     # more than torch alone.
     assert 150 < summary["resident_total_mb"] < summary["peak_rss_total_mb"]

@@ -1,15 +1,25 @@
-"""The job's memory: the kernel's peaks count a joined worker; the tree's resident
-memory counts a live child, and the pages it shares with its parent once."""
+"""The job's memory: each process's own peak, the collector's workers' added to the
+trainer's; the tree's resident memory counts a live child, and the pages it shares with
+its parent once."""
 
 from __future__ import annotations
 
 import multiprocessing
 import resource
+import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
 
-from circle_agent.run.memory import peak_rss_total_mb, resident_tree_mb
+from circle_agent.run.memory import (
+    peak_rss_mb,
+    peak_rss_total_mb,
+    resident_tree_mb,
+    workers_peak_mb,
+)
+
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 
 
 def _hold(megabytes: int, ready=None, done=None) -> None:
@@ -20,17 +30,41 @@ def _hold(megabytes: int, ready=None, done=None) -> None:
         done.wait(60)
 
 
-def test_peak_rss_total_adds_a_joined_child_s_peak():
-    child = multiprocessing.get_context("spawn").Process(target=_hold, args=(300,))
+@linux_only
+def test_the_total_adds_a_live_workers_own_peak():
+    context = multiprocessing.get_context("spawn")
+    ready, done = context.Event(), context.Event()
+    child = context.Process(target=_hold, args=(300, ready, done))
     child.start()
-    child.join()
-    assert child.exitcode == 0
-    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    # The spawned child's peak (the 300 MB it touched and more) is now in the total.
-    assert peak_rss_total_mb() - own >= 300
+    try:
+        assert ready.wait(60)
+        worker = workers_peak_mb(SimpleNamespace(procs=[child]))
+    finally:
+        done.set()
+        child.join()
+    assert 300 <= worker < 600  # the 300 MB it touched, the interpreter and no more
+    assert peak_rss_total_mb(worker) == pytest.approx(peak_rss_mb() + worker)
+    assert workers_peak_mb(SimpleNamespace(procs=[child])) == 0  # ended: nothing to read
+    assert workers_peak_mb(object()) == 0  # an in-process collector
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@linux_only
+def test_a_program_started_by_a_large_process_reports_its_own_peak():
+    """The kernel's ``ru_maxrss`` of a process that ``exec``ed after ``subprocess``'s
+    ``vfork`` is its parent's peak; ``peak_rss_mb`` is the process's own."""
+    block = bytearray(300 * 1024 * 1024)
+    block[::4096] = b"\x01" * len(block[::4096])
+    code = ("import resource; from circle_agent.run.memory import peak_rss_mb; "
+            "print(peak_rss_mb(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    done = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                          text=True)
+    own, kernels = map(float, done.stdout.split())
+    assert own < 100 and kernels >= 300
+    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024 >= 300
+    del block
+
+
+@linux_only
 def test_resident_tree_counts_a_live_child_and_shared_pages_once():
     context = multiprocessing.get_context("fork")
     alone = resident_tree_mb()
