@@ -125,7 +125,10 @@ def jax_update_floor(overrides: list[str], steps: int) -> Iterator[tuple[Callabl
         def repeat() -> float:
             server.stdin.write("time\n")
             server.stdin.flush()
-            return json.loads(server.stdout.readline())["ms"]
+            answer = server.stdout.readline()
+            if not answer:
+                raise RuntimeError(f"jax_update stopped: {server.stderr.read()[-500:]}")
+            return json.loads(answer)["ms"]
 
         yield repeat, json.loads(ready)
     finally:
