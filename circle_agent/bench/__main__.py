@@ -46,12 +46,14 @@ Example: ``python -m circle_agent.bench env.num_robots=16 repeats=1 steps=500``.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -104,39 +106,58 @@ def one_core() -> Iterator[None]:
         os.sched_setaffinity(0, allowed)
 
 
+@dataclasses.dataclass
+class JaxFloor:
+    """The served floor: ``repeat()`` has it time about ``steps`` steps and returns its ms
+    per step; ``facts`` are its versions and settings; ``process`` is its process."""
+
+    repeat: Callable[[], float]
+    facts: dict
+    process: subprocess.Popen
+
+
 @contextlib.contextmanager
-def jax_update_floor(overrides: list[str], steps: int) -> Iterator[tuple[Callable, dict] | None]:
+def jax_update_floor(overrides: list[str], steps: int) -> Iterator[JaxFloor | None]:
     """Row 7's floor, ``bench/jax_update.py serve=1`` in a process of its own (XLA's
-    flags are read at its import), waiting for its turns: ``(repeat, facts)``, where
-    ``repeat()`` has it time about ``steps`` steps and returns its ms per step;
-    ``None`` without jax and optax."""
+    flags are read at its import), waiting for its turns; ``None`` without jax and
+    optax. Its errors go to a file, read if it fails; it ends with the block."""
     command = [sys.executable, "-m", "circle_agent.bench.jax_update", "serve=1",
                f"steps={steps}", *overrides]
-    server = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True)
-    try:
-        ready = server.stdout.readline()
-        if not ready:
-            if server.wait() != 3:
-                print(f"jax_update failed: {server.stderr.read()[-500:]}", file=sys.stderr)
-            yield None
-            return
+    with tempfile.TemporaryFile("w+") as errors:
+        server = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                  stderr=errors, text=True)
 
-        def repeat() -> float:
-            server.stdin.write("time\n")
-            server.stdin.flush()
-            answer = server.stdout.readline()
-            if not answer:
-                raise RuntimeError(f"jax_update stopped: {server.stderr.read()[-500:]}")
-            return json.loads(answer)["ms"]
-
-        yield repeat, json.loads(ready)
-    finally:
-        if server.poll() is None:
-            server.stdin.close()
+        def failure() -> str:
             server.wait()
-        for stream in (server.stdout, server.stderr):
-            stream.close()
+            errors.seek(0)
+            return errors.read()[-500:]
+
+        try:
+            ready = server.stdout.readline()
+            if not ready:
+                message = failure()
+                if server.returncode != 3:
+                    print(f"jax_update failed: {message}", file=sys.stderr)
+                yield None
+                return
+
+            def repeat() -> float:
+                server.stdin.write("time\n")
+                server.stdin.flush()
+                answer = server.stdout.readline()
+                if not answer:
+                    raise RuntimeError(f"jax_update stopped: {failure()}")
+                return json.loads(answer)["ms"]
+
+            yield JaxFloor(repeat, json.loads(ready), server)
+        finally:
+            server.stdin.close()  # the end of its input: it returns
+            try:
+                server.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
+            server.stdout.close()
 
 
 def machine_facts() -> dict[str, object]:
@@ -269,11 +290,11 @@ def _measure(cfg: DictConfig, overrides: list[str], options: dict[str, int]) -> 
     # One thread on one core, as the JAX floor runs; the floor takes its turn in each
     # round, so that each round's ratio is of two timings a second apart.
     with one_core(), jax_update_floor(overrides, calls * per_batch) as floor:
-        elsewhere = {} if floor is None else {"update_jax_ms": floor[0]}
+        elsewhere = {} if floor is None else {"update_jax_ms": floor.repeat}
         rounds = interleaved_ms_rounds(updates, max(repeats, 9), elsewhere)
     results.update({name: statistics.median(values) for name, values in rounds.items()})
     if floor is not None:
-        extras.update(floor[1])
+        extras.update(floor.facts)
         results["update_jax_ratio"] = statistics.median(
             ours / floor_ms
             for ours, floor_ms in zip(rounds["update_ms"], rounds["update_jax_ms"], strict=True)

@@ -36,6 +36,8 @@ from typing import Any, BinaryIO
 
 from omegaconf import DictConfig
 
+from circle_agent.run.memory import ru_maxrss_mb
+
 
 def overlap_frames(cfg: DictConfig) -> int | None:
     """Frames of training beside each evaluation (``eval.overlap_frames``), or ``None``
@@ -100,7 +102,7 @@ class ForkedEvaluation:
         self._exited = True
         self._pipe.close()
         _, status, usage = os.wait4(self._pid, 0)
-        self.peak_rss_mb = usage.ru_maxrss / 1024  # Linux reports kilobytes
+        self.peak_rss_mb = ru_maxrss_mb(usage)  # a forked child's own: it did not exec
         return status
 
     def result(self) -> Any:

@@ -18,8 +18,8 @@ The hooks of a run, in the order they are called: the evaluations
 (``run/evaluations.py``), the scalar log (``run/loggers.py``), the periodic checkpoints
 (``run/checkpoint.py``), and the small ones here: the run's figures
 (:class:`FigureHook`), the terminal bar (:class:`ProgressBar`), the stop on success
-(:class:`StopOnSuccess`) and, before the updates, the learning-rate schedule
-(:class:`LearningRateSchedule`).
+(:class:`StopOnSuccess`), the collector workers' memory (:class:`PeakMemory`) and,
+before the updates, the learning-rate schedule (:class:`LearningRateSchedule`).
 
 torchrl's ``torchrl.trainers.Trainer`` registers operations the same way, but owns the
 loop, the optimiser step and the logging of each batch itself; the run here needs the
@@ -33,6 +33,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import torch
+
+from circle_agent.run.memory import process_peak_mb, restart_peak
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -186,3 +188,31 @@ class StopOnSuccess(Hook):
 
     def stop_requested(self, state: RunState) -> bool:
         return self.enabled and state.succeeded
+
+
+class PeakMemory(Hook):
+    """The collector's worker processes' peaks (``procs`` of torchrl's multi-process
+    collectors), read after each batch and at the end; with ``restart``, this process's
+    own peak restarted first (a multirun's later job)."""
+
+    def __init__(self, collector: object, restart: bool = False) -> None:
+        self.procs = list(getattr(collector, "procs", None) or [])
+        self.worker_peak_mb: float | None = None
+        """The workers' summed peaks in MB; ``None`` without worker processes."""
+        if restart:
+            restart_peak()
+        self._peaks: dict[int, float] = {}
+
+    def after_batch(self, state: RunState) -> None:
+        self._read()
+
+    def at_end(self, state: RunState) -> None:
+        self._read()
+
+    def _read(self) -> None:
+        for proc in self.procs:
+            peak = process_peak_mb(proc.pid)  # None once it has ended: the last reading holds
+            if peak is not None:
+                self._peaks[proc.pid] = max(peak, self._peaks.get(proc.pid, 0.0))
+        if self._peaks:
+            self.worker_peak_mb = sum(self._peaks.values())

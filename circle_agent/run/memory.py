@@ -1,15 +1,19 @@
 """Memory of a training job: the trainer and the processes it started.
 
-:func:`peak_rss_total_mb` adds the kernel's peak figures of the trainer
-(its own ``VmHWM``, the kernel's record of its peak) and of its collector's worker processes
-(``VmHWM`` of each, read from ``/proc`` while it runs: :func:`workers_peak_mb`). Each
-peak is the kernel's own record, exact and free while the run goes. The sum is an
-upper bound of the two processes' simultaneous total: their peaks need not coincide,
-and the pages a forked worker still shares with the trainer (torch's libraries, the
-parent's heap before the fork) are counted in both. A forked evaluation's peak comes
-from ``os.wait4`` when it is reaped (``run/forked_evaluation.py``) and is reported
-beside the total, not in it. Ray's actors (children of Ray's own daemon) are not
-counted.
+Each figure is the kernel's own record of one process's peak resident memory
+(``VmHWM`` in ``/proc/<pid>/status``), exact and free while the run goes.
+:class:`~circle_agent.run.hooks.PeakMemory`, a hook, reads the collector's worker
+processes' peaks after each batch and at the run's end, so a worker that a signal
+ended before the trainer's summary still counts. ``summary.json``'s
+``peak_rss_total_mb`` adds them to the trainer's (:func:`peak_rss_mb`): an upper bound
+of the trainer's and workers' total at any one moment, since their peaks need not
+coincide and the pages a forked worker still shares with the trainer (torch's
+libraries, the parent's heap before the fork) are counted in both. A forked
+evaluation runs beside them; its peak comes from ``os.wait4`` when it is reaped
+(``run/forked_evaluation.py``) and is reported apart. Neither wandb's service nor
+Ray's actors (children of Ray's own daemon) are counted. ``VmHWM`` covers the life of
+a process; the later jobs of a multirun in one process restart the trainer's
+(``clear_refs``), so that each job's figure is its own.
 
 The kernel's ``ru_maxrss`` is read only where ``/proc`` is missing: a process that
 ``exec``s is recorded at the peak of the memory it left, which after a ``vfork`` (as
@@ -27,18 +31,32 @@ run, when the replay buffer is fullest. Linux only; ``None`` elsewhere.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import resource
+import sys
 from pathlib import Path
 
 PROC = Path("/proc")
+
+
+def ru_maxrss_mb(usage: resource.struct_rusage) -> float:
+    """``ru_maxrss`` in MB: Linux reports kilobytes, macOS bytes."""
+    return usage.ru_maxrss / (2**20 if sys.platform == "darwin" else 1024)
 
 
 def peak_rss_mb() -> float:
     """This process's peak resident memory so far (its own ``VmHWM`` where ``/proc``
     has it, else ``ru_maxrss``), in MB."""
     own = process_peak_mb(os.getpid())
-    return own if own is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return own if own is not None else ru_maxrss_mb(resource.getrusage(resource.RUSAGE_SELF))
+
+
+def restart_peak() -> None:
+    """Restart this process's ``VmHWM`` from its current resident memory (Linux's
+    ``clear_refs``; nothing where it is missing)."""
+    with contextlib.suppress(OSError):
+        (PROC / "self" / "clear_refs").write_text("5")
 
 
 def process_peak_mb(pid: int) -> float | None:
@@ -50,18 +68,6 @@ def process_peak_mb(pid: int) -> float | None:
         return None
     return next((int(line.split()[1]) / 1024 for line in lines if line.startswith("VmHWM:")),
                 None)
-
-
-def workers_peak_mb(collector: object) -> float:
-    """The summed peaks of ``collector``'s live worker processes (``procs`` of torchrl's
-    multi-process collectors), in MB; 0 for a collector without them."""
-    peaks = (process_peak_mb(proc.pid) for proc in getattr(collector, "procs", None) or [])
-    return sum(peak for peak in peaks if peak is not None)
-
-
-def peak_rss_total_mb(worker_mb: float) -> float:
-    """This process's peak plus ``worker_mb`` (:func:`workers_peak_mb`), in MB."""
-    return peak_rss_mb() + worker_mb
 
 
 def _children(pid: int) -> list[int]:

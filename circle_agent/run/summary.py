@@ -13,7 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from circle_agent.run.memory import peak_rss_mb, peak_rss_total_mb
+from circle_agent.run.memory import peak_rss_mb
 from circle_agent.run.progress import EvaluationHistory, PhaseTimes, Progress
 from circle_agent.tasks.base import inside_training_range
 from circle_agent.tasks.evaluation import Evaluation
@@ -36,7 +36,7 @@ def run_summary(
     process_at_start_s: float | None = None,
     resumed_from: Path | None,
     resident_mb: float | None,
-    worker_peak_mb: float,
+    worker_peak_mb: float | None,
     evaluation_peak_mb: float | None,
 ) -> dict[str, Any]:
     """The summary of a run whose last evaluation is ``last``. ``times`` and the memory
@@ -65,9 +65,10 @@ def run_summary(
     # runs. With it, a run's seconds from its process's start to an evaluation.
     summary["process_at_start_s"] = process_at_start_s
     summary["resumed_from"] = None if resumed_from is None else str(resumed_from)
-    summary["peak_rss_mb"] = peak_rss_mb()
+    # Each process's own peak (run/memory.py): null where there was no such process.
+    summary["peak_rss_mb"] = trainer_mb = peak_rss_mb()
     summary["peak_rss_worker_mb"] = worker_peak_mb  # the collector's worker processes
-    summary["peak_rss_total_mb"] = peak_rss_total_mb(worker_peak_mb)  # the two together
+    summary["peak_rss_total_mb"] = trainer_mb + (worker_peak_mb or 0.0)  # the two together
     summary["peak_rss_evaluation_mb"] = evaluation_peak_mb  # the largest forked evaluation
     summary["resident_total_mb"] = resident_mb  # the same processes, shared pages once
     return summary

@@ -46,12 +46,13 @@ from circle_agent.run.hooks import (
     FigureHook,
     Hooks,
     LearningRateSchedule,
+    PeakMemory,
     ProgressBar,
     StopOnSuccess,
 )
 from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import RunLog, make_logger
-from circle_agent.run.memory import resident_tree_mb, workers_peak_mb
+from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import EvaluationHistory, Progress, RunState, StopRequest
 from circle_agent.run.startup import collection_resumed
@@ -137,8 +138,6 @@ class Trainer:
         for the process's first run (a sweep's later jobs started with the sweep)."""
         self.resident_mb: float | None = None
         """Memory of this process and the ones it started at the run's end, shared pages once."""
-        self.worker_peak_mb = 0.0
-        """The collector's worker processes' peak resident memory, read at the run's end."""
         self._first_of_process = not Trainer._started
         Trainer._started = True
 
@@ -161,6 +160,8 @@ class Trainer:
             figures,
             stops_on_success,
         )
+        # A multirun's later job restarts this process's peak: the figure is the job's.
+        self.memory = PeakMemory(self.collector, restart=Trainer._started)
         hooks = Hooks(
             [
                 self.evaluations,
@@ -170,6 +171,7 @@ class Trainer:
                 ProgressBar(state.budget, state.progress.frames, cfg.train.progress_bar,
                             self.epsilon),
                 StopOnSuccess(stops_on_success),
+                self.memory,
                 LearningRateSchedule(self.agent),
             ]
         )
@@ -223,7 +225,6 @@ class Trainer:
                 hooks.at_end(state)
             # The replay buffer at its fullest, the worker still running.
             self.resident_mb = resident_tree_mb()
-            self.worker_peak_mb = workers_peak_mb(self.collector)
         finally:
             try:
                 hooks.close()
@@ -294,7 +295,7 @@ class Trainer:
             process_at_start_s=self.process_at_start_s if self._first_of_process else None,
             resumed_from=self.resumed_from,
             resident_mb=self.resident_mb,
-            worker_peak_mb=self.worker_peak_mb,
+            worker_peak_mb=self.memory.worker_peak_mb,
             evaluation_peak_mb=self.evaluations.child_peak_mb,
         )
         write_text(self.run_dir / SUMMARY_JSON, json.dumps(summary, indent=2) + "\n")

@@ -110,19 +110,17 @@ def test_sb3_is_given_the_projects_learning_rate_schedule():
 
 
 def test_the_jax_floor_times_each_turn_it_is_given():
-    """Served, the floor answers each request with one repeat's ms per step, and takes
-    no more requests once the bench is done with it."""
+    """Served, the floor answers each request with one repeat's ms per step, and ends
+    once the bench is done with it."""
     pytest.importorskip("jax")
     pytest.importorskip("optax")
     from circle_agent.bench.__main__ import jax_update_floor
 
     with jax_update_floor([], steps=16) as floor:
-        repeat, facts = floor
-        times = [repeat() for _ in range(3)]
-    assert facts["update_jax_steps_per_call"] == 4 and facts["update_jax_layer_norm"]
+        times = [floor.repeat() for _ in range(3)]
+    assert floor.facts["update_jax_steps_per_call"] == 4 and floor.facts["update_jax_layer_norm"]
     assert all(0 < ms < 1000 for ms in times)
-    with pytest.raises(ValueError, match="closed file"):  # its input closed: no more turns
-        repeat()
+    assert floor.process.returncode == 0  # its input closed, it returned
 
 
 def test_the_floors_turns_come_after_the_steps_of_each_round():

@@ -405,4 +405,4 @@ def test_a_logger_that_cannot_open_closes_the_hooks_built_before_it(tmp_path, mo
     monkeypatch.setattr(trainer, "make_logger", refuse)
     with pytest.raises(OSError, match="no logger here"):
         trainer.Trainer(compose_config([*TINY_RUN, "collector=sync"]), tmp_path, "run")
-    assert closed == [7]  # every hook of the run, the evaluations' evaluator and the bar too
+    assert closed == [8]  # every hook of the run, the evaluations' evaluator and the bar too

@@ -1,6 +1,6 @@
-"""The job's memory: each process's own peak, the collector's workers' added to the
-trainer's; the tree's resident memory counts a live child, and the pages it shares with
-its parent once."""
+"""The job's memory: each process's own peak, the collector's workers' read by a hook
+while they run; the tree's resident memory counts a live child, and the pages it
+shares with its parent once."""
 
 from __future__ import annotations
 
@@ -12,12 +12,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from circle_agent.run.memory import (
-    peak_rss_mb,
-    peak_rss_total_mb,
-    resident_tree_mb,
-    workers_peak_mb,
-)
+from circle_agent.run.hooks import PeakMemory
+from circle_agent.run.memory import peak_rss_mb, resident_tree_mb
 
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 
@@ -31,21 +27,33 @@ def _hold(megabytes: int, ready=None, done=None) -> None:
 
 
 @linux_only
-def test_the_total_adds_a_live_workers_own_peak():
+def test_a_workers_peak_is_read_while_it_runs_and_kept_once_it_has_ended():
     context = multiprocessing.get_context("spawn")
     ready, done = context.Event(), context.Event()
     child = context.Process(target=_hold, args=(300, ready, done))
     child.start()
+    memory = PeakMemory(SimpleNamespace(procs=[child]))
     try:
         assert ready.wait(60)
-        worker = workers_peak_mb(SimpleNamespace(procs=[child]))
+        memory.after_batch(None)
     finally:
         done.set()
         child.join()
-    assert 300 <= worker < 600  # the 300 MB it touched, the interpreter and no more
-    assert peak_rss_total_mb(worker) == pytest.approx(peak_rss_mb() + worker)
-    assert workers_peak_mb(SimpleNamespace(procs=[child])) == 0  # ended: nothing to read
-    assert workers_peak_mb(object()) == 0  # an in-process collector
+    assert 300 <= memory.worker_peak_mb < 600  # the 300 MB it touched, the interpreter
+    read = memory.worker_peak_mb
+    memory.at_end(None)  # ended (a signal stopped it, say): the last reading holds
+    assert memory.worker_peak_mb == read
+    assert PeakMemory(object()).worker_peak_mb is None  # an in-process collector
+
+
+@linux_only
+def test_a_later_job_of_the_process_restarts_its_peak():
+    block = bytearray(300 * 1024 * 1024)
+    block[::4096] = b"\x01" * len(block[::4096])
+    del block  # returned to the system; the peak stays
+    before = peak_rss_mb()
+    PeakMemory(object(), restart=True)
+    assert peak_rss_mb() <= before - 250
 
 
 @linux_only
