@@ -18,7 +18,7 @@ The hooks of a run, in the order they are called: the evaluations
 (``run/evaluations.py``), the scalar log (``run/loggers.py``), the periodic checkpoints
 (``run/checkpoint.py``), and the small ones here: the run's figures
 (:class:`FigureHook`), the terminal bar (:class:`ProgressBar`), the stop on success
-(:class:`StopOnSuccess`), the collector workers' memory (:class:`PeakMemory`) and,
+(:class:`StopOnSuccess`), the run's memory figures (:class:`RunMemory`) and,
 before the updates, the learning-rate schedule (:class:`LearningRateSchedule`).
 
 torchrl's ``torchrl.trainers.Trainer`` registers operations the same way, but owns the
@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import torch
 
-from circle_agent.run.memory import process_peak_mb, restart_peak
+from circle_agent.run.memory import process_peak_mb, resident_tree_mb, restart_peak
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -190,29 +190,36 @@ class StopOnSuccess(Hook):
         return self.enabled and state.succeeded
 
 
-class PeakMemory(Hook):
-    """The collector's worker processes' peaks (``procs`` of torchrl's multi-process
-    collectors), read after each batch and at the end; with ``restart``, this process's
-    own peak restarted first (a multirun's later job)."""
+class RunMemory(Hook):
+    """The run's memory figures (``run/memory.py``): the collector's worker processes'
+    peaks (``procs`` of torchrl's multi-process collectors), read after each batch and at
+    the end, a worker's last reading kept once it has ended; at the end, the resident
+    memory of this process and its children, shared pages once. With ``restart``, this
+    process's own peak is restarted first (a multirun's later job)."""
 
     def __init__(self, collector: object, restart: bool = False) -> None:
         self.procs = list(getattr(collector, "procs", None) or [])
-        self.worker_peak_mb: float | None = None
-        """The workers' summed peaks in MB; ``None`` without worker processes."""
+        self._peaks: dict[int, float] = {}  # VmHWM only grows while a process lives
+        self.resident_mb: float | None = None
+        """This process and its children at the run's end, shared pages once (MB)."""
         if restart:
             restart_peak()
-        self._peaks: dict[int, float] = {}
+
+    @property
+    def worker_peak_mb(self) -> float | None:
+        """The workers' summed peaks in MB; ``None`` without worker processes."""
+        return sum(self._peaks.values()) if self._peaks else None
 
     def after_batch(self, state: RunState) -> None:
         self._read()
 
     def at_end(self, state: RunState) -> None:
         self._read()
+        # The replay buffer at its fullest, the worker still running.
+        self.resident_mb = resident_tree_mb()
 
     def _read(self) -> None:
         for proc in self.procs:
             peak = process_peak_mb(proc.pid)  # None once it has ended: the last reading holds
             if peak is not None:
-                self._peaks[proc.pid] = max(peak, self._peaks.get(proc.pid, 0.0))
-        if self._peaks:
-            self.worker_peak_mb = sum(self._peaks.values())
+                self._peaks[proc.pid] = peak

@@ -2,7 +2,7 @@
 
 Each figure is the kernel's own record of one process's peak resident memory
 (``VmHWM`` in ``/proc/<pid>/status``), exact and free while the run goes.
-:class:`~circle_agent.run.hooks.PeakMemory`, a hook, reads the collector's worker
+:class:`~circle_agent.run.hooks.RunMemory`, a hook, reads the collector's worker
 processes' peaks after each batch and at the run's end, so a worker that a signal
 ended before the trainer's summary still counts. ``summary.json``'s
 ``peak_rss_total_mb`` adds them to the trainer's (:func:`peak_rss_mb`): an upper bound

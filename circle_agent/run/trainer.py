@@ -46,13 +46,12 @@ from circle_agent.run.hooks import (
     FigureHook,
     Hooks,
     LearningRateSchedule,
-    PeakMemory,
     ProgressBar,
+    RunMemory,
     StopOnSuccess,
 )
 from circle_agent.run.lock import RunDirLock
 from circle_agent.run.loggers import RunLog, make_logger
-from circle_agent.run.memory import resident_tree_mb
 from circle_agent.run.process_clock import process_age_s
 from circle_agent.run.progress import EvaluationHistory, Progress, RunState, StopRequest
 from circle_agent.run.startup import collection_resumed
@@ -136,8 +135,6 @@ class Trainer:
         self.first_batch_s: float | None = None
         """Seconds from the process's start (imports included) to its first batch; only
         for the process's first run (a sweep's later jobs started with the sweep)."""
-        self.resident_mb: float | None = None
-        """Memory of this process and the ones it started at the run's end, shared pages once."""
         self._first_of_process = not Trainer._started
         Trainer._started = True
 
@@ -161,7 +158,7 @@ class Trainer:
             stops_on_success,
         )
         # A multirun's later job restarts this process's peak: the figure is the job's.
-        self.memory = PeakMemory(self.collector, restart=Trainer._started)
+        self.memory = RunMemory(self.collector, restart=Trainer._started)
         hooks = Hooks(
             [
                 self.evaluations,
@@ -223,8 +220,6 @@ class Trainer:
             with times("end"):
                 self.save_checkpoint()
                 hooks.at_end(state)
-            # The replay buffer at its fullest, the worker still running.
-            self.resident_mb = resident_tree_mb()
         finally:
             try:
                 hooks.close()
@@ -294,7 +289,7 @@ class Trainer:
             first_batch_s=self.first_batch_s,
             process_at_start_s=self.process_at_start_s if self._first_of_process else None,
             resumed_from=self.resumed_from,
-            resident_mb=self.resident_mb,
+            resident_mb=self.memory.resident_mb,
             worker_peak_mb=self.memory.worker_peak_mb,
             evaluation_peak_mb=self.evaluations.child_peak_mb,
         )

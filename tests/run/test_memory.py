@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from circle_agent.run.hooks import PeakMemory
+from circle_agent.run.hooks import RunMemory
 from circle_agent.run.memory import peak_rss_mb, resident_tree_mb
 
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -32,7 +32,7 @@ def test_a_workers_peak_is_read_while_it_runs_and_kept_once_it_has_ended():
     ready, done = context.Event(), context.Event()
     child = context.Process(target=_hold, args=(300, ready, done))
     child.start()
-    memory = PeakMemory(SimpleNamespace(procs=[child]))
+    memory = RunMemory(SimpleNamespace(procs=[child]))
     try:
         assert ready.wait(60)
         memory.after_batch(None)
@@ -43,7 +43,7 @@ def test_a_workers_peak_is_read_while_it_runs_and_kept_once_it_has_ended():
     read = memory.worker_peak_mb
     memory.at_end(None)  # ended (a signal stopped it, say): the last reading holds
     assert memory.worker_peak_mb == read
-    assert PeakMemory(object()).worker_peak_mb is None  # an in-process collector
+    assert RunMemory(object()).worker_peak_mb is None  # an in-process collector
 
 
 @linux_only
@@ -52,7 +52,7 @@ def test_a_later_job_of_the_process_restarts_its_peak():
     block[::4096] = b"\x01" * len(block[::4096])
     del block  # returned to the system; the peak stays
     before = peak_rss_mb()
-    PeakMemory(object(), restart=True)
+    RunMemory(object(), restart=True)
     assert peak_rss_mb() <= before - 250
 
 
