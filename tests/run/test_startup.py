@@ -1,6 +1,7 @@
 """The garbage collector through a training command's start-up: paused from the command's
-first import when it runs as the program, on again (with the start-up's objects frozen)
-before the trainer forks, and on from the start of a multirun."""
+first import when it runs as the program, what its imports made frozen uncollected, on
+again (with the start-up's objects frozen) before the trainer forks, and on from the start
+of a multirun."""
 
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ def test_the_command_run_as_the_program_pauses_collection():
         "    assert done.code in (0, None), done.code",
         "assert 'torch' in sys.modules",
         "assert not gc.isenabled(), 'collection ran through the imports'",
+        "assert gc.get_freeze_count() > 100_000, 'the imports were not frozen'",
     )
 
 
@@ -54,6 +56,31 @@ def test_resuming_collects_freezes_and_turns_collection_on_once():
         "assert frozen > 10_000, frozen",
         "collection_resumed()",  # again (a sweep's next job): nothing more
         "assert gc.isenabled() and gc.get_freeze_count() == frozen",
+    )
+
+
+def test_kept_unscanned_freezes_garbage_uncollected_and_the_resume_collects_what_came_after():
+    _python(
+        "import gc, weakref",
+        "from circle_agent.run.startup import collection_paused, collection_resumed, "
+        "kept_unscanned",
+        "class Node: pass",
+        "def cycle():",
+        "    node = Node(); node.me = node",  # unreachable once the function returns
+        "    return weakref.ref(node)",
+        "collection_paused()",
+        "before = cycle()",
+        "kept_unscanned()",
+        "frozen = gc.get_freeze_count()",
+        "assert frozen > 0 and before() is not None",
+        "after = cycle()",
+        "collection_resumed()",
+        "assert after() is None, 'the resume did not collect what came after the freeze'",
+        "assert before() is not None, 'a frozen object was scanned'",
+        "assert gc.isenabled() and gc.get_freeze_count() >= frozen",
+        "frozen = gc.get_freeze_count()",
+        "kept_unscanned()",  # collection runs again: nothing more is frozen
+        "assert gc.get_freeze_count() == frozen",
     )
 
 
