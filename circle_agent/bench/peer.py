@@ -27,8 +27,9 @@ project's is the squared error), it is not double DQN, the MLP has no LayerNorm
 (``network.layer_norm``) and the policy is the online network, not a moving
 average of it (``optim.ema``). Prints one JSON line: the library, the seed,
 frames and seconds to the first circling (the process's age then, imports
-included; ``null`` if it never circled) and the evaluations. Exit code 2 for a
-bad command line, 3 when the library is missing.
+included; ``null`` if it never circled), the frames and the process's age at its
+first step of the envs (``first_frames``, ``first_wall_s``) and the evaluations.
+Exit code 2 for a bad command line, 3 when the library is missing.
 """
 
 from __future__ import annotations
@@ -130,7 +131,7 @@ def main(library: str, argv: list[str] | None = None) -> int:
     evaluator = task.make_evaluator()
     values = q_values(model)
     result = {"library": library, "seed": cfg.seed, "frames": None, "wall_s": None,
-              "evaluations": []}
+              "first_frames": None, "first_wall_s": None, "evaluations": []}
 
     class Evaluate(BaseCallback):
         """A greedy evaluation every ``eval.interval`` frames; False stops at circling."""
@@ -138,6 +139,9 @@ def main(library: str, argv: list[str] | None = None) -> int:
         next_eval = ev.interval
 
         def _on_step(self) -> bool:
+            if result["first_frames"] is None:  # the envs' first step is done
+                result["first_frames"] = self.num_timesteps
+                result["first_wall_s"] = round(process_age_s(), 2)
             if self.num_timesteps < self.next_eval:
                 return True
             self.next_eval += ev.interval

@@ -9,8 +9,11 @@ start to its first circling evaluation (ours: ``process_at_start_s`` +
 ``first_circling_wall_time_s`` of its ``summary.json``; the peers report their process's age
 then). Other ``key=value`` overrides go to every process. Prints a table of frames and wall
 seconds to circling, seconds per frame, their medians and the peers' ratios to ours, then
-one JSON line. A peer that is not installed is left out with a note; a run that never
-circles counts as missing.
+one JSON line. Seconds per frame are also given after the first batch, which leaves the
+imports and the build out: the seconds from the first batch to the first circling over the
+frames collected in them (ours: from ``process_to_first_batch_s``, after
+``collector.frames_per_batch`` frames; a peer: from its first step of the envs). A peer
+that is not installed is left out with a note; a run that never circles counts as missing.
 """
 
 from __future__ import annotations
@@ -20,8 +23,11 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
+from operator import itemgetter
 from pathlib import Path
 
+from circle_agent.bench.loop_rows import compose_default
 from circle_agent.run.help import plain
 
 PEERS = ("sb3", "sbx")
@@ -46,7 +52,12 @@ def run_ours(seed: int, overrides: list[str]) -> dict | None:
     if summary.get("first_circling_frames") is None or summary.get("process_at_start_s") is None:
         return None
     wall = summary["process_at_start_s"] + summary["first_circling_wall_time_s"]
-    return {"frames": summary["first_circling_frames"], "wall_s": round(wall, 2)}
+    return {
+        "frames": summary["first_circling_frames"],
+        "wall_s": round(wall, 2),
+        "first_frames": compose_default(overrides).collector.frames_per_batch,
+        "first_wall_s": round(summary["process_to_first_batch_s"], 2),
+    }
 
 
 def run_peer(peer: str, seed: int, overrides: list[str]) -> dict | None:
@@ -65,16 +76,25 @@ def run_peer(peer: str, seed: int, overrides: list[str]) -> dict | None:
     result = json.loads(lines[-1])
     if result["frames"] is None:
         return None
-    return {"frames": result["frames"], "wall_s": result["wall_s"]}
+    return {key: result[key] for key in ("frames", "wall_s", "first_frames", "first_wall_s")}
 
 
-def median_of(results: list[dict | None], key: str) -> float | None:
-    values = [r[key] for r in results if r is not None]
+def median_of(results: list[dict | None], value: Callable[[dict], float]) -> float | None:
+    """The median of ``value`` over the runs that circled (``None``: none did)."""
+    values = [value(r) for r in results if r is not None]
     return statistics.median(values) if values else None
 
 
 def per_frame_ms(result: dict | None) -> float | None:
     return None if result is None else 1e3 * result["wall_s"] / result["frames"]
+
+
+def per_frame_after_first_ms(result: dict | None) -> float | None:
+    """Milliseconds per frame from the first batch to the first circling."""
+    if result is None:
+        return None
+    seconds = result["wall_s"] - result["first_wall_s"]
+    return 1e3 * seconds / (result["frames"] - result["first_frames"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -116,35 +136,42 @@ def main(argv: list[str] | None = None) -> int:
     def cell(result: dict | None) -> str:
         if result is None:
             return "-"
-        return f"{result['frames']:,} / {result['wall_s']:.1f} s / {per_frame_ms(result):.2f}"
+        return f"{result['frames']:,} / {result['wall_s']:.1f} s / {per_frame_ms(result):.2f}" \
+            f" / {per_frame_after_first_ms(result):.2f}"
 
-    print("frames / wall seconds from the process's start / ms per frame, to the first circling")
+    print("frames / wall seconds from the process's start / ms per frame / ms per frame after "
+          "the first batch, to the first circling")
     print("| seed | " + " | ".join(columns) + " |")
     print("|---" * (len(columns) + 1) + "|")
     for index, seed in enumerate(seeds):
         print(f"| {seed} | " + " | ".join(cell(results[n][index]) for n in columns) + " |")
     medians = {}
     for name in columns:
-        ms = [per_frame_ms(r) for r in results[name] if r is not None]
         medians[name] = {
-            "frames": median_of(results[name], "frames"),
-            "wall_s": median_of(results[name], "wall_s"),
-            "ms_per_frame": statistics.median(ms) if ms else None,
+            "frames": median_of(results[name], itemgetter("frames")),
+            "wall_s": median_of(results[name], itemgetter("wall_s")),
+            "ms_per_frame": median_of(results[name], per_frame_ms),
+            "ms_per_frame_after_first": median_of(results[name], per_frame_after_first_ms),
         }
     print("| median | " + " | ".join(
         "-" if medians[n]["wall_s"] is None else
         f"{medians[n]['frames']:,.0f} / {medians[n]['wall_s']:.1f} s / "
-        f"{medians[n]['ms_per_frame']:.2f}" for n in columns) + " |")
+        f"{medians[n]['ms_per_frame']:.2f} / {medians[n]['ms_per_frame_after_first']:.2f}"
+        for n in columns) + " |")
     ratios = {}
     ours = medians["ours"]
     for peer in peers:
         if ours["wall_s"] and medians[peer]["wall_s"]:
+            theirs = medians[peer]
             ratios[peer] = {
-                "wall": round(medians[peer]["wall_s"] / ours["wall_s"], 3),
-                "per_frame": round(medians[peer]["ms_per_frame"] / ours["ms_per_frame"], 3),
+                "wall": round(theirs["wall_s"] / ours["wall_s"], 3),
+                "per_frame": round(theirs["ms_per_frame"] / ours["ms_per_frame"], 3),
+                "per_frame_after_first": round(
+                    theirs["ms_per_frame_after_first"] / ours["ms_per_frame_after_first"], 3),
             }
             print(f"{peer} / ours, median wall to circling: {ratios[peer]['wall']:.2f}x; "
-                  f"median seconds per frame: {ratios[peer]['per_frame']:.2f}x")
+                  f"median seconds per frame: {ratios[peer]['per_frame']:.2f}x, after the "
+                  f"first batch: {ratios[peer]['per_frame_after_first']:.2f}x")
     print(json.dumps({"seeds": seeds, "results": results, "medians": medians,
                       "ratios": ratios}))
     return 0

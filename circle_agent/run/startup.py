@@ -9,8 +9,8 @@ and the seconds).
 ``python -m circle_agent.train`` calls :func:`collection_paused` before its first import and
 :func:`kept_unscanned` after the program's own imports (torch, tensordict, Hydra): what
 they made goes into the permanent generation (``gc.freeze``) without a collection. Those
-imports leave little garbage (about one object in 35 unreachable, 2-3 MB of the trainer's
-and its worker's peak memory together), which stays.
+imports leave little garbage (about one object in 35 unreachable, some 2 MB of the
+trainer's and its worker's peak memory together), which stays.
 The trainer calls :func:`collection_resumed` once its task, learner and checkpoints are
 built and before its collector forks a worker: it collects what was made since (the
 config Hydra composed, of which most is garbage, and the trainer's own imports), freezes

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -26,21 +27,50 @@ def test_help_prints_the_usage_and_runs_nothing(monkeypatch, capsys):
 
 
 def test_the_table_gives_medians_and_the_peers_ratios(monkeypatch, capsys):
-    ours = {31: (50_176, 30.0), 32: (45_056, 20.0), 33: (75_008, 40.0)}
-    sb3 = {31: (40_000, 45.0), 32: (40_000, 60.0), 33: (40_000, 30.0)}
-    monkeypatch.setattr(peers, "run_ours", lambda seed, _: dict(
-        zip(("frames", "wall_s"), ours[seed], strict=True)))
+    keys = ("frames", "wall_s", "first_frames", "first_wall_s")
+    ours = {31: (50_176, 30.0, 256, 4.0), 32: (45_056, 20.0, 256, 5.0),
+            33: (75_008, 40.0, 256, 4.0)}
+    sb3 = {31: (40_000, 45.0, 32, 3.0), 32: (40_000, 60.0, 32, 4.0), 33: (40_000, 30.0, 32, 3.0)}
+    monkeypatch.setattr(peers, "run_ours", lambda seed, _: dict(zip(keys, ours[seed],
+                                                                    strict=True)))
     monkeypatch.setattr(peers, "run_peer", lambda peer, seed, _: None if seed == 33 else dict(
-        zip(("frames", "wall_s"), sb3[seed], strict=True)))
+        zip(keys, sb3[seed], strict=True)))
     assert peers.main(["peers=sb3"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert result["medians"]["ours"]["wall_s"] == 30.0
     assert result["medians"]["sb3"]["wall_s"] == 52.5  # seed 33 never circled: left out
-    per_frame_ours = sorted(1e3 * w / f for f, w in ours.values())[1]
+    per_frame_ours = sorted(1e3 * w / f for f, w, _, _ in ours.values())[1]
     per_frame_sb3 = (45.0 / 40_000 + 60.0 / 40_000) / 2 * 1e3
     assert result["ratios"]["sb3"]["wall"] == pytest.approx(52.5 / 30.0, abs=1e-3)
     assert result["ratios"]["sb3"]["per_frame"] == pytest.approx(
         per_frame_sb3 / per_frame_ours, abs=1e-3)
+    # After the first batch: the seconds and frames before it left out.
+    after_ours = sorted(1e3 * (w - w0) / (f - f0) for f, w, f0, w0 in ours.values())[1]
+    after_sb3 = (42.0 / 39_968 + 56.0 / 39_968) / 2 * 1e3
+    assert result["ratios"]["sb3"]["per_frame_after_first"] == pytest.approx(
+        after_sb3 / after_ours, abs=1e-3)
+
+
+def test_our_run_is_read_from_its_summary_with_its_first_batch(monkeypatch):
+    """Frames and seconds to circling from the process's start, and the first batch: its
+    age then and the batch's frames (``collector.frames_per_batch``, overrides included)."""
+    seen = []
+
+    def trained(command, **kwargs):
+        seen.append(command)
+        run_dir = Path(next(a for a in command if a.startswith("hydra.run.dir=")).split("=")[1])
+        (run_dir / "summary.json").write_text(json.dumps({
+            "first_circling_frames": 30_208, "first_circling_wall_time_s": 6.5,
+            "process_at_start_s": 2.25, "process_to_first_batch_s": 3.5,
+        }))
+        return subprocess.CompletedProcess(command, 0, "", "")
+
+    monkeypatch.setattr(peers.subprocess, "run", trained)
+    result = peers.run_ours(31, ["collector.frames_per_batch=128"])
+    assert result == {"frames": 30_208, "wall_s": 8.75, "first_frames": 128,
+                      "first_wall_s": 3.5}
+    assert "seed=31" in seen[0] and "collector.frames_per_batch=128" in seen[0]
+    assert peers.per_frame_after_first_ms(result) == pytest.approx(1e3 * 5.25 / 30_080)
 
 
 def python_prints(code: str) -> str:
