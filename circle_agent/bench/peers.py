@@ -49,7 +49,8 @@ def run_ours(seed: int, overrides: list[str]) -> dict | None:
                   file=sys.stderr)
             return None
         summary = json.loads(summary_path.read_text())
-    if summary.get("first_circling_frames") is None or summary.get("process_at_start_s") is None:
+    if any(summary.get(key) is None for key in
+           ("first_circling_frames", "process_at_start_s", "process_to_first_batch_s")):
         return None
     wall = summary["process_at_start_s"] + summary["first_circling_wall_time_s"]
     return {
