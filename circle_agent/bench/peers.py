@@ -27,15 +27,18 @@ from collections.abc import Callable
 from operator import itemgetter
 from pathlib import Path
 
-from circle_agent.bench.loop_rows import compose_default
+import yaml
+
 from circle_agent.run.help import plain
+from circle_agent.study.jobs import CONFIG
 
 PEERS = ("sb3", "sbx")
 
 
 def run_ours(seed: int, overrides: list[str]) -> dict | None:
-    """Frames and seconds to the first circling of a default training run (``None``: it
-    failed or never circled)."""
+    """Frames and seconds to the first circling of a default training run, and at its first
+    batch (its ``collector.frames_per_batch`` read from the config the run recorded);
+    ``None``: it failed or never circled."""
     with tempfile.TemporaryDirectory() as run_dir:
         command = [
             sys.executable, "-m", "circle_agent.train", f"seed={seed}",
@@ -49,6 +52,7 @@ def run_ours(seed: int, overrides: list[str]) -> dict | None:
                   file=sys.stderr)
             return None
         summary = json.loads(summary_path.read_text())
+        config = yaml.safe_load((Path(run_dir) / CONFIG).read_text())
     if any(summary.get(key) is None for key in
            ("first_circling_frames", "process_at_start_s", "process_to_first_batch_s")):
         return None
@@ -56,7 +60,7 @@ def run_ours(seed: int, overrides: list[str]) -> dict | None:
     return {
         "frames": summary["first_circling_frames"],
         "wall_s": round(wall, 2),
-        "first_frames": compose_default(overrides).collector.frames_per_batch,
+        "first_frames": config["collector"]["frames_per_batch"],  # as the run composed it
         "first_wall_s": round(summary["process_to_first_batch_s"], 2),
     }
 

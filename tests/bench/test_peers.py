@@ -53,7 +53,8 @@ def test_the_table_gives_medians_and_the_peers_ratios(monkeypatch, capsys):
 
 def test_our_run_is_read_from_its_summary_with_its_first_batch(monkeypatch):
     """Frames and seconds to circling from the process's start, and the first batch: its
-    age then and the batch's frames (``collector.frames_per_batch``, overrides included)."""
+    age then and the batch's frames (``collector.frames_per_batch`` of the config the run
+    recorded, overrides included)."""
     seen = []
 
     def trained(command, **kwargs):
@@ -63,6 +64,9 @@ def test_our_run_is_read_from_its_summary_with_its_first_batch(monkeypatch):
             "first_circling_frames": 30_208, "first_circling_wall_time_s": 6.5,
             "process_at_start_s": 2.25, "process_to_first_batch_s": 3.5,
         }))
+        (run_dir / ".hydra").mkdir()  # as Hydra records the composed config
+        (run_dir / ".hydra" / "config.yaml").write_text(
+            "collector:\n  frames_per_batch: 128\n  total_frames: 200000\n")
         return subprocess.CompletedProcess(command, 0, "", "")
 
     monkeypatch.setattr(peers.subprocess, "run", trained)
